@@ -1,0 +1,30 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<!-- Copyright 2026 sma_levitation_ros developers -->
+<!-- SPDX-License-Identifier: Apache-2.0 -->
+<package format="3">
+  <name>sma_levitation_ros</name>
+  <version>0.1.0</version>
+  <description>
+    Control-system simulators, controllers and ROS 2 nodes for shape-memory-alloy
+    actuator and magnetic levitation plants.
+  </description>
+  <maintainer email="dev@sma-levitation.local">sma_levitation_ros developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

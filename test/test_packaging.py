@@ -1,0 +1,145 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Packaging checks: package.xml, setup.py, requirements.txt and a real colcon build."""
+
+import importlib
+import importlib.util
+import os
+from pathlib import Path
+import shutil
+import stat
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PKG = 'sma_levitation_ros'
+EXECUTABLE = 'sma-levitation'
+# What a colcon workspace needs of the package (never .venv, build/, install/ ...).
+PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', PKG)
+
+# rosdep key of each <exec_depend> -> the Python module that proves it is installed.
+# A new <exec_depend> must be added here (or to NO_PYTHON_MODULE) on purpose.
+IMPORT_MODULE = {
+    'rclpy': 'rclpy',
+    'std_msgs': 'std_msgs.msg',
+    'sensor_msgs': 'sensor_msgs.msg',
+    'diagnostic_msgs': 'diagnostic_msgs.msg',
+    'rosgraph_msgs': 'rosgraph_msgs.msg',
+    'python3-numpy': 'numpy',
+    'python3-scipy': 'scipy',
+    'python3-yaml': 'yaml',
+    'python3-matplotlib': 'matplotlib',
+}
+NO_PYTHON_MODULE = frozenset()
+
+
+def _package_xml():
+    return ET.parse(ROOT / 'package.xml').getroot()
+
+
+def _exec_depends():
+    return [e.text.strip() for e in _package_xml().findall('exec_depend')]
+
+
+def test_package_xml_is_format3_ament_python():
+    root = _package_xml()
+    assert root.tag == 'package'
+    assert root.get('format') == '3'
+    assert root.findtext('name') == PKG
+    assert root.findtext('export/build_type') == 'ament_python'
+    assert root.findtext('license') == 'Apache-2.0'
+    maintainer = root.find('maintainer')
+    assert maintainer is not None and maintainer.get('email')
+    assert [e.text for e in root.findall('test_depend')] == ['python3-pytest']
+
+
+def test_setup_py_version_matches_package_xml():
+    proc = subprocess.run(
+        [sys.executable, 'setup.py', '--version'], cwd=ROOT, capture_output=True, text=True,
+        timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    reported = proc.stdout.strip().splitlines()[-1]
+    assert reported == _package_xml().findtext('version').strip()
+
+
+def test_every_exec_depend_is_mapped():
+    unmapped = set(_exec_depends()) - set(IMPORT_MODULE) - NO_PYTHON_MODULE
+    assert not unmapped, f'add these <exec_depend> keys to IMPORT_MODULE: {sorted(unmapped)}'
+
+
+@pytest.mark.parametrize('key', [k for k in _exec_depends() if k in IMPORT_MODULE])
+def test_exec_depend_imports(key):
+    importlib.import_module(IMPORT_MODULE[key])
+
+
+def test_requirements_are_all_pinned():
+    lines = [line.split('#', 1)[0].strip()
+             for line in (ROOT / 'requirements.txt').read_text().splitlines()]
+    reqs = [line for line in lines if line]
+    assert reqs
+    unpinned = [r for r in reqs if '==' not in r]
+    assert not unpinned, f'requirements.txt pins every version with ==: {unpinned}'
+
+
+@pytest.mark.parametrize('script', ['dev', '.ci/run'])
+def test_entry_scripts_are_executable(script):
+    mode = (ROOT / script).stat().st_mode
+    assert mode & stat.S_IXUSR, f'{script} is not executable (git update-index --chmod=+x)'
+
+
+def _copy_package(dest):
+    dest.mkdir(parents=True)
+    ignore = shutil.ignore_patterns('__pycache__', '*.pyc', '*.egg-info')
+    for name in PACKAGE_FILES:
+        src = ROOT / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=ignore)
+        elif src.exists():
+            shutil.copy2(src, dest / name)
+
+
+def _run(cmd, **kwargs):
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False,
+                          **kwargs)
+    assert proc.returncode == 0, (
+        f'{cmd} exited {proc.returncode}\n--- stdout\n{proc.stdout}\n--- stderr\n{proc.stderr}')
+    return proc
+
+
+@pytest.mark.skipif(importlib.util.find_spec('colcon_core') is None,
+                    reason='colcon is not installed (colcon-common-extensions, requirements.txt)')
+def test_colcon_build_installs_package(tmp_path):
+    _copy_package(tmp_path / 'src' / PKG)
+    install = tmp_path / 'install'
+    env = dict(os.environ)
+    env.update(
+        COLCON_HOME=str(tmp_path / 'colcon_home'),  # no user defaults.yaml or mixins
+        COLCON_EXTENSION_BLOCKLIST='colcon_core.event_handler.desktop_notification',
+    )
+    _run([sys.executable, '-m', 'colcon', '--log-base', str(tmp_path / 'log'), 'build',
+          '--base-paths', str(tmp_path / 'src'),
+          '--build-base', str(tmp_path / 'build'),
+          '--install-base', str(install)],
+         cwd=tmp_path, env=env)
+
+    prefix = install / PKG
+    exe = prefix / 'lib' / PKG / EXECUTABLE
+    assert exe.is_file(), f'{exe} missing'
+    assert os.access(exe, os.X_OK), f'{exe} is not executable'
+    assert (prefix / 'share/ament_index/resource_index/packages' / PKG).is_file()
+    assert (prefix / 'share' / PKG / 'package.xml').is_file()
+    for cfg in sorted((ROOT / 'config').glob('*.yaml')):
+        assert (prefix / 'share' / PKG / 'config' / cfg.name).is_file()
+
+    # Run it as a ROS user would, after sourcing the workspace, and make sure the package
+    # comes from the install tree rather than from the editable copy in the venv.
+    sourced = f'. "{install}/setup.sh" && '
+    where = _run(['sh', '-c', sourced + 'exec "$0" -c "$1"', sys.executable,
+                  f'import {PKG}; print({PKG}.__file__)'], cwd=tmp_path, env=env)
+    assert Path(where.stdout.strip()).resolve().is_relative_to(install.resolve())
+    assert (ROOT / PKG / 'cli.py').is_file(), (
+        f'{PKG}/cli.py (console_scripts {EXECUTABLE} = {PKG}.cli:main) does not exist')
+    _run(['sh', '-c', sourced + 'exec "$0" --help', str(exe)], cwd=tmp_path, env=env)

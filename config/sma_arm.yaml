@@ -1,0 +1,240 @@
+# Parameters of the SMA-actuated arm (REFERENCE.md §1), one section per node.
+#
+# The same file feeds the core runner (`sma-levitation run sma --engine core`) and the
+# nodes (`ros2 run sma_levitation_ros <node> --ros-args --params-file config/sma_arm.yaml`).
+# SI units and radians; temperatures in degC. Each entry states unit and range; values
+# outside the range are refused with a reason, unknown keys are reported by name.
+#
+# The estimator (sma_ekf) and the sliding-mode controller (sma_sliding_mode) carry their
+# own copy of the model: by default equal to the plant's (sma_arm_sim). Change one copy
+# to study robustness, e.g. `--set sma_sliding_mode.arm.inertia=1.706e-3` (2 I_e), or a
+# bare key (`--set arm.inertia=...`) to change the plant and every copy together.
+#
+# Calibration of the assumed values (the papers' tables were lost), measured with
+#   sma-levitation figures sma --out out/figures
+# - Wire: 150 um Flexinol (50.8 ohm/m), l0 = 0.5 m, so R = 25.4 ohm and the cooling time
+#   constant m c_p/(h A_c) = 1.69 s. Steady temperature 87.8 degC at 7.0 V, 91.7 degC at
+#   7.2 V: inside the stress-shifted A_s..A_f band (84.7..94.7 degC at 170 MPa). Fig. 4:
+#   7.0 V lifts the arm to 12 deg; 7.2 V passes the stress maximum and runs away to the
+#   strain limit (99 deg) - the instability that makes the paper control stress.
+# - Transmission: n = 1, r_p = 20 mm (the reference's n = 2, r_p = 25 mm would need 10 %
+#   strain at 60 deg, more than eps_L = 6.7 %). 60 deg needs 4.2 % strain (63 % of eps_L).
+#   Static stress sigma_s = 170 MPa at 0 deg, maximum 186 MPa at 27 deg (Fig. 2).
+# - Arm: I_e, c, M g L_c, k_t, tau_s0 as proposed in REFERENCE.md.
+
+sma_arm_sim:
+  ros__parameters:
+    arm:
+      # effective moment of inertia I_e [kg m^2], range [1e-06, 1]
+      inertia: 0.000853
+      # torsional damping c [N m s/rad], range [0, 10]
+      damping: 0.01
+      # M g L_c: gravity torque at theta = 0 [N m], range [0, 10]
+      gravity_torque: 0.0549
+      # bias spring k_t [N m/rad], range [0, 10]
+      spring_stiffness: 0.025
+      # bias spring torque at theta = 0, tau_s0 [N m], range [-10, 10]
+      spring_preload: 0.005
+      # largest angle a set-point may ask for [rad], range [0.1, 3]
+      max_angle: 1.5708
+    transmission:
+      # pulley radius r_p [m], range [0.001, 0.5]
+      pulley_radius: 0.02
+      # transmission factor n (seed eq. 2), range [0.5, 4]
+      wire_count: 1.0
+      # wire diameter d [m], range [1e-05, 0.002]
+      wire_diameter: 0.00015
+    wire:
+      # wire length l0 [m], range [0.01, 10]
+      length: 0.5
+      # wire density [kg/m^3], range [1000, 20000]
+      density: 6450.0
+      # electrical resistance per metre [ohm/m], range [0.1, 10000]
+      resistance_per_length: 50.8
+      # specific heat c_p [J/(kg degC)], range [1, 10000]
+      specific_heat: 837.4
+      # convection coefficient h(T) = h0 + h2 T^2, constant part [W/(m^2 degC)], range [1, 10000]
+      h0: 120.0
+      # convection coefficient, quadratic part [W/(m^2 degC^3)], range [0, 1]
+      h2: 0.0001
+      # ambient temperature T_inf [degC], range [-40, 60]
+      ambient_temperature: 20.0
+      # Young modulus of austenite D_A [Pa], range [1e+09, 5e+11]
+      modulus_austenite: 7.5e+10
+      # Young modulus of martensite D_M [Pa], range [1e+09, 5e+11]
+      modulus_martensite: 2.8e+10
+      # thermoelastic tensor Theta [Pa/degC], range [0, 1e+08]
+      thermal_coefficient: 550000.0
+      # maximum recoverable strain eps_L, range [0.001, 0.2]
+      max_recoverable_strain: 0.067
+      # A_s at zero stress [degC], range [-100, 300]
+      austenite_start: 68.0
+      # A_f at zero stress [degC], range [-100, 300]
+      austenite_finish: 78.0
+      # M_s at zero stress [degC], range [-100, 300]
+      martensite_start: 52.0
+      # M_f at zero stress [degC], range [-100, 300]
+      martensite_finish: 42.0
+      # C_A: stress shift of A_s, A_f [Pa/degC], range [100000, 1e+09]
+      stress_influence_austenite: 1.03e+07
+      # C_M: stress shift of M_s, M_f [Pa/degC], range [100000, 1e+09]
+      stress_influence_martensite: 1.03e+07
+    sensor:
+      # standard deviation of angle noise (0.1 deg) [rad], range [0, 0.1]
+      angle_noise_std: 0.001745
+      # noise random seed, range [0, 2.14748e+09]
+      seed: 1
+      # amplifier output limit [V], range [0, 100] read-only
+      max_voltage: 20.0
+      # RK4 steps per sample period, range [1, 1000]
+      substeps: 2
+    # sample (and control) rate [Hz], range [10, 100000]
+    sample_rate: 1000.0
+
+sma_ekf:
+  ros__parameters:
+    arm:
+      # effective moment of inertia I_e [kg m^2], range [1e-06, 1]
+      inertia: 0.000853
+      # torsional damping c [N m s/rad], range [0, 10]
+      damping: 0.01
+      # M g L_c: gravity torque at theta = 0 [N m], range [0, 10]
+      gravity_torque: 0.0549
+      # bias spring k_t [N m/rad], range [0, 10]
+      spring_stiffness: 0.025
+      # bias spring torque at theta = 0, tau_s0 [N m], range [-10, 10]
+      spring_preload: 0.005
+      # largest angle a set-point may ask for [rad], range [0.1, 3]
+      max_angle: 1.5708
+    transmission:
+      # pulley radius r_p [m], range [0.001, 0.5]
+      pulley_radius: 0.02
+      # transmission factor n (seed eq. 2), range [0.5, 4]
+      wire_count: 1.0
+      # wire diameter d [m], range [1e-05, 0.002]
+      wire_diameter: 0.00015
+    wire:
+      # wire length l0 [m], range [0.01, 10]
+      length: 0.5
+      # wire density [kg/m^3], range [1000, 20000]
+      density: 6450.0
+      # electrical resistance per metre [ohm/m], range [0.1, 10000]
+      resistance_per_length: 50.8
+      # specific heat c_p [J/(kg degC)], range [1, 10000]
+      specific_heat: 837.4
+      # convection coefficient h(T) = h0 + h2 T^2, constant part [W/(m^2 degC)], range [1, 10000]
+      h0: 120.0
+      # convection coefficient, quadratic part [W/(m^2 degC^3)], range [0, 1]
+      h2: 0.0001
+      # ambient temperature T_inf [degC], range [-40, 60]
+      ambient_temperature: 20.0
+      # Young modulus of austenite D_A [Pa], range [1e+09, 5e+11]
+      modulus_austenite: 7.5e+10
+      # Young modulus of martensite D_M [Pa], range [1e+09, 5e+11]
+      modulus_martensite: 2.8e+10
+      # thermoelastic tensor Theta [Pa/degC], range [0, 1e+08]
+      thermal_coefficient: 550000.0
+      # maximum recoverable strain eps_L, range [0.001, 0.2]
+      max_recoverable_strain: 0.067
+      # A_s at zero stress [degC], range [-100, 300]
+      austenite_start: 68.0
+      # A_f at zero stress [degC], range [-100, 300]
+      austenite_finish: 78.0
+      # M_s at zero stress [degC], range [-100, 300]
+      martensite_start: 52.0
+      # M_f at zero stress [degC], range [-100, 300]
+      martensite_finish: 42.0
+      # C_A: stress shift of A_s, A_f [Pa/degC], range [100000, 1e+09]
+      stress_influence_austenite: 1.03e+07
+      # C_M: stress shift of M_s, M_f [Pa/degC], range [100000, 1e+09]
+      stress_influence_martensite: 1.03e+07
+    ekf:
+      # assumed angle measurement noise (R = std^2) [rad], range [1e-06, 0.1]
+      angle_noise_std: 0.001745
+      # process noise density on theta [rad^2/s], range [0, 1]
+      q_angle: 1.0e-08
+      # process noise density on omega [rad^2/s^3], range [0, 10000]
+      q_velocity: 0.01
+      # process noise density on sigma [Pa^2/s], range [0, 1e+18]
+      q_stress: 1.0e+13
+      # process noise density on T [degC^2/s], range [0, 10000]
+      q_temperature: 1.0
+      # initial standard deviation of sigma [Pa], range [0, 1e+09]
+      initial_std_stress: 5.0e+06
+      # initial standard deviation of T [degC], range [0, 100]
+      initial_std_temperature: 2.0
+      # innovation gate in standard deviations, range [1, 1000]
+      gate_sigma: 6.0
+
+sma_sliding_mode:
+  ros__parameters:
+    arm:
+      # effective moment of inertia I_e [kg m^2], range [1e-06, 1]
+      inertia: 0.000853
+      # torsional damping c [N m s/rad], range [0, 10]
+      damping: 0.01
+      # M g L_c: gravity torque at theta = 0 [N m], range [0, 10]
+      gravity_torque: 0.0549
+      # bias spring k_t [N m/rad], range [0, 10]
+      spring_stiffness: 0.025
+      # bias spring torque at theta = 0, tau_s0 [N m], range [-10, 10]
+      spring_preload: 0.005
+      # largest angle a set-point may ask for [rad], range [0.1, 3]
+      max_angle: 1.5708
+    transmission:
+      # pulley radius r_p [m], range [0.001, 0.5]
+      pulley_radius: 0.02
+      # transmission factor n (seed eq. 2), range [0.5, 4]
+      wire_count: 1.0
+      # wire diameter d [m], range [1e-05, 0.002]
+      wire_diameter: 0.00015
+    smc:
+      # lambda in s = de/dt + lambda e [1/s], range [0.01, 100]
+      surface_slope: 3.0
+      # K: discontinuity gain on the desired torque [N m], range [0, 1]
+      gain: 0.01
+      # Phi: boundary-layer width of sat(s/Phi) [rad/s], range [0.0001, 100]
+      boundary_layer: 0.1
+      # upper clamp of the stress set-point [Pa], range [1e+06, 2e+09]
+      max_stress: 4.0e+08
+
+sma_stress_pid:
+  ros__parameters:
+    pid:
+      # proportional gain (output units per error unit), range [0, inf]
+      kp: 5.0e-07
+      # integral gain (output units per error unit and second) [1/s], range [0, inf]
+      ki: 2.0e-05
+      # derivative gain on -measurement (output units per error unit/s) [s], range [0, inf]
+      kd: 0.0
+      # time constant of the first-order low-pass on the derivative (0: none) [s], range [0, inf]
+      derivative_filter_tau: 0.005
+      # back-calculation gain kb; 0 selects conditional integration [1/s], range [0, inf]
+      antiwindup_gain: 10.0
+      # lower output limit (output units), range any
+      out_min: 0.0
+      # upper output limit (output units), range any
+      out_max: 20.0
+    # amplifier limit; the PID output must lie within [V], range [0, 100] read-only
+    max_voltage: 20.0
+
+sma_position_pid:
+  ros__parameters:
+    pid:
+      # proportional gain (output units per error unit), range [0, inf]
+      kp: 20.0
+      # integral gain (output units per error unit and second) [1/s], range [0, inf]
+      ki: 10.0
+      # derivative gain on -measurement (output units per error unit/s) [s], range [0, inf]
+      kd: 4.0
+      # time constant of the first-order low-pass on the derivative (0: none) [s], range [0, inf]
+      derivative_filter_tau: 0.02
+      # back-calculation gain kb; 0 selects conditional integration [1/s], range [0, inf]
+      antiwindup_gain: 0.5
+      # lower output limit (output units), range any
+      out_min: 0.0
+      # upper output limit (output units), range any
+      out_max: 20.0
+    # amplifier limit; the PID output must lie within [V], range [0, 100] read-only
+    max_voltage: 20.0
+

@@ -1,0 +1,185 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""``sma-levitation``: run a closed loop, regenerate the paper figures, run the demo.
+
+Usage errors (bad reference, unknown ``--set`` key, value out of range) print one line
+naming the problem and exit with status 2 before anything is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from .control.metrics import json_safe
+from .control.setpoints import SpecError, parse_reference
+from .params import ParamError
+
+__all__ = ['main']
+
+EXIT_USAGE = 2
+DEMO_STEPS_DEG = (20, 30, 40, 50, 60)
+
+
+class UsageError(Exception):
+    """A bad command line: one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and 0.0 < value <= 3600.0):
+        raise argparse.ArgumentTypeError(f'{text} s is outside (0, 3600] s')
+    return value
+
+
+def _parser() -> _Parser:
+    p = _Parser(prog='sma-levitation', description=__doc__.split('\n')[0])
+    sub = p.add_subparsers(dest='command', required=True, parser_class=_Parser)
+
+    run = sub.add_parser('run', help='run one closed-loop scenario')
+    systems = run.add_subparsers(dest='system', required=True, parser_class=_Parser)
+    sma = systems.add_parser('sma', help='SMA-actuated arm')
+    sma.add_argument('--engine', choices=('core',), default='core',
+                     help='core: all in one process, sample by sample')
+    sma.add_argument('--reference', required=True, metavar='SPEC',
+                     help='step:DEG | steps:DEG1,DEG2@PERIOD_S | '
+                          'ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S')
+    sma.add_argument('--controller', choices=('smc', 'pid'), default='smc',
+                     help='smc: sliding mode + stress PID with EKF; pid: position PID')
+    sma.add_argument('--duration', type=_duration, default=8.0, metavar='S',
+                     help='simulated seconds (default 8)')
+    sma.add_argument('--out', required=True, type=Path, metavar='DIR', help='output folder')
+    _common(sma)
+
+    fig = sub.add_parser('figures', help="regenerate the paper's figures")
+    fig_sys = fig.add_subparsers(dest='system', required=True, parser_class=_Parser)
+    fsma = fig_sys.add_parser('sma', help='Figs. 2, 4-16 of the SMA paper')
+    fsma.add_argument('--out', required=True, type=Path, metavar='DIR')
+    fsma.add_argument('--duration-scale', type=float, default=1.0,
+                      help='shorten every run by this factor (default 1)')
+    _common(fsma)
+
+    demo = sub.add_parser('demo', help='the main job: closed loops, figures and a score')
+    demo.add_argument('--out', type=Path, default=Path('out/demo'), metavar='DIR',
+                      help='output folder (default out/demo)')
+    _common(demo)
+    return p
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument('--params', type=Path, default=None, metavar='FILE',
+                   help='ROS 2 params file (default: the shipped config/sma_arm.yaml)')
+    p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
+                   help='override a parameter: SECTION.NAME=V (one node) or NAME=V '
+                        '(every node that has it); repeatable')
+
+
+def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
+             meta: dict[str, Any]) -> dict[str, Any]:
+    """Simulate, then write timeseries.csv, report.json and run.png into ``out``."""
+    from .sma.closed_loop import simulate
+    from .sma.figures import plot_timeseries
+    from .sma.report import score_run, write_csv
+
+    reference = parse_reference(spec, min_deg=0.0,
+                                max_deg=math.degrees(cfg.sim.arm.max_angle))
+    data = simulate(cfg, reference, controller, duration)
+    report = score_run(data, reference, cfg.sim.wire)
+    report.update(meta, reference=reference.spec, controller=controller, duration_s=duration)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(data, out / 'timeseries.csv')
+    (out / 'report.json').write_text(json.dumps(json_safe(report), indent=2) + '\n')
+    plot_timeseries(data, out / 'run.png', title=f'{controller}  {reference.spec}')
+    return report
+
+
+def _cmd_run(args: argparse.Namespace, cfg: Any) -> int:
+    spec = args.reference
+    max_deg = math.degrees(cfg.sim.arm.max_angle)
+    parse_reference(spec, min_deg=0.0, max_deg=max_deg)  # refuse before writing anything
+    meta = {'engine': args.engine, 'overrides': args.set,
+            'params_file': str(args.params) if args.params else 'config/sma_arm.yaml'}
+    report = _run_sma(cfg, spec, args.controller, args.duration, args.out, meta)
+    _print_summary(spec, args.controller, report)
+    return 0
+
+
+def _print_summary(spec: str, controller: str, r: dict[str, Any]) -> None:
+    def f(key: str, fmt: str) -> str:
+        v = r.get(key)
+        return '-' if v is None else (fmt % v)
+    print(f'{controller:4s} {spec:24s} settle {f("settling_time_s", "%6.2f")} s  '
+          f'overshoot {f("overshoot_percent", "%5.2f")} %  '
+          f'ess {f("steady_state_error_deg", "%+6.3f")} deg  '
+          f'rms {r["rms_tracking_error_deg"]:6.2f} deg  T_max {r["peak_temperature_degC"]:5.1f} C'
+          f'  {"ok" if r["all_targets_met"] else "MISSED"}')
+
+
+def _cmd_figures(args: argparse.Namespace, cfg: Any) -> int:
+    from .sma.figures import make_paper_figures
+    if not (math.isfinite(args.duration_scale) and 0.05 <= args.duration_scale <= 10.0):
+        raise UsageError(f'--duration-scale {args.duration_scale} is outside [0.05, 10]')
+    result = make_paper_figures(cfg, args.out, duration_scale=args.duration_scale)
+    print(f'{len(result)} figures in {args.out}')
+    return 0
+
+
+def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
+    """Steps 20..60 deg with both controllers, a figure each, and one score."""
+    rows = []
+    for controller in ('smc', 'pid'):
+        for deg in DEMO_STEPS_DEG:
+            spec = f'step:{deg}'
+            out = args.out / f'{controller}_step{deg}'
+            r = _run_sma(cfg, spec, controller, 8.0, out,
+                         {'engine': 'core', 'overrides': args.set})
+            _print_summary(spec, controller, r)
+            rows.append({'controller': controller, 'reference': spec, 'dir': str(out),
+                         **{k: r.get(k) for k in ('settling_time_s', 'overshoot_percent',
+                                                  'steady_state_error_deg',
+                                                  'peak_temperature_degC',
+                                                  'all_targets_met')}})
+    smc = [r for r in rows if r['controller'] == 'smc']
+    passed = sum(bool(r['all_targets_met']) for r in smc)
+    score = {'score': f'{passed}/{len(smc)}',
+             'description': 'sliding-mode steps meeting settling <= 4 s, overshoot <= 5 %, '
+                            '|ess| <= 0.2 deg, T <= A_f(sigma) + 10 C',
+             'mean_settling_time_smc_s': sum(r['settling_time_s'] for r in smc) / len(smc),
+             'runs': rows}
+    (args.out / 'score.json').write_text(json.dumps(json_safe(score), indent=2) + '\n')
+    print(f'score {score["score"]}  (mean smc settling '
+          f'{score["mean_settling_time_smc_s"]:.2f} s)  -> {args.out}/score.json')
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``sma-levitation``; returns the exit status."""
+    try:
+        args = _parser().parse_args(argv)
+        from .sma.config import load_sma_config
+        cfg = load_sma_config(args.params, args.set)
+        handler = {'run': _cmd_run, 'figures': _cmd_figures, 'demo': _cmd_demo}
+        return handler[args.command](args, cfg)
+    except (UsageError, SpecError, ParamError, FileNotFoundError) as exc:
+        print(f'sma-levitation: error: {exc}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

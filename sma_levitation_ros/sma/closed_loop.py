@@ -1,0 +1,93 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The SMA arm closed loop in one process ("core engine"), sample by sample.
+
+Per sample k (t = k dt), in the order the ROS nodes run it:
+measure theta -> EKF (predict with the voltage held over the last period, fuse the
+measurement) -> set-point -> controller -> new voltage held over the next period.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..control.pid import Pid
+from ..control.setpoints import Reference
+from .config import SmaConfig
+from .ekf import SmaEkf
+from .plant import SmaArmPlant
+from .sliding_mode import SlidingModeController
+
+__all__ = ['CONTROLLERS', 'COLUMNS', 'simulate', 'StressLoop', 'PositionLoop']
+
+CONTROLLERS = ('smc', 'pid')
+#: recorded columns (SI: s, rad, rad/s, Pa, degC, V); true values unsuffixed
+COLUMNS = ('t', 'theta', 'theta_measured', 'theta_ref', 'omega', 'sigma', 'sigma_hat',
+           'sigma_ref', 'T', 'T_hat', 'xi', 'V', 'theta_hat', 'omega_hat')
+
+
+class StressLoop:
+    """Two-part controller: sliding mode (angle -> stress) then stress PID (-> V)."""
+
+    def __init__(self, cfg: SmaConfig) -> None:
+        """Build both parts from their node parameters."""
+        sm = cfg.sliding_mode
+        self.smc = SlidingModeController(sm.arm, sm.transmission, sm.smc)
+        self.pid = Pid(cfg.stress_pid.pid)
+        self.sigma_ref = 0.0
+
+    def voltage(self, ref: tuple[float, float, float], est: np.ndarray,
+                theta_measured: float, dt: float) -> float:
+        """Wire voltage (V) from set-point (theta_d, omega_d, accel_d) and estimate."""
+        self.sigma_ref = self.smc.stress_setpoint(float(est[0]), float(est[1]), *ref)
+        return self.pid.update(self.sigma_ref, float(est[2]), dt)
+
+
+class PositionLoop:
+    """Baseline: PID on the measured angle error, driving V directly."""
+
+    def __init__(self, cfg: SmaConfig) -> None:
+        """Build the PID from its node parameters."""
+        self.pid = Pid(cfg.position_pid.pid)
+        self.sigma_ref = float('nan')
+
+    def voltage(self, ref: tuple[float, float, float], est: np.ndarray,
+                theta_measured: float, dt: float) -> float:
+        """Wire voltage (V) from the angle set-point and the measured angle."""
+        return self.pid.update(ref[0], theta_measured, dt)
+
+
+def simulate(cfg: SmaConfig, reference: Reference, controller: str,
+             duration: float) -> dict[str, np.ndarray]:
+    """Run the closed loop for ``duration`` seconds.
+
+    Returns:
+        ``{column: array}`` for every name in :data:`COLUMNS` (SI units, degC).
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(f'controller {controller!r} is not one of {", ".join(CONTROLLERS)}')
+    dt = 1.0 / cfg.sim.sample_rate
+    n = int(round(duration / dt)) + 1
+    plant = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
+    ekf = SmaEkf(cfg.ekf.model, cfg.ekf.ekf)
+    loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
+    out = {c: np.empty(n) for c in COLUMNS}
+    cols = [out[c] for c in COLUMNS]
+    voltage = 0.0
+    for k in range(n):
+        t = k * dt
+        y = plant.measure()
+        if k:
+            ekf.predict(voltage, dt)
+        ekf.update(y)
+        est = ekf.x
+        ref = reference.sample(t)
+        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt))
+        th, om, sg, tp = plant.x
+        xi = plant.model.xi(sg, tp, plant.mem)[0]
+        row = (t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], xi, voltage,
+               est[0], est[1])
+        for col, v in zip(cols, row):
+            col[k] = v
+        plant.step(voltage, dt)
+    return out

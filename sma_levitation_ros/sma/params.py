@@ -1,0 +1,246 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Parameter groups of the SMA-actuated arm (REFERENCE.md §1).
+
+Defaults are the shipped, calibrated set (config/sma_arm.yaml repeats them with the
+reasons). Derived wire quantities (area, mass, resistance, lateral area) are computed
+from diameter, length, density and resistance per metre, so they cannot disagree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..control.pid import PidParams
+from ..params import ParamError, Params, group, param
+
+__all__ = [
+    'ArmParams', 'TransmissionParams', 'WireParams', 'SmaModelParams', 'SensorParams',
+    'EkfParams', 'SlidingModeParams', 'StressPidParams', 'PositionPidParams',
+]
+
+
+@dataclass(frozen=True)
+class ArmParams(Params):
+    """Rigid arm on a pulley (eq. 1): inertia, damping, gravity and bias spring."""
+
+    inertia: float = param(8.53e-4, unit='kg m^2', lo=1e-6, hi=1.0,
+                           description='effective moment of inertia I_e')
+    damping: float = param(0.01, unit='N m s/rad', lo=0.0, hi=10.0,
+                           description='torsional damping c')
+    gravity_torque: float = param(0.0549, unit='N m', lo=0.0, hi=10.0,
+                                  description='M g L_c: gravity torque at theta = 0')
+    spring_stiffness: float = param(0.025, unit='N m/rad', lo=0.0, hi=10.0,
+                                    description='bias spring k_t')
+    spring_preload: float = param(0.005, unit='N m', lo=-10.0, hi=10.0,
+                                  description='bias spring torque at theta = 0, tau_s0')
+    max_angle: float = param(1.5708, unit='rad', lo=0.1, hi=3.0,
+                             description='largest angle a set-point may ask for')
+
+
+@dataclass(frozen=True)
+class TransmissionParams(Params):
+    """Wire-to-arm transmission: tau_w = n r_p A sigma, eps' = -n r_p omega / l0."""
+
+    pulley_radius: float = param(0.02, unit='m', lo=1e-3, hi=0.5,
+                                 description='pulley radius r_p')
+    wire_count: float = param(1.0, unit='', lo=0.5, hi=4.0,
+                              description='transmission factor n (seed eq. 2)')
+    wire_diameter: float = param(150e-6, unit='m', lo=10e-6, hi=2e-3,
+                                 description='wire diameter d')
+
+    @property
+    def wire_area(self) -> float:
+        """Wire cross-section A = pi d^2 / 4 (m^2)."""
+        return math.pi * self.wire_diameter ** 2 / 4.0
+
+    @property
+    def torque_per_stress(self) -> float:
+        """n r_p A (N m/Pa)."""
+        return self.wire_count * self.pulley_radius * self.wire_area
+
+
+@dataclass(frozen=True)
+class WireParams(Params):
+    """NiTi wire: constitutive law, phase kinetics and heat balance (eqs. 3-6)."""
+
+    length: float = param(0.5, unit='m', lo=0.01, hi=10.0, description='wire length l0')
+    density: float = param(6450.0, unit='kg/m^3', lo=1000.0, hi=20000.0,
+                           description='wire density')
+    resistance_per_length: float = param(50.8, unit='ohm/m', lo=0.1, hi=1e4,
+                                         description='electrical resistance per metre')
+    specific_heat: float = param(837.4, unit='J/(kg degC)', lo=1.0, hi=1e4,
+                                 description='specific heat c_p')
+    h0: float = param(120.0, unit='W/(m^2 degC)', lo=1.0, hi=1e4,
+                      description='convection coefficient h(T) = h0 + h2 T^2, constant part')
+    h2: float = param(1e-4, unit='W/(m^2 degC^3)', lo=0.0, hi=1.0,
+                      description='convection coefficient, quadratic part')
+    ambient_temperature: float = param(20.0, unit='degC', lo=-40.0, hi=60.0,
+                                       description='ambient temperature T_inf')
+    modulus_austenite: float = param(75e9, unit='Pa', lo=1e9, hi=500e9,
+                                     description='Young modulus of austenite D_A')
+    modulus_martensite: float = param(28e9, unit='Pa', lo=1e9, hi=500e9,
+                                      description='Young modulus of martensite D_M')
+    thermal_coefficient: float = param(0.55e6, unit='Pa/degC', lo=0.0, hi=1e8,
+                                       description='thermoelastic tensor Theta')
+    max_recoverable_strain: float = param(0.067, unit='', lo=0.001, hi=0.2,
+                                          description='maximum recoverable strain eps_L')
+    austenite_start: float = param(68.0, unit='degC', lo=-100.0, hi=300.0,
+                                   description='A_s at zero stress')
+    austenite_finish: float = param(78.0, unit='degC', lo=-100.0, hi=300.0,
+                                    description='A_f at zero stress')
+    martensite_start: float = param(52.0, unit='degC', lo=-100.0, hi=300.0,
+                                    description='M_s at zero stress')
+    martensite_finish: float = param(42.0, unit='degC', lo=-100.0, hi=300.0,
+                                     description='M_f at zero stress')
+    stress_influence_austenite: float = param(10.3e6, unit='Pa/degC', lo=1e5, hi=1e9,
+                                              description='C_A: stress shift of A_s, A_f')
+    stress_influence_martensite: float = param(10.3e6, unit='Pa/degC', lo=1e5, hi=1e9,
+                                               description='C_M: stress shift of M_s, M_f')
+
+    def validate(self) -> None:
+        """Transformation temperatures must be ordered M_f < M_s, A_s < A_f."""
+        if not self.martensite_finish < self.martensite_start:
+            raise ParamError('martensite_finish must be below martensite_start')
+        if not self.austenite_start < self.austenite_finish:
+            raise ParamError('austenite_start must be below austenite_finish')
+
+
+@dataclass(frozen=True)
+class SmaModelParams(Params):
+    """Everything the arm model needs: the plant's truth or an estimator's model."""
+
+    arm: ArmParams = group(ArmParams, 'rigid arm')
+    transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
+    wire: WireParams = group(WireParams, 'SMA wire')
+
+
+@dataclass(frozen=True)
+class SensorParams(Params):
+    """Angle sensor and amplifier of the simulated arm."""
+
+    angle_noise_std: float = param(1.745e-3, unit='rad', lo=0.0, hi=0.1,
+                                   description='standard deviation of angle noise (0.1 deg)')
+    seed: int = param(1, unit='', lo=0, hi=2**31 - 1, description='noise random seed')
+    max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
+                               description='amplifier output limit')
+    substeps: int = param(2, unit='', lo=1, hi=1000,
+                          description='RK4 steps per sample period')
+
+
+@dataclass(frozen=True)
+class EkfParams(Params):
+    """Extended Kalman filter on [theta, omega, sigma, T] with measurement theta."""
+
+    angle_noise_std: float = param(1.745e-3, unit='rad', lo=1e-6, hi=0.1,
+                                   description='assumed angle measurement noise (R = std^2)')
+    q_angle: float = param(1e-8, unit='rad^2/s', lo=0.0, hi=1.0,
+                           description='process noise density on theta')
+    q_velocity: float = param(1e-2, unit='rad^2/s^3', lo=0.0, hi=1e4,
+                              description='process noise density on omega')
+    q_stress: float = param(1e13, unit='Pa^2/s', lo=0.0, hi=1e18,
+                            description='process noise density on sigma')
+    q_temperature: float = param(1.0, unit='degC^2/s', lo=0.0, hi=1e4,
+                                 description='process noise density on T')
+    initial_std_stress: float = param(5e6, unit='Pa', lo=0.0, hi=1e9,
+                                      description='initial standard deviation of sigma')
+    initial_std_temperature: float = param(2.0, unit='degC', lo=0.0, hi=100.0,
+                                           description='initial standard deviation of T')
+    gate_sigma: float = param(6.0, unit='', lo=1.0, hi=1e3,
+                              description='innovation gate in standard deviations')
+
+
+@dataclass(frozen=True)
+class SlidingModeParams(Params):
+    """Sliding-mode outer loop (eq. 14): angle set-point -> wire stress set-point."""
+
+    surface_slope: float = param(3.0, unit='1/s', lo=0.01, hi=100.0,
+                                 description='lambda in s = de/dt + lambda e')
+    gain: float = param(0.01, unit='N m', lo=0.0, hi=1.0,
+                        description='K: discontinuity gain on the desired torque')
+    boundary_layer: float = param(0.1, unit='rad/s', lo=1e-4, hi=100.0,
+                                  description='Phi: boundary-layer width of sat(s/Phi)')
+    max_stress: float = param(400e6, unit='Pa', lo=1e6, hi=2e9,
+                              description='upper clamp of the stress set-point')
+
+
+@dataclass(frozen=True)
+class StressPidParams(Params):
+    """Inner loop: stress error -> wire voltage."""
+
+    pid: PidParams = group(PidParams, 'stress PID (error in Pa, output in V)',
+                           kp=5e-7, ki=2e-5, kd=0.0, derivative_filter_tau=0.005,
+                           antiwindup_gain=10.0, out_min=0.0, out_max=20.0)
+    max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
+                               description='amplifier limit; the PID output must lie within')
+
+    def validate(self) -> None:
+        """The PID's output range must lie within [0, max_voltage]."""
+        _check_voltage_range(self.pid, self.max_voltage)
+
+
+@dataclass(frozen=True)
+class PositionPidParams(Params):
+    """Baseline: angle error -> wire voltage."""
+
+    pid: PidParams = group(PidParams, 'position PID (error in rad, output in V)',
+                           kp=20.0, ki=10.0, kd=4.0, derivative_filter_tau=0.02,
+                           antiwindup_gain=0.5, out_min=0.0, out_max=20.0)
+    max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
+                               description='amplifier limit; the PID output must lie within')
+
+    def validate(self) -> None:
+        """The PID's output range must lie within [0, max_voltage]."""
+        _check_voltage_range(self.pid, self.max_voltage)
+
+
+def _check_voltage_range(pid: PidParams, max_voltage: float) -> None:
+    if pid.out_min < 0.0 or pid.out_max > max_voltage:
+        raise ParamError(f'pid output range [{pid.out_min:g}, {pid.out_max:g}] V must lie '
+                         f'within the amplifier range [0, {max_voltage:g}] V')
+
+
+# ------------------------------------------------------------------ node configs
+# One group per executable; the section of config/sma_arm.yaml with the same name
+# holds exactly these keys. The estimator and the controller carry their own model.
+
+@dataclass(frozen=True)
+class SmaSimConfig(Params):
+    """sma_arm_sim: the true plant, its sensor and amplifier."""
+
+    arm: ArmParams = group(ArmParams, 'rigid arm')
+    transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
+    wire: WireParams = group(WireParams, 'SMA wire')
+    sensor: SensorParams = group(SensorParams, 'angle sensor and amplifier')
+    sample_rate: float = param(1000.0, unit='Hz', lo=10.0, hi=100000.0,
+                               description='sample (and control) rate')
+
+    @property
+    def model(self) -> SmaModelParams:
+        """The plant's model parameters."""
+        return SmaModelParams(self.arm, self.transmission, self.wire)
+
+
+@dataclass(frozen=True)
+class SmaEkfConfig(Params):
+    """sma_ekf: the estimator's model and noise settings."""
+
+    arm: ArmParams = group(ArmParams, 'rigid arm (estimator model)')
+    transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
+    wire: WireParams = group(WireParams, 'SMA wire (estimator model)')
+    ekf: EkfParams = group(EkfParams, 'filter tuning')
+
+    @property
+    def model(self) -> SmaModelParams:
+        """The estimator's model parameters."""
+        return SmaModelParams(self.arm, self.transmission, self.wire)
+
+
+@dataclass(frozen=True)
+class SmaSlidingModeConfig(Params):
+    """sma_sliding_mode: the controller's model and the sliding-mode gains."""
+
+    arm: ArmParams = group(ArmParams, 'rigid arm (controller model)')
+    transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
+    smc: SlidingModeParams = group(SlidingModeParams, 'sliding-mode gains')

@@ -2,6 +2,7 @@
 #
 # The same file feeds the core runner (`sma-levitation run sma --engine core`) and the
 # nodes (`ros2 run sma_levitation_ros <node> --ros-args --params-file config/sma_arm.yaml`).
+# Sections are keyed /**/NODE so they apply in any namespace (default: sma_arm).
 # SI units and radians; temperatures in degC. Each entry states unit and range; values
 # outside the range are refused with a reason, unknown keys are reported by name.
 #
@@ -22,219 +23,285 @@
 #   Static stress sigma_s = 170 MPa at 0 deg, maximum 186 MPa at 27 deg (Fig. 2).
 # - Arm: I_e, c, M g L_c, k_t, tau_s0 as proposed in REFERENCE.md.
 
-sma_arm_sim:
+/**/sma_arm_sim:
   ros__parameters:
     arm:
-      # effective moment of inertia I_e [kg m^2], range [1e-06, 1]
+      # effective moment of inertia I_e [kg m^2]; range [1e-06, 1]
       inertia: 0.000853
-      # torsional damping c [N m s/rad], range [0, 10]
+      # torsional damping c [N m s/rad]; range [0, 10]
       damping: 0.01
-      # M g L_c: gravity torque at theta = 0 [N m], range [0, 10]
+      # M g L_c: gravity torque at theta = 0 [N m]; range [0, 10]
       gravity_torque: 0.0549
-      # bias spring k_t [N m/rad], range [0, 10]
+      # bias spring k_t [N m/rad]; range [0, 10]
       spring_stiffness: 0.025
-      # bias spring torque at theta = 0, tau_s0 [N m], range [-10, 10]
+      # bias spring torque at theta = 0, tau_s0 [N m]; range [-10, 10]
       spring_preload: 0.005
-      # largest angle a set-point may ask for [rad], range [0.1, 3]
+      # largest angle a set-point may ask for [rad]; range [0.1, 3]
       max_angle: 1.5708
     transmission:
-      # pulley radius r_p [m], range [0.001, 0.5]
+      # pulley radius r_p [m]; range [0.001, 0.5]
       pulley_radius: 0.02
-      # transmission factor n (seed eq. 2), range [0.5, 4]
+      # transmission factor n (seed eq. 2); range [0.5, 4]
       wire_count: 1.0
-      # wire diameter d [m], range [1e-05, 0.002]
+      # wire diameter d [m]; range [1e-05, 0.002]
       wire_diameter: 0.00015
     wire:
-      # wire length l0 [m], range [0.01, 10]
+      # wire length l0 [m]; range [0.01, 10]
       length: 0.5
-      # wire density [kg/m^3], range [1000, 20000]
+      # wire density [kg/m^3]; range [1000, 20000]
       density: 6450.0
-      # electrical resistance per metre [ohm/m], range [0.1, 10000]
+      # electrical resistance per metre [ohm/m]; range [0.1, 10000]
       resistance_per_length: 50.8
-      # specific heat c_p [J/(kg degC)], range [1, 10000]
+      # specific heat c_p [J/(kg degC)]; range [1, 10000]
       specific_heat: 837.4
-      # convection coefficient h(T) = h0 + h2 T^2, constant part [W/(m^2 degC)], range [1, 10000]
+      # convection coefficient h(T) = h0 + h2 T^2, constant part [W/(m^2 degC)]; range [1, 10000]
       h0: 120.0
-      # convection coefficient, quadratic part [W/(m^2 degC^3)], range [0, 1]
+      # convection coefficient, quadratic part [W/(m^2 degC^3)]; range [0, 1]
       h2: 0.0001
-      # ambient temperature T_inf [degC], range [-40, 60]
+      # ambient temperature T_inf [degC]; range [-40, 60]
       ambient_temperature: 20.0
-      # Young modulus of austenite D_A [Pa], range [1e+09, 5e+11]
+      # Young modulus of austenite D_A [Pa]; range [1e+09, 5e+11]
       modulus_austenite: 7.5e+10
-      # Young modulus of martensite D_M [Pa], range [1e+09, 5e+11]
+      # Young modulus of martensite D_M [Pa]; range [1e+09, 5e+11]
       modulus_martensite: 2.8e+10
-      # thermoelastic tensor Theta [Pa/degC], range [0, 1e+08]
+      # thermoelastic tensor Theta [Pa/degC]; range [0, 1e+08]
       thermal_coefficient: 550000.0
-      # maximum recoverable strain eps_L, range [0.001, 0.2]
+      # maximum recoverable strain eps_L; range [0.001, 0.2]
       max_recoverable_strain: 0.067
-      # A_s at zero stress [degC], range [-100, 300]
+      # A_s at zero stress [degC]; range [-100, 300]
       austenite_start: 68.0
-      # A_f at zero stress [degC], range [-100, 300]
+      # A_f at zero stress [degC]; range [-100, 300]
       austenite_finish: 78.0
-      # M_s at zero stress [degC], range [-100, 300]
+      # M_s at zero stress [degC]; range [-100, 300]
       martensite_start: 52.0
-      # M_f at zero stress [degC], range [-100, 300]
+      # M_f at zero stress [degC]; range [-100, 300]
       martensite_finish: 42.0
-      # C_A: stress shift of A_s, A_f [Pa/degC], range [100000, 1e+09]
-      stress_influence_austenite: 1.03e+07
-      # C_M: stress shift of M_s, M_f [Pa/degC], range [100000, 1e+09]
-      stress_influence_martensite: 1.03e+07
+      # C_A: stress shift of A_s, A_f [Pa/degC]; range [100000, 1e+09]
+      stress_influence_austenite: 10300000.0
+      # C_M: stress shift of M_s, M_f [Pa/degC]; range [100000, 1e+09]
+      stress_influence_martensite: 10300000.0
+      # reversal rule: return_point retraces a minor loop without transformation; reset restarts the cosine through the reversal point (may ratchet); range one of return_point, reset
+      minor_loops: "return_point"
     sensor:
-      # standard deviation of angle noise (0.1 deg) [rad], range [0, 0.1]
+      # standard deviation of angle noise (0.1 deg) [rad]; range [0, 0.1]
       angle_noise_std: 0.001745
-      # noise random seed, range [0, 2.14748e+09]
+      # noise random seed; range [0, 2.14748e+09]
       seed: 1
-      # amplifier output limit [V], range [0, 100] read-only
+      # amplifier output limit [V]; range [0, 100], read-only
       max_voltage: 20.0
-      # RK4 steps per sample period, range [1, 1000]
+      # RK4 steps per sample period; range [1, 1000]
       substeps: 2
-    # sample (and control) rate [Hz], range [10, 100000]
+    # sample (and control) rate [Hz]; range [10, 100000]
     sample_rate: 1000.0
+    node:
+      # advance one sample only when the command for the last one has arrived, and publish /clock (all other nodes use_sim_time); range any
+      lockstep: false
+      # lockstep: wall time to wait for a command before counting a missed deadline and holding the last command [s]; range [0.001, 60]
+      lockstep_timeout: 1.0
+      # start at once; false: wait for a call of the ~/start service (std_srvs/Trigger); range any
+      autostart: true
+      # stop advancing at this simulated time (0: never) [s]; range [0, 1e+06]
+      stop_time: 0.0
+      # real time: a command older than this is replaced by 0 V [s]; range [0.001, 10]
+      command_timeout: 0.1
+    # joint name of the arm in JointState; range any
+    joint_name: "arm"
 
-sma_ekf:
+/**/sma_ekf:
   ros__parameters:
     arm:
-      # effective moment of inertia I_e [kg m^2], range [1e-06, 1]
+      # effective moment of inertia I_e [kg m^2]; range [1e-06, 1]
       inertia: 0.000853
-      # torsional damping c [N m s/rad], range [0, 10]
+      # torsional damping c [N m s/rad]; range [0, 10]
       damping: 0.01
-      # M g L_c: gravity torque at theta = 0 [N m], range [0, 10]
+      # M g L_c: gravity torque at theta = 0 [N m]; range [0, 10]
       gravity_torque: 0.0549
-      # bias spring k_t [N m/rad], range [0, 10]
+      # bias spring k_t [N m/rad]; range [0, 10]
       spring_stiffness: 0.025
-      # bias spring torque at theta = 0, tau_s0 [N m], range [-10, 10]
+      # bias spring torque at theta = 0, tau_s0 [N m]; range [-10, 10]
       spring_preload: 0.005
-      # largest angle a set-point may ask for [rad], range [0.1, 3]
+      # largest angle a set-point may ask for [rad]; range [0.1, 3]
       max_angle: 1.5708
     transmission:
-      # pulley radius r_p [m], range [0.001, 0.5]
+      # pulley radius r_p [m]; range [0.001, 0.5]
       pulley_radius: 0.02
-      # transmission factor n (seed eq. 2), range [0.5, 4]
+      # transmission factor n (seed eq. 2); range [0.5, 4]
       wire_count: 1.0
-      # wire diameter d [m], range [1e-05, 0.002]
+      # wire diameter d [m]; range [1e-05, 0.002]
       wire_diameter: 0.00015
     wire:
-      # wire length l0 [m], range [0.01, 10]
+      # wire length l0 [m]; range [0.01, 10]
       length: 0.5
-      # wire density [kg/m^3], range [1000, 20000]
+      # wire density [kg/m^3]; range [1000, 20000]
       density: 6450.0
-      # electrical resistance per metre [ohm/m], range [0.1, 10000]
+      # electrical resistance per metre [ohm/m]; range [0.1, 10000]
       resistance_per_length: 50.8
-      # specific heat c_p [J/(kg degC)], range [1, 10000]
+      # specific heat c_p [J/(kg degC)]; range [1, 10000]
       specific_heat: 837.4
-      # convection coefficient h(T) = h0 + h2 T^2, constant part [W/(m^2 degC)], range [1, 10000]
+      # convection coefficient h(T) = h0 + h2 T^2, constant part [W/(m^2 degC)]; range [1, 10000]
       h0: 120.0
-      # convection coefficient, quadratic part [W/(m^2 degC^3)], range [0, 1]
+      # convection coefficient, quadratic part [W/(m^2 degC^3)]; range [0, 1]
       h2: 0.0001
-      # ambient temperature T_inf [degC], range [-40, 60]
+      # ambient temperature T_inf [degC]; range [-40, 60]
       ambient_temperature: 20.0
-      # Young modulus of austenite D_A [Pa], range [1e+09, 5e+11]
+      # Young modulus of austenite D_A [Pa]; range [1e+09, 5e+11]
       modulus_austenite: 7.5e+10
-      # Young modulus of martensite D_M [Pa], range [1e+09, 5e+11]
+      # Young modulus of martensite D_M [Pa]; range [1e+09, 5e+11]
       modulus_martensite: 2.8e+10
-      # thermoelastic tensor Theta [Pa/degC], range [0, 1e+08]
+      # thermoelastic tensor Theta [Pa/degC]; range [0, 1e+08]
       thermal_coefficient: 550000.0
-      # maximum recoverable strain eps_L, range [0.001, 0.2]
+      # maximum recoverable strain eps_L; range [0.001, 0.2]
       max_recoverable_strain: 0.067
-      # A_s at zero stress [degC], range [-100, 300]
+      # A_s at zero stress [degC]; range [-100, 300]
       austenite_start: 68.0
-      # A_f at zero stress [degC], range [-100, 300]
+      # A_f at zero stress [degC]; range [-100, 300]
       austenite_finish: 78.0
-      # M_s at zero stress [degC], range [-100, 300]
+      # M_s at zero stress [degC]; range [-100, 300]
       martensite_start: 52.0
-      # M_f at zero stress [degC], range [-100, 300]
+      # M_f at zero stress [degC]; range [-100, 300]
       martensite_finish: 42.0
-      # C_A: stress shift of A_s, A_f [Pa/degC], range [100000, 1e+09]
-      stress_influence_austenite: 1.03e+07
-      # C_M: stress shift of M_s, M_f [Pa/degC], range [100000, 1e+09]
-      stress_influence_martensite: 1.03e+07
+      # C_A: stress shift of A_s, A_f [Pa/degC]; range [100000, 1e+09]
+      stress_influence_austenite: 10300000.0
+      # C_M: stress shift of M_s, M_f [Pa/degC]; range [100000, 1e+09]
+      stress_influence_martensite: 10300000.0
+      # reversal rule: return_point retraces a minor loop without transformation; reset restarts the cosine through the reversal point (may ratchet); range one of return_point, reset
+      minor_loops: "return_point"
     ekf:
-      # assumed angle measurement noise (R = std^2) [rad], range [1e-06, 0.1]
+      # assumed angle measurement noise (R = std^2) [rad]; range [1e-06, 0.1]
       angle_noise_std: 0.001745
-      # process noise density on theta [rad^2/s], range [0, 1]
+      # process noise density on theta [rad^2/s]; range [0, 1]
       q_angle: 1.0e-08
-      # process noise density on omega [rad^2/s^3], range [0, 10000]
+      # process noise density on omega [rad^2/s^3]; range [0, 10000]
       q_velocity: 0.01
-      # process noise density on sigma [Pa^2/s], range [0, 1e+18]
+      # process noise density on sigma [Pa^2/s]; range [0, 1e+18]
       q_stress: 1.0e+13
-      # process noise density on T [degC^2/s], range [0, 10000]
+      # process noise density on T [degC^2/s]; range [0, 10000]
       q_temperature: 1.0
-      # initial standard deviation of sigma [Pa], range [0, 1e+09]
-      initial_std_stress: 5.0e+06
-      # initial standard deviation of T [degC], range [0, 100]
+      # process noise density on xi [1/s]; range [0, 100]
+      q_fraction: 1.0e-05
+      # initial standard deviation of sigma [Pa]; range [0, 1e+09]
+      initial_std_stress: 5000000.0
+      # initial standard deviation of T [degC]; range [0, 100]
       initial_std_temperature: 2.0
-      # innovation gate in standard deviations, range [1, 1000]
+      # initial standard deviation of xi; range [0, 1]
+      initial_std_fraction: 0.001
+      # innovation gate in standard deviations; range [1, 1000]
       gate_sigma: 6.0
+      # after this many gated measurements in a row the filter re-acquires (covariance inflated by the innovation); range [0, 10000]
+      gate_max_consecutive: 5
+    loop:
+      # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      input_timeout: 0.05
+      # joint name of the arm in JointState; range any
+      joint_name: "arm"
 
-sma_sliding_mode:
+/**/sma_sliding_mode:
   ros__parameters:
     arm:
-      # effective moment of inertia I_e [kg m^2], range [1e-06, 1]
+      # effective moment of inertia I_e [kg m^2]; range [1e-06, 1]
       inertia: 0.000853
-      # torsional damping c [N m s/rad], range [0, 10]
+      # torsional damping c [N m s/rad]; range [0, 10]
       damping: 0.01
-      # M g L_c: gravity torque at theta = 0 [N m], range [0, 10]
+      # M g L_c: gravity torque at theta = 0 [N m]; range [0, 10]
       gravity_torque: 0.0549
-      # bias spring k_t [N m/rad], range [0, 10]
+      # bias spring k_t [N m/rad]; range [0, 10]
       spring_stiffness: 0.025
-      # bias spring torque at theta = 0, tau_s0 [N m], range [-10, 10]
+      # bias spring torque at theta = 0, tau_s0 [N m]; range [-10, 10]
       spring_preload: 0.005
-      # largest angle a set-point may ask for [rad], range [0.1, 3]
+      # largest angle a set-point may ask for [rad]; range [0.1, 3]
       max_angle: 1.5708
     transmission:
-      # pulley radius r_p [m], range [0.001, 0.5]
+      # pulley radius r_p [m]; range [0.001, 0.5]
       pulley_radius: 0.02
-      # transmission factor n (seed eq. 2), range [0.5, 4]
+      # transmission factor n (seed eq. 2); range [0.5, 4]
       wire_count: 1.0
-      # wire diameter d [m], range [1e-05, 0.002]
+      # wire diameter d [m]; range [1e-05, 0.002]
       wire_diameter: 0.00015
     smc:
-      # lambda in s = de/dt + lambda e [1/s], range [0.01, 100]
-      surface_slope: 3.0
-      # K: discontinuity gain on the desired torque [N m], range [0, 1]
+      # lambda in s = de/dt + lambda e [1/s]; range [0.01, 100]
+      surface_slope: 4.0
+      # K: discontinuity gain on the desired torque [N m]; range [0, 1]
       gain: 0.01
-      # Phi: boundary-layer width of sat(s/Phi) [rad/s], range [0.0001, 100]
-      boundary_layer: 0.1
-      # upper clamp of the stress set-point [Pa], range [1e+06, 2e+09]
-      max_stress: 4.0e+08
+      # Phi: boundary-layer width of sat(s/Phi) [rad/s]; range [0.0001, 100]
+      boundary_layer: 0.3
+      # upper clamp of the stress set-point [Pa]; range [1e+06, 2e+09]
+      max_stress: 400000000.0
+    loop:
+      # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      input_timeout: 0.05
+      # joint name of the arm in JointState; range any
+      joint_name: "arm"
 
-sma_stress_pid:
+/**/sma_stress_pid:
   ros__parameters:
     pid:
-      # proportional gain (output units per error unit), range [0, inf]
+      # proportional gain (output units per error unit); range [0, inf]
       kp: 5.0e-07
-      # integral gain (output units per error unit and second) [1/s], range [0, inf]
+      # integral gain (output units per error unit and second) [1/s]; range [0, inf]
       ki: 2.0e-05
-      # derivative gain on -measurement (output units per error unit/s) [s], range [0, inf]
+      # derivative gain on -measurement (output units per error unit/s) [s]; range [0, inf]
       kd: 0.0
-      # time constant of the first-order low-pass on the derivative (0: none) [s], range [0, inf]
+      # time constant of the first-order low-pass on the derivative (0: none) [s]; range [0, inf]
       derivative_filter_tau: 0.005
-      # back-calculation gain kb; 0 selects conditional integration [1/s], range [0, inf]
+      # back-calculation gain kb; 0 selects conditional integration [1/s]; range [0, inf]
       antiwindup_gain: 10.0
-      # lower output limit (output units), range any
+      # lower output limit (output units); range any
       out_min: 0.0
-      # upper output limit (output units), range any
+      # upper output limit (output units); range any
       out_max: 20.0
-    # amplifier limit; the PID output must lie within [V], range [0, 100] read-only
+    # amplifier limit; the PID output must lie within [V]; range [0, 100], read-only
     max_voltage: 20.0
+    loop:
+      # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      input_timeout: 0.05
+      # joint name of the arm in JointState; range any
+      joint_name: "arm"
 
-sma_position_pid:
+/**/sma_position_pid:
   ros__parameters:
     pid:
-      # proportional gain (output units per error unit), range [0, inf]
+      # proportional gain (output units per error unit); range [0, inf]
       kp: 20.0
-      # integral gain (output units per error unit and second) [1/s], range [0, inf]
+      # integral gain (output units per error unit and second) [1/s]; range [0, inf]
       ki: 10.0
-      # derivative gain on -measurement (output units per error unit/s) [s], range [0, inf]
+      # derivative gain on -measurement (output units per error unit/s) [s]; range [0, inf]
       kd: 4.0
-      # time constant of the first-order low-pass on the derivative (0: none) [s], range [0, inf]
+      # time constant of the first-order low-pass on the derivative (0: none) [s]; range [0, inf]
       derivative_filter_tau: 0.02
-      # back-calculation gain kb; 0 selects conditional integration [1/s], range [0, inf]
+      # back-calculation gain kb; 0 selects conditional integration [1/s]; range [0, inf]
       antiwindup_gain: 0.5
-      # lower output limit (output units), range any
+      # lower output limit (output units); range any
       out_min: 0.0
-      # upper output limit (output units), range any
+      # upper output limit (output units); range any
       out_max: 20.0
-    # amplifier limit; the PID output must lie within [V], range [0, 100] read-only
+    # amplifier limit; the PID output must lie within [V]; range [0, 100], read-only
     max_voltage: 20.0
+    loop:
+      # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      input_timeout: 0.05
+      # joint name of the arm in JointState; range any
+      joint_name: "arm"
 
+/**/sma_setpoint:
+  ros__parameters:
+    # step:DEG | steps:DEG1,DEG2@PERIOD_S | ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S; range any
+    reference: "step:40"
+    # publication rate in real time (lockstep: every /clock) [Hz]; range [1, 100000]
+    rate: 1000.0
+    # largest angle the reference may reach [rad]; range [0.1, 3]
+    max_angle: 1.5708
+    loop:
+      # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      input_timeout: 0.05
+      # joint name of the arm in JointState; range any
+      joint_name: "arm"

@@ -22,7 +22,7 @@ import yaml
 __all__ = [
     'ParamError', 'ParamSpec', 'Params', 'param', 'group', 'specs', 'flatten',
     'from_flat', 'replace_flat', 'load_params_file', 'coerce', 'parse_overrides',
-    'load_sections',
+    'load_sections', 'format_params_yaml',
 ]
 
 P = TypeVar('P', bound='Params')
@@ -335,3 +335,54 @@ def load_sections(path: str | Path | None, schema: Mapping[str, type[Params]],
             base = from_flat(cls, values, where=f'--set {sec}')
         out[sec] = base
     return out
+
+
+def _yaml_scalar(v: Any) -> str:
+    """A YAML scalar that rcl and PyYAML both read back with the same type."""
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, float):
+        text = f'{v:.10g}'
+        if 'e' in text:
+            mant, exp = text.split('e')
+            mant = mant if '.' in mant else mant + '.0'
+            return f"{mant}e{'-' if exp.startswith('-') else '+'}{int(exp.lstrip('+-')):02d}"
+        return text if '.' in text else text + '.0'
+    if isinstance(v, int):
+        return str(v)
+    return '"' + str(v).replace('\\', '\\\\').replace('"', '\\"') + '"'
+
+
+def format_params_yaml(sections: Mapping[str, Params], *, comments: bool = True,
+                       key: str = '/**/{}') -> str:
+    """ROS 2 params-file text for ``{node name: Params}``.
+
+    Args:
+        sections: node name -> parameter object (its values are written).
+        comments: precede each value with its description, unit and range.
+        key: section key pattern; the default matches the node in any namespace.
+    """
+    lines: list[str] = []
+    for node, obj in sections.items():
+        lines += [key.format(node) + ':', '  ros__parameters:']
+        values = flatten(obj)
+        open_groups: list[str] = []
+        for spec in specs(type(obj)):
+            *groups, leaf = spec.name.split('.')
+            common = 0
+            while (common < min(len(open_groups), len(groups))
+                   and open_groups[common] == groups[common]):
+                common += 1
+            del open_groups[common:]
+            for g in groups[common:]:
+                lines.append('    ' + '  ' * len(open_groups) + f'{g}:')
+                open_groups.append(g)
+            indent = '    ' + '  ' * len(open_groups)
+            if comments:
+                unit = f' [{spec.unit}]' if spec.unit else ''
+                ro = ', read-only' if spec.read_only else ''
+                lines.append(f'{indent}# {spec.description}{unit}; range '
+                             f'{spec.range_text()}{ro}')
+            lines.append(f'{indent}{leaf}: {_yaml_scalar(values[spec.name])}')
+        lines.append('')
+    return '\n'.join(lines)

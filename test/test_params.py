@@ -53,8 +53,15 @@ def test_bad_values_are_refused_with_the_name(values, message):
     assert str(err.value).startswith('file.yaml: node: ')
 
 
-def test_shipped_yaml_holds_every_parameter_at_its_default():
+def _sections():
+    """The shipped file's sections by node name (keys are written /**/NODE)."""
     tree = load_params_file(CONFIG)
+    assert all(key.startswith('/**/') for key in tree)
+    return {key.split('/')[-1]: value for key, value in tree.items()}
+
+
+def test_shipped_yaml_holds_every_parameter_at_its_default():
+    tree = _sections()
     assert set(tree) == set(SECTIONS)
     for section, cls in SECTIONS.items():
         names = {s.name for s in specs(cls)}
@@ -65,7 +72,7 @@ def test_shipped_yaml_holds_every_parameter_at_its_default():
 
 def test_yaml_floats_are_written_as_floats():
     """rcl types a YAML scalar by its text: a float parameter written '5' is an int."""
-    tree = load_params_file(CONFIG)
+    tree = _sections()
     for section, cls in SECTIONS.items():
         for s in specs(cls):
             if s.type is float:
@@ -105,3 +112,9 @@ def test_unknown_section_and_key_in_a_file(tmp_path):
     bad.write_text('sma_ekf:\n  x: 1.0\n')
     with pytest.raises(ParamError, match='has no ros__parameters'):
         load_sections(bad, SECTIONS)
+
+
+def test_shipped_yaml_is_the_generated_one():
+    """config/sma_arm.yaml is `python -m sma_levitation_ros.sma.config` (docs in sync)."""
+    from sma_levitation_ros.sma.config import config_yaml
+    assert CONFIG.read_text() == config_yaml()

@@ -8,12 +8,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
-from ..params import Params, load_sections
+from ..params import Params, format_params_yaml, load_sections
 from ..resources import config_file
-from .params import (PositionPidParams, SmaEkfConfig, SmaSimConfig, SmaSlidingModeConfig,
-                     StressPidParams)
+from .params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, SmaSimConfig,
+                     SmaSlidingModeConfig, StressPidParams)
 
-__all__ = ['SECTIONS', 'SmaConfig', 'load_sma_config', 'default_config_file']
+__all__ = ['SECTIONS', 'SmaConfig', 'load_sma_config', 'default_config_file', 'config_yaml']
 
 #: node (section) name -> parameter group
 SECTIONS: dict[str, type[Params]] = {
@@ -22,6 +22,7 @@ SECTIONS: dict[str, type[Params]] = {
     'sma_sliding_mode': SmaSlidingModeConfig,
     'sma_stress_pid': StressPidParams,
     'sma_position_pid': PositionPidParams,
+    'sma_setpoint': SmaSetpointConfig,
 }
 
 
@@ -34,6 +35,7 @@ class SmaConfig:
     sliding_mode: SmaSlidingModeConfig = field(default_factory=SmaSlidingModeConfig)
     stress_pid: StressPidParams = field(default_factory=StressPidParams)
     position_pid: PositionPidParams = field(default_factory=PositionPidParams)
+    setpoint: SmaSetpointConfig = field(default_factory=SmaSetpointConfig)
 
 
 def default_config_file() -> Path:
@@ -52,4 +54,49 @@ def load_sma_config(path: str | Path | None = None,
     s = load_sections(p, SECTIONS, overrides)
     return SmaConfig(sim=s['sma_arm_sim'], ekf=s['sma_ekf'],
                      sliding_mode=s['sma_sliding_mode'], stress_pid=s['sma_stress_pid'],
-                     position_pid=s['sma_position_pid'])
+                     position_pid=s['sma_position_pid'], setpoint=s['sma_setpoint'])
+
+
+#: top of config/sma_arm.yaml: how to use it and why the assumed values are what they are
+HEADER = """\
+# Parameters of the SMA-actuated arm (REFERENCE.md §1), one section per node.
+#
+# The same file feeds the core runner (`sma-levitation run sma --engine core`) and the
+# nodes (`ros2 run sma_levitation_ros <node> --ros-args --params-file config/sma_arm.yaml`).
+# Sections are keyed /**/NODE so they apply in any namespace (default: sma_arm).
+# SI units and radians; temperatures in degC. Each entry states unit and range; values
+# outside the range are refused with a reason, unknown keys are reported by name.
+#
+# The estimator (sma_ekf) and the sliding-mode controller (sma_sliding_mode) carry their
+# own copy of the model: by default equal to the plant's (sma_arm_sim). Change one copy
+# to study robustness, e.g. `--set sma_sliding_mode.arm.inertia=1.706e-3` (2 I_e), or a
+# bare key (`--set arm.inertia=...`) to change the plant and every copy together.
+#
+# Calibration of the assumed values (the papers' tables were lost), measured with
+#   sma-levitation figures sma --out out/figures
+# - Wire: 150 um Flexinol (50.8 ohm/m), l0 = 0.5 m, so R = 25.4 ohm and the cooling time
+#   constant m c_p/(h A_c) = 1.69 s. Steady temperature 87.8 degC at 7.0 V, 91.7 degC at
+#   7.2 V: inside the stress-shifted A_s..A_f band (84.7..94.7 degC at 170 MPa). Fig. 4:
+#   7.0 V lifts the arm to 12 deg; 7.2 V passes the stress maximum and runs away to the
+#   strain limit (99 deg) - the instability that makes the paper control stress.
+# - Transmission: n = 1, r_p = 20 mm (the reference's n = 2, r_p = 25 mm would need 10 %
+#   strain at 60 deg, more than eps_L = 6.7 %). 60 deg needs 4.2 % strain (63 % of eps_L).
+#   Static stress sigma_s = 170 MPa at 0 deg, maximum 186 MPa at 27 deg (Fig. 2).
+# - Arm: I_e, c, M g L_c, k_t, tau_s0 as proposed in REFERENCE.md.
+"""
+
+
+def config_yaml(cfg: SmaConfig | None = None) -> str:
+    """Text of config/sma_arm.yaml for ``cfg`` (default: the shipped defaults).
+
+    ``python -m sma_levitation_ros.sma.config > config/sma_arm.yaml`` regenerates the
+    shipped file; a test keeps the two equal.
+    """
+    cfg = SmaConfig() if cfg is None else cfg
+    sections = dict(zip(SECTIONS, (cfg.sim, cfg.ekf, cfg.sliding_mode, cfg.stress_pid,
+                                   cfg.position_pid, cfg.setpoint)))
+    return HEADER + '\n' + format_params_yaml(sections)
+
+
+if __name__ == '__main__':
+    print(config_yaml(), end='')

@@ -18,7 +18,42 @@ from ..params import ParamError, Params, group, param
 __all__ = [
     'ArmParams', 'TransmissionParams', 'WireParams', 'SmaModelParams', 'SensorParams',
     'EkfParams', 'SlidingModeParams', 'StressPidParams', 'PositionPidParams',
+    'SimNodeParams', 'LoopParams', 'SmaSimConfig', 'SmaEkfConfig', 'SmaSlidingModeConfig',
+    'SmaSetpointConfig',
 ]
+
+
+# ------------------------------------------------------------------ node timing
+# Used by the ROS nodes only; the core engine runs sample by sample and ignores them.
+
+@dataclass(frozen=True)
+class SimNodeParams(Params):
+    """How sma_arm_sim keeps time."""
+
+    lockstep: bool = param(False, unit='', description=(
+        'advance one sample only when the command for the last one has arrived, '
+        'and publish /clock (all other nodes use_sim_time)'))
+    lockstep_timeout: float = param(1.0, unit='s', lo=1e-3, hi=60.0, description=(
+        'lockstep: wall time to wait for a command before counting a missed deadline '
+        'and holding the last command'))
+    autostart: bool = param(True, unit='', description=(
+        'start at once; false: wait for a call of the ~/start service (std_srvs/Trigger)'))
+    stop_time: float = param(0.0, unit='s', lo=0.0, hi=1e6, description=(
+        'stop advancing at this simulated time (0: never)'))
+    command_timeout: float = param(0.1, unit='s', lo=1e-3, hi=10.0, description=(
+        'real time: a command older than this is replaced by 0 V'))
+
+
+@dataclass(frozen=True)
+class LoopParams(Params):
+    """How a controller or estimator node treats its inputs."""
+
+    lockstep: bool = param(False, unit='', description=(
+        'wait for inputs with equal stamps before computing (deterministic with a '
+        'lockstep simulator)'))
+    input_timeout: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description=(
+        'an input older than this is stale: safe output and an ERROR diagnostic'))
+    joint_name: str = param('arm', unit='', description='joint name of the arm in JointState')
 
 
 @dataclass(frozen=True)
@@ -98,6 +133,10 @@ class WireParams(Params):
                                               description='C_A: stress shift of A_s, A_f')
     stress_influence_martensite: float = param(10.3e6, unit='Pa/degC', lo=1e5, hi=1e9,
                                                description='C_M: stress shift of M_s, M_f')
+    minor_loops: str = param('return_point', unit='', choices=('return_point', 'reset'),
+                             description=(
+        'reversal rule: return_point retraces a minor loop without transformation; '
+        'reset restarts the cosine through the reversal point (may ratchet)'))
 
     def validate(self) -> None:
         """Transformation temperatures must be ordered M_f < M_s, A_s < A_f."""
@@ -131,7 +170,7 @@ class SensorParams(Params):
 
 @dataclass(frozen=True)
 class EkfParams(Params):
-    """Extended Kalman filter on [theta, omega, sigma, T] with measurement theta."""
+    """Extended Kalman filter on [theta, omega, sigma, T, xi] with measurement theta."""
 
     angle_noise_std: float = param(1.745e-3, unit='rad', lo=1e-6, hi=0.1,
                                    description='assumed angle measurement noise (R = std^2)')
@@ -143,23 +182,30 @@ class EkfParams(Params):
                             description='process noise density on sigma')
     q_temperature: float = param(1.0, unit='degC^2/s', lo=0.0, hi=1e4,
                                  description='process noise density on T')
+    q_fraction: float = param(1e-5, unit='1/s', lo=0.0, hi=100.0,
+                              description='process noise density on xi')
     initial_std_stress: float = param(5e6, unit='Pa', lo=0.0, hi=1e9,
                                       description='initial standard deviation of sigma')
     initial_std_temperature: float = param(2.0, unit='degC', lo=0.0, hi=100.0,
                                            description='initial standard deviation of T')
+    initial_std_fraction: float = param(1e-3, unit='', lo=0.0, hi=1.0,
+                                        description='initial standard deviation of xi')
     gate_sigma: float = param(6.0, unit='', lo=1.0, hi=1e3,
                               description='innovation gate in standard deviations')
+    gate_max_consecutive: int = param(5, unit='', lo=0, hi=10000, description=(
+        'after this many gated measurements in a row the filter re-acquires '
+        '(covariance inflated by the innovation)'))
 
 
 @dataclass(frozen=True)
 class SlidingModeParams(Params):
     """Sliding-mode outer loop (eq. 14): angle set-point -> wire stress set-point."""
 
-    surface_slope: float = param(3.0, unit='1/s', lo=0.01, hi=100.0,
+    surface_slope: float = param(4.0, unit='1/s', lo=0.01, hi=100.0,
                                  description='lambda in s = de/dt + lambda e')
     gain: float = param(0.01, unit='N m', lo=0.0, hi=1.0,
                         description='K: discontinuity gain on the desired torque')
-    boundary_layer: float = param(0.1, unit='rad/s', lo=1e-4, hi=100.0,
+    boundary_layer: float = param(0.3, unit='rad/s', lo=1e-4, hi=100.0,
                                   description='Phi: boundary-layer width of sat(s/Phi)')
     max_stress: float = param(400e6, unit='Pa', lo=1e6, hi=2e9,
                               description='upper clamp of the stress set-point')
@@ -174,6 +220,7 @@ class StressPidParams(Params):
                            antiwindup_gain=10.0, out_min=0.0, out_max=20.0)
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
                                description='amplifier limit; the PID output must lie within')
+    loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:
         """The PID's output range must lie within [0, max_voltage]."""
@@ -189,6 +236,7 @@ class PositionPidParams(Params):
                            antiwindup_gain=0.5, out_min=0.0, out_max=20.0)
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
                                description='amplifier limit; the PID output must lie within')
+    loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:
         """The PID's output range must lie within [0, max_voltage]."""
@@ -215,6 +263,8 @@ class SmaSimConfig(Params):
     sensor: SensorParams = group(SensorParams, 'angle sensor and amplifier')
     sample_rate: float = param(1000.0, unit='Hz', lo=10.0, hi=100000.0,
                                description='sample (and control) rate')
+    node: SimNodeParams = group(SimNodeParams, 'time keeping (ROS node)')
+    joint_name: str = param('arm', unit='', description='joint name of the arm in JointState')
 
     @property
     def model(self) -> SmaModelParams:
@@ -230,6 +280,7 @@ class SmaEkfConfig(Params):
     transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
     wire: WireParams = group(WireParams, 'SMA wire (estimator model)')
     ekf: EkfParams = group(EkfParams, 'filter tuning')
+    loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     @property
     def model(self) -> SmaModelParams:
@@ -244,3 +295,18 @@ class SmaSlidingModeConfig(Params):
     arm: ArmParams = group(ArmParams, 'rigid arm (controller model)')
     transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
     smc: SlidingModeParams = group(SlidingModeParams, 'sliding-mode gains')
+    loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
+
+
+@dataclass(frozen=True)
+class SmaSetpointConfig(Params):
+    """sma_setpoint: the angle trajectory source."""
+
+    reference: str = param('step:40', unit='', description=(
+        'step:DEG | steps:DEG1,DEG2@PERIOD_S | ramp:DEG0,DEG1@SLOPE_DEG_PER_S | '
+        'sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S'))
+    rate: float = param(1000.0, unit='Hz', lo=1.0, hi=100000.0,
+                        description='publication rate in real time (lockstep: every /clock)')
+    max_angle: float = param(1.5708, unit='rad', lo=0.1, hi=3.0,
+                             description='largest angle the reference may reach')
+    loop: LoopParams = group(LoopParams, 'inputs (ROS node)')

@@ -40,11 +40,16 @@ class SlidingModeController:
                         omega_d: float, accel_d: float) -> float:
         """Desired wire stress (Pa) from estimate (rad, rad/s) and set-point.
 
+        A non-finite input gives 0 Pa (the stress loop then lowers the voltage).
+
         Args:
             theta, omega: estimated angle and velocity.
             theta_d, omega_d, accel_d: set-point angle, velocity, acceleration.
         """
         a, p = self.arm, self.params
+        if not all(map(math.isfinite, (theta, omega, theta_d, omega_d, accel_d))):
+            self.saturated = True
+            return 0.0
         e = theta - theta_d
         de = omega - omega_d
         s = de + p.surface_slope * e

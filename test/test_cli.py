@@ -1,0 +1,72 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The runner's command line: outputs of a run and its error handling."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from sma_levitation_ros.cli import main
+
+REQUIRED = ('t,theta,theta_measured,theta_ref,omega,sigma,sigma_hat,sigma_ref,T,T_hat,xi,V'
+            .split(','))
+
+
+def test_run_writes_timeseries_report_and_figure(tmp_path):
+    out = tmp_path / 'run'
+    status = main(['run', 'sma', '--engine', 'core', '--reference', 'step:40',
+                   '--controller', 'smc', '--duration', '5', '--out', str(out),
+                   '--set', 'sensor.seed=3'])
+    assert status == 0
+    with open(out / 'timeseries.csv') as f:
+        rows = list(csv.reader(f))
+    header = rows[0]
+    assert header[:len(REQUIRED)] == list(REQUIRED)
+    assert len(rows) - 1 == 5001              # 1 kHz, both ends
+    last = dict(zip(header, map(float, rows[-1])))
+    assert last['t'] == pytest.approx(5.0)
+    assert abs(math.degrees(last['theta']) - 40.0) < 0.5
+    assert 0.0 <= last['V'] <= 20.0
+    report = json.loads((out / 'report.json').read_text())
+    for key in ('settling_time_s', 'overshoot_percent', 'steady_state_error_deg',
+                'rms_tracking_error_deg', 'peak_temperature_degC', 'peak_voltage_V'):
+        assert isinstance(report[key], float), key
+    assert report['settling_time_s'] < 4.0
+    assert report['overrides'] == ['sensor.seed=3']
+    assert (out / 'run.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--reference', 'step:95'], "bad reference 'step:95'"),
+    (['--reference', 'stp:40'], "bad reference 'stp:40'"),
+    (['--reference', 'ramp:0,40'], "bad reference 'ramp:0,40'"),
+    (['--reference', 'step:40', '--set', 'arm.inertai=1'], 'unknown parameter'),
+    (['--reference', 'step:40', '--set', 'sma_arm_sim.sensor.angle_noise_std=1'],
+     'sensor.angle_noise_std=1 is outside [0, 0.1] rad'),
+    (['--reference', 'step:40', '--duration', '-1'], "argument --duration: -1 s is outside"),
+    (['--reference', 'step:40', '--controller', 'lqr'], "argument --controller: invalid"),
+    (['--reference', 'step:40', '--params', 'missing.yaml'], 'missing.yaml'),
+])
+def test_usage_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args, message):
+    out = tmp_path / 'never'
+    status = main(['run', 'sma', '--out', str(out)] + args)
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.count('\n') == 1 and err.startswith('sma-levitation: error: ')
+    assert message in err
+    assert not out.exists()
+
+
+def test_console_entry_point_exit_status(tmp_path):
+    """The module runs as a program and returns 2 on a usage error."""
+    proc = subprocess.run([sys.executable, '-m', 'sma_levitation_ros.cli', 'run', 'sma',
+                           '--reference', 'sine:30,10', '--out', str(tmp_path / 'x')],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert "bad reference 'sine:30,10'" in proc.stderr

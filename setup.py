@@ -43,6 +43,12 @@ setup(
     entry_points={
         'console_scripts': [
             'sma-levitation = sma_levitation_ros.cli:main',
+            'sma_arm_sim = sma_levitation_ros.nodes.sma_arm_sim:main',
+            'sma_ekf = sma_levitation_ros.nodes.sma_ekf:main',
+            'sma_sliding_mode = sma_levitation_ros.nodes.sma_sliding_mode:main',
+            'sma_stress_pid = sma_levitation_ros.nodes.sma_stress_pid:main',
+            'sma_setpoint = sma_levitation_ros.nodes.sma_setpoint:main',
+            'sma_position_pid = sma_levitation_ros.nodes.sma_position_pid:main',
         ],
     },
 )

@@ -37,7 +37,7 @@
       # bias spring torque at theta = 0, tau_s0 [N m]; range [-10, 10]
       spring_preload: 0.005
       # largest angle a set-point may ask for [rad]; range [0.1, 3]
-      max_angle: 1.5708
+      max_angle: 1.5707963267948966
     transmission:
       # pulley radius r_p [m]; range [0.001, 0.5]
       pulley_radius: 0.02
@@ -61,9 +61,9 @@
       # ambient temperature T_inf [degC]; range [-40, 60]
       ambient_temperature: 20.0
       # Young modulus of austenite D_A [Pa]; range [1e+09, 5e+11]
-      modulus_austenite: 7.5e+10
+      modulus_austenite: 75000000000.0
       # Young modulus of martensite D_M [Pa]; range [1e+09, 5e+11]
-      modulus_martensite: 2.8e+10
+      modulus_martensite: 28000000000.0
       # thermoelastic tensor Theta [Pa/degC]; range [0, 1e+08]
       thermal_coefficient: 550000.0
       # maximum recoverable strain eps_L; range [0.001, 0.2]
@@ -121,7 +121,7 @@
       # bias spring torque at theta = 0, tau_s0 [N m]; range [-10, 10]
       spring_preload: 0.005
       # largest angle a set-point may ask for [rad]; range [0.1, 3]
-      max_angle: 1.5708
+      max_angle: 1.5707963267948966
     transmission:
       # pulley radius r_p [m]; range [0.001, 0.5]
       pulley_radius: 0.02
@@ -145,9 +145,9 @@
       # ambient temperature T_inf [degC]; range [-40, 60]
       ambient_temperature: 20.0
       # Young modulus of austenite D_A [Pa]; range [1e+09, 5e+11]
-      modulus_austenite: 7.5e+10
+      modulus_austenite: 75000000000.0
       # Young modulus of martensite D_M [Pa]; range [1e+09, 5e+11]
-      modulus_martensite: 2.8e+10
+      modulus_martensite: 28000000000.0
       # thermoelastic tensor Theta [Pa/degC]; range [0, 1e+08]
       thermal_coefficient: 550000.0
       # maximum recoverable strain eps_L; range [0.001, 0.2]
@@ -174,7 +174,7 @@
       # process noise density on omega [rad^2/s^3]; range [0, 10000]
       q_velocity: 0.01
       # process noise density on sigma [Pa^2/s]; range [0, 1e+18]
-      q_stress: 1.0e+13
+      q_stress: 10000000000000.0
       # process noise density on T [degC^2/s]; range [0, 10000]
       q_temperature: 1.0
       # process noise density on xi [1/s]; range [0, 100]
@@ -211,7 +211,7 @@
       # bias spring torque at theta = 0, tau_s0 [N m]; range [-10, 10]
       spring_preload: 0.005
       # largest angle a set-point may ask for [rad]; range [0.1, 3]
-      max_angle: 1.5708
+      max_angle: 1.5707963267948966
     transmission:
       # pulley radius r_p [m]; range [0.001, 0.5]
       pulley_radius: 0.02
@@ -297,7 +297,7 @@
     # publication rate in real time (lockstep: every /clock) [Hz]; range [1, 100000]
     rate: 1000.0
     # largest angle the reference may reach [rad]; range [0.1, 3]
-    max_angle: 1.5708
+    max_angle: 1.5707963267948966
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

@@ -23,6 +23,7 @@ __all__ = ['main']
 
 EXIT_USAGE = 2
 DEMO_STEPS_DEG = (20, 30, 40, 50, 60)
+DEMO_DURATION_S = 6.0
 
 
 class UsageError(Exception):
@@ -53,8 +54,11 @@ def _parser() -> _Parser:
     run = sub.add_parser('run', help='run one closed-loop scenario')
     systems = run.add_subparsers(dest='system', required=True, parser_class=_Parser)
     sma = systems.add_parser('sma', help='SMA-actuated arm')
-    sma.add_argument('--engine', choices=('core',), default='core',
-                     help='core: all in one process, sample by sample')
+    sma.add_argument('--engine', choices=('core', 'ros'), default='core',
+                     help='core: all in one process, sample by sample; ros: every node '
+                          'its own process over DDS, recorded to DIR/bag')
+    sma.add_argument('--realtime', action='store_true',
+                     help='ros engine: wall-clock timers instead of lockstep')
     sma.add_argument('--reference', required=True, metavar='SPEC',
                      help='step:DEG | steps:DEG1,DEG2@PERIOD_S | '
                           'ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S')
@@ -89,15 +93,27 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 
 def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
-             meta: dict[str, Any]) -> dict[str, Any]:
-    """Simulate, then write timeseries.csv, report.json and run.png into ``out``."""
-    from .sma.closed_loop import simulate
+             meta: dict[str, Any], engine: str = 'core', realtime: bool = False
+             ) -> dict[str, Any]:
+    """Run, then write timeseries.csv, report.json and run.png into ``out``.
+
+    The ros engine also leaves ``out/bag``, ``out/params.yaml`` and ``out/logs``.
+    """
     from .sma.figures import plot_timeseries
     from .sma.report import score_run, write_csv
 
     reference = parse_reference(spec, min_deg=0.0,
                                 max_deg=math.degrees(cfg.sim.arm.max_angle))
-    data = simulate(cfg, reference, controller, duration)
+    if engine == 'ros':
+        from .engine.sma_ros import run_sma_ros
+        if (out / 'bag').exists():
+            raise UsageError(f'{out / "bag"} exists: choose another --out')
+        data, stats = run_sma_ros(cfg, reference.spec, controller, duration, out,
+                                  realtime=realtime)
+        meta = dict(meta, ros=stats.as_dict(), mode='realtime' if realtime else 'lockstep')
+    else:
+        from .sma.closed_loop import simulate
+        data = simulate(cfg, reference, controller, duration)
     report = score_run(data, reference, cfg.sim.wire)
     report.update(meta, reference=reference.spec, controller=controller, duration_s=duration)
     out.mkdir(parents=True, exist_ok=True)
@@ -113,7 +129,10 @@ def _cmd_run(args: argparse.Namespace, cfg: Any) -> int:
     parse_reference(spec, min_deg=0.0, max_deg=max_deg)  # refuse before writing anything
     meta = {'engine': args.engine, 'overrides': args.set,
             'params_file': str(args.params) if args.params else 'config/sma_arm.yaml'}
-    report = _run_sma(cfg, spec, args.controller, args.duration, args.out, meta)
+    if args.realtime and args.engine != 'ros':
+        raise UsageError('--realtime needs --engine ros')
+    report = _run_sma(cfg, spec, args.controller, args.duration, args.out, meta,
+                      engine=args.engine, realtime=args.realtime)
     _print_summary(spec, args.controller, report)
     return 0
 
@@ -139,13 +158,25 @@ def _cmd_figures(args: argparse.Namespace, cfg: Any) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
-    """Steps 20..60 deg with both controllers, a figure each, and one score."""
+    """The main job: the loop over DDS with a bag, the step table, and one score.
+
+    1. ros engine, lockstep: sma_arm_sim, sma_setpoint, sma_ekf, sma_sliding_mode and
+       sma_stress_pid as processes, step to 40 deg, recorded to ros_smc_step40/bag;
+    2. core engine: steps to 20..60 deg with the two-part controller and the position-PID
+       baseline (the paper's Figs. 5-6), and the same 40 deg step to compare engines.
+    """
+    import numpy as np
+    if (args.out / 'ros_smc_step40' / 'bag').exists():
+        raise UsageError(f'{args.out} holds a previous demo: remove it or choose --out')
     rows = []
+    ros = _run_sma(cfg, 'step:40', 'smc', DEMO_DURATION_S, args.out / 'ros_smc_step40',
+                   {'engine': 'ros', 'overrides': args.set}, engine='ros')
+    _print_summary('step:40 (ros engine)', 'smc', ros)
     for controller in ('smc', 'pid'):
         for deg in DEMO_STEPS_DEG:
             spec = f'step:{deg}'
-            out = args.out / f'{controller}_step{deg}'
-            r = _run_sma(cfg, spec, controller, 8.0, out,
+            out = args.out / f'core_{controller}_step{deg}'
+            r = _run_sma(cfg, spec, controller, DEMO_DURATION_S, out,
                          {'engine': 'core', 'overrides': args.set})
             _print_summary(spec, controller, r)
             rows.append({'controller': controller, 'reference': spec, 'dir': str(out),
@@ -153,16 +184,24 @@ def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
                                                   'steady_state_error_deg',
                                                   'peak_temperature_degC',
                                                   'all_targets_met')}})
+    from .sma.report import read_csv
+    a = read_csv(args.out / 'ros_smc_step40' / 'timeseries.csv')
+    b = read_csv(args.out / 'core_smc_step40' / 'timeseries.csv')
+    n = min(len(a['t']), len(b['t']))
+    engines_rms = math.degrees(float(np.sqrt(np.mean((a['theta'][:n] - b['theta'][:n]) ** 2))))
     smc = [r for r in rows if r['controller'] == 'smc']
-    passed = sum(bool(r['all_targets_met']) for r in smc)
-    score = {'score': f'{passed}/{len(smc)}',
-             'description': 'sliding-mode steps meeting settling <= 4 s, overshoot <= 5 %, '
-                            '|ess| <= 0.2 deg, T <= A_f(sigma) + 10 C',
+    passed = sum(bool(r['all_targets_met']) for r in smc) + bool(ros['all_targets_met'])
+    score = {'score': f'{passed}/{len(smc) + 1}',
+             'description': 'sliding-mode steps (5 core, 1 over ROS) meeting settling <= 4 s, '
+                            'overshoot <= 5 %, |ess| <= 0.2 deg, T <= A_f(sigma) + 10 C',
              'mean_settling_time_smc_s': sum(r['settling_time_s'] for r in smc) / len(smc),
+             'ros_vs_core_theta_rms_deg': engines_rms,
+             'ros_run': {k: ros.get(k) for k in ('settling_time_s', 'overshoot_percent',
+                                                 'steady_state_error_deg', 'ros')},
              'runs': rows}
     (args.out / 'score.json').write_text(json.dumps(json_safe(score), indent=2) + '\n')
-    print(f'score {score["score"]}  (mean smc settling '
-          f'{score["mean_settling_time_smc_s"]:.2f} s)  -> {args.out}/score.json')
+    print(f'score {score["score"]}  mean smc settling {score["mean_settling_time_smc_s"]:.2f} s'
+          f'  ros vs core {engines_rms:.2e} deg RMS  -> {args.out}/score.json')
     return 0
 
 
@@ -177,6 +216,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, SpecError, ParamError, FileNotFoundError) as exc:
         print(f'sma-levitation: error: {exc}', file=sys.stderr)
         return EXIT_USAGE
+    except RuntimeError as exc:       # a ROS run that could not start or finish
+        print(f'sma-levitation: failed: {exc}', file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         return 130
 

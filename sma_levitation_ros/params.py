@@ -342,7 +342,7 @@ def _yaml_scalar(v: Any) -> str:
     if isinstance(v, bool):
         return 'true' if v else 'false'
     if isinstance(v, float):
-        text = f'{v:.10g}'
+        text = repr(v)
         if 'e' in text:
             mant, exp = text.split('e')
             mant = mant if '.' in mant else mant + '.0'

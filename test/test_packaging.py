@@ -17,6 +17,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PKG = 'sma_levitation_ros'
 EXECUTABLE = 'sma-levitation'
+NODE_EXECUTABLES = ('sma_arm_sim', 'sma_ekf', 'sma_sliding_mode', 'sma_stress_pid',
+                    'sma_setpoint', 'sma_position_pid')
 # What a colcon workspace needs of the package (never .venv, build/, install/ ...).
 PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', PKG)
 
@@ -143,3 +145,15 @@ def test_colcon_build_installs_package(tmp_path):
     assert (ROOT / PKG / 'cli.py').is_file(), (
         f'{PKG}/cli.py (console_scripts {EXECUTABLE} = {PKG}.cli:main) does not exist')
     _run(['sh', '-c', sourced + 'exec "$0" --help', str(exe)], cwd=tmp_path, env=env)
+
+    # Every node executable is where `ros2 run` looks, and starts from there: with a
+    # misspelled parameter it refuses to start, naming the key (exit 2, no hang).
+    for name in NODE_EXECUTABLES:
+        node_exe = prefix / 'lib' / PKG / name
+        assert node_exe.is_file() and os.access(node_exe, os.X_OK), f'{node_exe} missing'
+    bad = subprocess.run(
+        ['sh', '-c', sourced + 'exec "$0" --ros-args -p smc.gian:=1.0',
+         str(prefix / 'lib' / PKG / 'sma_sliding_mode')],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60, check=False)
+    assert bad.returncode == 2, bad.stderr
+    assert "unknown parameter 'smc.gian'" in bad.stderr

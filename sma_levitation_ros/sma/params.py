@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 from ..control.pid import PidParams
+from ..control.setpoints import Reference, SpecError, parse_reference
 from ..params import ParamError, Params, group, param
 
 __all__ = [
@@ -70,7 +71,7 @@ class ArmParams(Params):
                                     description='bias spring k_t')
     spring_preload: float = param(0.005, unit='N m', lo=-10.0, hi=10.0,
                                   description='bias spring torque at theta = 0, tau_s0')
-    max_angle: float = param(1.5708, unit='rad', lo=0.1, hi=3.0,
+    max_angle: float = param(math.pi / 2, unit='rad', lo=0.1, hi=3.0,
                              description='largest angle a set-point may ask for')
 
 
@@ -307,6 +308,18 @@ class SmaSetpointConfig(Params):
         'sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S'))
     rate: float = param(1000.0, unit='Hz', lo=1.0, hi=100000.0,
                         description='publication rate in real time (lockstep: every /clock)')
-    max_angle: float = param(1.5708, unit='rad', lo=0.1, hi=3.0,
+    max_angle: float = param(math.pi / 2, unit='rad', lo=0.1, hi=3.0,
                              description='largest angle the reference may reach')
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
+
+    def reference_object(self) -> Reference:
+        """The parsed reference (radians)."""
+        return parse_reference(self.reference, min_deg=0.0,
+                               max_deg=math.degrees(self.max_angle))
+
+    def validate(self) -> None:
+        """The reference must parse and stay within [0, max_angle]."""
+        try:
+            self.reference_object()
+        except SpecError as exc:
+            raise ParamError(str(exc)) from None

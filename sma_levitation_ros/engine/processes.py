@@ -1,0 +1,88 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Start node executables as processes and end them cleanly (no ros2 launch on PyPI)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Sequence
+
+__all__ = ['NodeProcess', 'ros_env', 'stop_all']
+
+
+def ros_env(domain_id: int, extra: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for nodes of one run: own domain, discovery on this host only."""
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
+    env['PYTHONUNBUFFERED'] = '1'
+    if extra:
+        env.update(extra)
+    return env
+
+
+class NodeProcess:
+    """One node executable (``python -m sma_levitation_ros.nodes.NAME``) and its log."""
+
+    def __init__(self, name: str, ros_args: Sequence[str], env: dict[str, str],
+                 log_dir: Path) -> None:
+        """Start the node; its stdout and stderr go to ``log_dir/NAME.log``."""
+        self.name = name
+        self.log_path = Path(log_dir) / f'{name}.log'
+        self._log = open(self.log_path, 'wb')
+        cmd = [sys.executable, '-m', f'sma_levitation_ros.nodes.{name}', '--ros-args',
+               *ros_args]
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def alive(self) -> bool:
+        """True while the process runs."""
+        return self.proc.poll() is None
+
+    def stop(self, timeout: float = 5.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; returns the exit status."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if self.proc.poll() is not None:
+                break
+            try:
+                self.proc.send_signal(sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        code = self.proc.wait()
+        self._log.close()
+        return code
+
+    def log_tail(self, lines: int = 5) -> str:
+        """The last lines of the node's log."""
+        try:
+            text = self.log_path.read_text(errors='replace').strip().splitlines()
+        except OSError:
+            return ''
+        return '\n'.join(text[-lines:])
+
+
+def stop_all(procs: Sequence[NodeProcess], timeout: float = 5.0) -> dict[str, int]:
+    """Stop every process: SIGINT to all at once, then escalate per process."""
+    for p in procs:
+        if p.alive():
+            try:
+                p.proc.send_signal(signal.SIGINT)
+            except ProcessLookupError:
+                pass
+    deadline = time.monotonic() + timeout
+    for p in procs:
+        try:
+            p.proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+    return {p.name: p.stop(timeout) for p in procs}

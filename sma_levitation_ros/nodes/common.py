@@ -1,0 +1,268 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""ROS plumbing every node repeats: parameters from dataclasses, QoS, diagnostics, main.
+
+Parameters are declared from a :class:`~sma_levitation_ros.params.Params` class (names,
+defaults, ranges, units and read_only from the one source), validated together on every
+change, and a key in the params file that the node does not know is reported by name
+at start-up (the node refuses to start).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any, Callable, Generic, Iterable, Sequence, TypeVar
+
+import rclpy
+from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+
+from ..params import ParamError, Params, flatten, from_flat, specs
+
+__all__ = [
+    'ParamBinding', 'Diagnostics', 'StartupError', 'qos_reliable', 'qos_override',
+    'stamp_to_sec', 'sec_to_stamp', 'run_node', 'make_executor', 'spin', 'OK', 'WARN', 'ERROR',
+]
+
+P = TypeVar('P', bound=Params)
+
+OK = DiagnosticStatus.OK
+WARN = DiagnosticStatus.WARN
+ERROR = DiagnosticStatus.ERROR
+
+#: reserved parameters every rclpy node has, or that rclpy adds itself
+_BUILTIN = ('use_sim_time', 'start_type_description_service')
+
+
+class StartupError(RuntimeError):
+    """A node cannot start (bad parameter file or value); the message says why."""
+
+
+def qos_reliable(depth: int = 1) -> QoSProfile:
+    """Reliable keep-last profile: what control topics use unless overridden."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def qos_override() -> QoSOverridingOptions:
+    """Let the integrator override history, depth and reliability by parameters."""
+    return QoSOverridingOptions.with_default_policies()
+
+
+def stamp_to_sec(stamp: TimeMsg) -> float:
+    """builtin_interfaces/Time -> seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def sec_to_stamp(t: float, msg: TimeMsg | None = None) -> TimeMsg:
+    """Seconds -> builtin_interfaces/Time (fills ``msg`` if given, no allocation)."""
+    msg = TimeMsg() if msg is None else msg
+    sec = math.floor(t)
+    nsec = int(round((t - sec) * 1e9))
+    if nsec >= 1_000_000_000:
+        sec += 1
+        nsec -= 1_000_000_000
+    msg.sec = int(sec)
+    msg.nanosec = nsec
+    return msg
+
+
+def _descriptor(spec: Any) -> ParameterDescriptor:
+    unit = f' [{spec.unit}]' if spec.unit else ''
+    rng = '' if spec.range_text() == 'any' else f'; range {spec.range_text()}'
+    d = ParameterDescriptor(description=f'{spec.description}{unit}{rng}',
+                            read_only=spec.read_only)
+    lo = -sys.float_info.max if spec.lo is None else spec.lo
+    hi = sys.float_info.max if spec.hi is None else spec.hi
+    if spec.type is float and (spec.lo is not None or spec.hi is not None):
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                     step=0.0)]
+    elif spec.type is int and (spec.lo is not None or spec.hi is not None):
+        lo_i = -2**63 if spec.lo is None else int(spec.lo)
+        hi_i = 2**63 - 1 if spec.hi is None else int(spec.hi)
+        d.integer_range = [IntegerRange(from_value=lo_i, to_value=hi_i, step=1)]
+    if spec.choices:
+        d.additional_constraints = 'one of ' + ', '.join(spec.choices)
+    return d
+
+
+class ParamBinding(Generic[P]):
+    """ROS parameters of a node bound to one Params object.
+
+    Args:
+        node: the node.
+        cls: the Params class.
+        live: flattened names that may change while running (prefix match with a
+            trailing dot, e.g. ``'smc.'``); every other change is refused with a reason.
+        on_change: called with the new validated object after an accepted change.
+        extra: names of other parameters the node declares itself (not unknown).
+    """
+
+    def __init__(self, node: Node, cls: type[P], *, live: Sequence[str] = (),
+                 on_change: Callable[[P], None] | None = None,
+                 extra: Iterable[str] = ()) -> None:
+        """Declare, read and validate; raise StartupError on a bad file or value."""
+        self._node = node
+        self._cls = cls
+        self._live = tuple(live)
+        self._on_change = on_change
+        self._specs = {s.name: s for s in specs(cls)}
+        overrides = dict(getattr(node, '_parameter_overrides', {}))
+        known = set(self._specs) | set(extra) | set(_BUILTIN)
+        unknown = sorted(k for k in overrides
+                         if k not in known and not k.startswith('qos_overrides.'))
+        if unknown:
+            raise StartupError(f'{node.get_name()}: unknown parameter {unknown[0]!r}'
+                               + (f' (and {len(unknown) - 1} more: '
+                                  + ', '.join(unknown[1:]) + ')' if len(unknown) > 1 else ''))
+        values = {}
+        for name, spec in self._specs.items():
+            default = spec.default
+            try:
+                p = node.declare_parameter(name, default, _descriptor(spec))
+            except Exception as exc:  # noqa: BLE001 - rclpy raises several types here
+                raise StartupError(f'{node.get_name()}: parameter {name}: {exc}') from None
+            values[name] = p.value
+        try:
+            self.value: P = from_flat(cls, values)
+        except ParamError as exc:
+            raise StartupError(f'{node.get_name()}: {exc}') from None
+        node.add_on_set_parameters_callback(self._on_set)
+
+    def _is_live(self, name: str) -> bool:
+        return any(name == k or (k.endswith('.') and name.startswith(k)) for k in self._live)
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in self._specs}
+        if not changes:
+            return SetParametersResult(successful=True)
+        for name in changes:
+            if not self._is_live(name):
+                return SetParametersResult(
+                    successful=False, reason=f'{name} is set at start-up only')
+        values = flatten(self.value)
+        values.update(changes)
+        try:
+            new = from_flat(self._cls, values)
+        except ParamError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.value = new
+        if self._on_change is not None:
+            self._on_change(new)
+        return SetParametersResult(successful=True)
+
+
+class Diagnostics:
+    """One DiagnosticStatus of a node on /diagnostics, published once per period.
+
+    Callers set ``level`` / ``message`` through :meth:`report` (cheap: no message is
+    built until the timer fires) and keep their counters in ``values``.
+    """
+
+    def __init__(self, node: Node, name: str, period: float = 1.0) -> None:
+        """Publish on /diagnostics every ``period`` seconds (node clock)."""
+        self._node = node
+        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.name = f'{node.get_fully_qualified_name()}: {name}'
+        self.level = OK
+        self.message = 'starting'
+        self.values: dict[str, Any] = {}
+        self._timer = node.create_timer(period, self.publish)
+
+    def update_counts(self, published: int, rejected_inputs: int, stale_inputs: int,
+                      **more: Any) -> None:
+        """Set counters and derive the level from what changed since the last call.
+
+        ERROR while inputs are stale, WARN when inputs were rejected in the period or
+        nothing was published yet, OK otherwise.
+        """
+        prev = self.values
+        new_rejects = rejected_inputs - int(prev.get('rejected_inputs', 0))
+        new_stale = stale_inputs - int(prev.get('stale_inputs', 0))
+        prev.update(published=published, rejected_inputs=rejected_inputs,
+                    stale_inputs=stale_inputs, **more)
+        if new_stale > 0:
+            self.report(ERROR, f'{new_stale} stale inputs in the last period: safe output')
+        elif new_rejects > 0:
+            self.report(WARN, f'{new_rejects} inputs rejected in the last period')
+        elif published == 0:
+            self.report(WARN, 'waiting for inputs')
+        else:
+            self.report(OK, 'running')
+
+    def report(self, level: int, message: str) -> None:
+        """Set the current level and message."""
+        self.level = level
+        self.message = message
+
+    def publish(self) -> None:
+        """Send the status now."""
+        arr = DiagnosticArray()
+        arr.header.stamp = self._node.get_clock().now().to_msg()
+        st = DiagnosticStatus(level=self.level, name=self.name, message=self.message,
+                              hardware_id=self._node.get_name())
+        st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in self.values.items()]
+        arr.status = [st]
+        self._pub.publish(arr)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        return f'{v:.6g}'
+    return str(v)
+
+
+def make_executor() -> Any:
+    """rclpy's EventsExecutor where available (holds 1 kHz on 2 cores), else single."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    except ImportError:  # pragma: no cover - older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor()
+
+
+def spin(executor: Any, context: Any = None) -> None:
+    """Spin until shutdown with ``spin_once`` in a loop.
+
+    rclpy 7.1.x's ``EventsExecutor.spin()`` dispatches nothing here (measured: no timer,
+    subscription or service callback runs, one core busy); ``spin_once`` works.
+    """
+    ok = rclpy.ok if context is None else context.ok
+    while ok():
+        executor.spin_once(timeout_sec=0.1)
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
+    """Init rclpy, build the node, spin until Ctrl-C or shutdown; returns exit status.
+
+    A StartupError is logged as one line and gives exit status 2.
+    """
+    rclpy.init(args=list(args) if args is not None else None)
+    node = None
+    executor = None
+    try:
+        node = factory()
+        executor = make_executor()
+        executor.add_node(node)
+        spin(executor)
+    except StartupError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

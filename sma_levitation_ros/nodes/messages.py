@@ -1,0 +1,111 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Message conversion shared by the nodes: validated reads, allocation-free writes."""
+
+from __future__ import annotations
+
+import math
+
+from sensor_msgs.msg import FluidPressure, JointState, Temperature
+
+from .common import sec_to_stamp, stamp_to_sec
+
+__all__ = ['InputError', 'read_joint', 'read_scalar', 'JointWriter', 'ScalarWriter']
+
+
+class InputError(ValueError):
+    """A malformed or non-finite input message; the message says what was wrong."""
+
+
+def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,
+               need_effort: bool = False) -> tuple[float, float, float, float]:
+    """(stamp s, position, velocity, effort) of joint ``name`` in a JointState.
+
+    Missing velocity/effort read as 0 unless required.
+
+    Raises:
+        InputError: unknown joint, arrays of the wrong length, or a non-finite value.
+    """
+    try:
+        i = list(msg.name).index(name)
+    except ValueError:
+        raise InputError(f'no joint {name!r} in {list(msg.name)}') from None
+    n = len(msg.name)
+    if len(msg.position) != n:
+        raise InputError(f'{len(msg.position)} positions for {n} names')
+    vel = eff = 0.0
+    if len(msg.velocity):
+        if len(msg.velocity) != n:
+            raise InputError(f'{len(msg.velocity)} velocities for {n} names')
+        vel = msg.velocity[i]
+    elif need_velocity:
+        raise InputError('no velocity')
+    if len(msg.effort):
+        if len(msg.effort) != n:
+            raise InputError(f'{len(msg.effort)} efforts for {n} names')
+        eff = msg.effort[i]
+    elif need_effort:
+        raise InputError('no effort')
+    pos = msg.position[i]
+    t = stamp_to_sec(msg.header.stamp)
+    if not (math.isfinite(pos) and math.isfinite(vel) and math.isfinite(eff)):
+        raise InputError(f'non-finite value in joint {name!r}')
+    return t, float(pos), float(vel), float(eff)
+
+
+def read_scalar(msg: FluidPressure | Temperature) -> tuple[float, float]:
+    """(stamp s, value) of a FluidPressure (Pa) or Temperature (degC) message.
+
+    Raises:
+        InputError: a non-finite value.
+    """
+    value = msg.fluid_pressure if isinstance(msg, FluidPressure) else msg.temperature
+    if not math.isfinite(value):
+        raise InputError('non-finite value')
+    return stamp_to_sec(msg.header.stamp), float(value)
+
+
+class JointWriter:
+    """One reusable JointState for a single named joint."""
+
+    def __init__(self, name: str, *, velocity: bool = True, effort: bool = False) -> None:
+        """Message with ``name`` and the chosen fields."""
+        self.msg = JointState()
+        self.msg.name = [name]
+        self.msg.position = [0.0]
+        self.msg.velocity = [0.0] if velocity else []
+        self.msg.effort = [0.0] if effort else []
+        self._velocity = velocity
+        self._effort = effort
+
+    def fill(self, t: float, position: float, velocity: float = 0.0,
+             effort: float = 0.0) -> JointState:
+        """Set stamp and values; return the message (never NaN: callers check)."""
+        m = self.msg
+        sec_to_stamp(t, m.header.stamp)
+        m.position[0] = position
+        if self._velocity:
+            m.velocity[0] = velocity
+        if self._effort:
+            m.effort[0] = effort
+        return m
+
+
+class ScalarWriter:
+    """One reusable FluidPressure (Pa) or Temperature (degC) message."""
+
+    def __init__(self, kind: type[FluidPressure] | type[Temperature]) -> None:
+        """Message of ``kind``."""
+        self.msg = kind()
+        self._pressure = kind is FluidPressure
+
+    def fill(self, t: float, value: float, variance: float = 0.0) -> FluidPressure | Temperature:
+        """Set stamp, value and variance; return the message."""
+        m = self.msg
+        sec_to_stamp(t, m.header.stamp)
+        if self._pressure:
+            m.fluid_pressure = value
+        else:
+            m.temperature = value
+        m.variance = variance
+        return m

@@ -1,0 +1,145 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""sma_ekf: angle measurements and the applied voltage -> theta, omega, sigma, T estimates.
+
+dt comes from the measurement stamps. In lockstep a measurement is fused only once the
+command that answered the previous estimate has arrived, so the prediction uses the
+voltage that was really applied over the interval.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import math
+
+from rclpy.node import Node
+from sensor_msgs.msg import FluidPressure, JointState, Temperature
+from std_msgs.msg import Float64
+
+from ..sma.ekf import SmaEkf
+from ..sma.params import SmaEkfConfig
+from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, qos_override, qos_reliable,
+                     run_node)
+from .messages import InputError, JointWriter, ScalarWriter, read_joint
+
+__all__ = ['SmaEkfNode', 'main']
+
+#: longest gap between measurements that is predicted through; longer resets the filter
+MAX_GAP_S = 1.0
+#: prediction sub-step for long gaps (s)
+MAX_STEP_S = 1e-3
+
+
+class SmaEkfNode(Node):
+    """EKF node."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Declare parameters, build the filter, create topics."""
+        super().__init__('sma_ekf', **node_kwargs)
+        self.params = ParamBinding(self, SmaEkfConfig)
+        cfg = self.params.value
+        self.loop = cfg.loop
+        self.ekf = SmaEkf(cfg.model, cfg.ekf)
+        qos = qos_reliable()
+        opts = qos_override()
+        self.pub_state = self.create_publisher(JointState, 'state_estimate', qos,
+                                               qos_overriding_options=opts)
+        self.pub_stress = self.create_publisher(FluidPressure, 'stress_estimate', qos,
+                                                qos_overriding_options=opts)
+        self.pub_temp = self.create_publisher(Temperature, 'temperature_estimate', qos,
+                                              qos_overriding_options=opts)
+        self.create_subscription(JointState, 'joint_states', self._on_measurement, qos,
+                                 qos_overriding_options=opts)
+        self.create_subscription(Float64, 'wire_voltage', self._on_voltage, qos,
+                                 qos_overriding_options=opts)
+        self._w_state = JointWriter(cfg.loop.joint_name)
+        self._w_stress = ScalarWriter(FluidPressure)
+        self._w_temp = ScalarWriter(Temperature)
+        self.voltage = 0.0
+        self.t_last: float | None = None
+        self._pending: tuple[float, float] | None = None
+        self._voltages_since_estimate = 0
+        self.rejected = 0
+        self.diag = Diagnostics(self, 'estimator')
+        self.create_timer(1.0, self._update_diag)
+
+    def _on_voltage(self, msg: Float64) -> None:
+        v = msg.data
+        if not math.isfinite(v):
+            self._reject('non-finite voltage')
+            return
+        self.voltage = max(v, 0.0)
+        self._voltages_since_estimate += 1
+        if self._pending is not None:
+            t, y = self._pending
+            self._pending = None
+            self._fuse(t, y)
+
+    def _on_measurement(self, msg: JointState) -> None:
+        try:
+            t, y, _, _ = read_joint(msg, self.loop.joint_name)
+        except InputError as exc:
+            self._reject(str(exc))
+            return
+        if self.loop.lockstep and self.t_last is not None and not self._voltages_since_estimate:
+            if self._pending is not None:      # the command never came: use the held one
+                pt, py = self._pending
+                self._fuse(pt, py)
+            self._pending = (t, y)
+            return
+        self._fuse(t, y)
+
+    def _fuse(self, t: float, y: float) -> None:
+        ekf = self.ekf
+        if self.t_last is not None:
+            dt = t - self.t_last
+            if dt <= 0.0:
+                self._reject(f'measurement stamp went back or repeated (dt={dt:.3g} s)')
+                return
+            if dt > MAX_GAP_S:
+                ekf.reset()
+                self.diag.report(WARN, f'gap of {dt:.3g} s: filter reset')
+            else:
+                n = max(1, math.ceil(dt / MAX_STEP_S - 1e-6))
+                for _ in range(n):
+                    ekf.predict(self.voltage, dt / n)
+        ekf.update(y)
+        self.t_last = t
+        self._voltages_since_estimate = 0
+        x, p = ekf.x, ekf.P
+        self.pub_state.publish(self._w_state.fill(t, float(x[0]), float(x[1])))
+        self.pub_stress.publish(self._w_stress.fill(t, float(x[2]), float(p[2, 2])))
+        self.pub_temp.publish(self._w_temp.fill(t, float(x[3]), float(p[3, 3])))
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self.diag.report(WARN, f'rejected input: {reason}')
+        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+
+    def _update_diag(self) -> None:
+        h = self.ekf.health
+        v = self.diag.values
+        v['updates'] = h.updates
+        v['gated_measurements'] = h.gated
+        v['rejected_inputs'] = self.rejected + h.rejected_inputs
+        v['filter_resets'] = h.resets
+        v['covariance_trace'] = float(self.ekf.P.trace())
+        v['last_nis'] = self.ekf.last_nis
+        if self.t_last is None:
+            self.diag.report(WARN, 'no measurement yet')
+        elif self.diag.level == ERROR:
+            pass
+        elif h.resets:
+            self.diag.report(WARN, 'numerical reset happened')
+        else:
+            self.diag.report(OK, 'estimating')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point."""
+    return run_node(SmaEkfNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

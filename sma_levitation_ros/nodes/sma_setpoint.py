@@ -1,0 +1,76 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""sma_setpoint: publishes the angle set-point trajectory (angle_setpoint).
+
+JointState of the arm joint: position = theta_d (rad), velocity = dtheta_d/dt (rad/s),
+effort = d2theta_d/dt2 (rad/s^2, the acceleration feed-forward; JointState has no
+acceleration field). Time starts at the first publication. Real time: a timer at
+``rate``. Lockstep (use_sim_time): one set-point per /clock tick, stamped with it.
+The reference is live: ``ros2 param set /sma_arm/sma_setpoint reference step:30``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ..sma.params import SmaSetpointConfig
+from .common import (Diagnostics, ParamBinding, qos_override, qos_reliable, run_node,
+                     stamp_to_sec)
+from .messages import JointWriter
+
+__all__ = ['SmaSetpointNode', 'main']
+
+
+class SmaSetpointNode(Node):
+    """Trajectory source."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Declare parameters, parse the reference, start publishing."""
+        super().__init__('sma_setpoint', **node_kwargs)
+        self.params = ParamBinding(self, SmaSetpointConfig, live=('reference',),
+                                   on_change=self._retune)
+        self.reference = self.params.value.reference_object()
+        self.pub = self.create_publisher(JointState, 'angle_setpoint', qos_reliable(),
+                                         qos_overriding_options=qos_override())
+        self._w = JointWriter(self.params.value.loop.joint_name, effort=True)
+        self.t0: float | None = None
+        self.published = 0
+        self.diag = Diagnostics(self, 'set-point')
+        self.create_timer(1.0, self._update_diag)
+        if self.params.value.loop.lockstep:
+            self.create_subscription(Clock, '/clock', self._on_clock, qos_reliable(10))
+        else:
+            self.create_timer(1.0 / self.params.value.rate, self._on_timer)
+
+    def _retune(self, cfg: SmaSetpointConfig) -> None:
+        self.reference = cfg.reference_object()
+
+    def _on_clock(self, msg: Clock) -> None:
+        self._publish(stamp_to_sec(msg.clock))
+
+    def _on_timer(self) -> None:
+        self._publish(self.get_clock().now().nanoseconds * 1e-9)
+
+    def _publish(self, now: float) -> None:
+        if self.t0 is None:
+            self.t0 = now
+        pos, vel, acc = self.reference.sample(now - self.t0)
+        self.pub.publish(self._w.fill(now, pos, vel, acc))
+        self.published += 1
+
+    def _update_diag(self) -> None:
+        self.diag.update_counts(published=self.published, rejected_inputs=0, stale_inputs=0,
+                                reference=self.reference.spec)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point."""
+    return run_node(SmaSetpointNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

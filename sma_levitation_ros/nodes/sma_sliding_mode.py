@@ -1,0 +1,102 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""sma_sliding_mode: angle set-point + state estimate -> wire stress set-point (eq. 14).
+
+lambda, K and Phi are live-tunable (``ros2 param set``). A stale estimate or set-point
+stops the output (the stress PID then commands 0 V) and raises an ERROR diagnostic.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.node import Node
+from sensor_msgs.msg import FluidPressure, JointState
+
+from ..sma.params import SmaSlidingModeConfig
+from ..sma.sliding_mode import SlidingModeController
+from .common import (Diagnostics, ParamBinding, qos_override, qos_reliable,
+                     run_node)
+from .messages import InputError, ScalarWriter, read_joint
+from .sync import InputPair
+
+__all__ = ['SmaSlidingModeNode', 'main']
+
+
+class SmaSlidingModeNode(Node):
+    """Sliding-mode outer loop node."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Declare parameters, build the law, create topics."""
+        super().__init__('sma_sliding_mode', **node_kwargs)
+        self.params = ParamBinding(self, SmaSlidingModeConfig, live=('smc.',),
+                                   on_change=self._retune)
+        cfg = self.params.value
+        self.loop = cfg.loop
+        self.law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
+        qos = qos_reliable()
+        opts = qos_override()
+        self.pub = self.create_publisher(FluidPressure, 'stress_setpoint', qos,
+                                         qos_overriding_options=opts)
+        self.create_subscription(JointState, 'state_estimate', self._on_estimate, qos,
+                                 qos_overriding_options=opts)
+        self.create_subscription(JointState, 'angle_setpoint', self._on_setpoint, qos,
+                                 qos_overriding_options=opts)
+        self.inputs = InputPair(cfg.loop.lockstep)
+        self._w = ScalarWriter(FluidPressure)
+        self.rejected = 0
+        self.stale = 0
+        self.published = 0
+        self.diag = Diagnostics(self, 'sliding mode')
+        self.create_timer(1.0, self._update_diag)
+
+    def _retune(self, cfg: SmaSlidingModeConfig) -> None:
+        self.law.set_params(cfg.smc)
+
+    def _on_estimate(self, msg: JointState) -> None:
+        try:
+            t, th, om, _ = read_joint(msg, self.loop.joint_name, need_velocity=True)
+        except InputError as exc:
+            return self._reject(str(exc))
+        if self.inputs.set_primary(t, (th, om)):
+            self._compute()
+
+    def _on_setpoint(self, msg: JointState) -> None:
+        try:
+            t, th, om, acc = read_joint(msg, self.loop.joint_name)
+        except InputError as exc:
+            return self._reject(str(exc))
+        if self.inputs.set_secondary(t, (th, om, acc)):
+            self._compute()
+
+    def _compute(self) -> None:
+        pair = self.inputs
+        t = pair.t_primary
+        if not pair.lockstep and t - pair.t_secondary > self.loop.input_timeout:
+            self.stale += 1
+            return
+        th, om = pair.primary
+        sigma = self.law.stress_setpoint(th, om, *pair.secondary)
+        pair.done()
+        self.pub.publish(self._w.fill(t, sigma))
+        self.published += 1
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+
+    def _update_diag(self) -> None:
+        v = self.diag.values
+        v['surface'] = self.law.surface
+        v['saturated'] = self.law.saturated
+        self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
+                                stale_inputs=self.stale)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point."""
+    return run_node(SmaSlidingModeNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

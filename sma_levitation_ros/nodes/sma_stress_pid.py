@@ -1,0 +1,141 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""sma_stress_pid: stress set-point + stress estimate -> wire voltage (the amplifier edge).
+
+The output is clamped to [0, max_voltage] (read_only) whatever the PID computed. In real
+time a watchdog commands 0 V while the set-point or the estimate is older than
+input_timeout, with an ERROR diagnostic; output resumes when fresh inputs return.
+PID gains are live-tunable.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from rclpy.node import Node
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64
+
+from ..control.pid import Pid
+from ..sma.params import StressPidParams
+from .common import Diagnostics, ParamBinding, qos_override, qos_reliable, run_node
+from .messages import InputError, read_scalar
+from .sync import InputPair
+
+__all__ = ['VoltageCommandNode', 'SmaStressPidNode', 'main']
+
+
+class VoltageCommandNode(Node):
+    """Base of the nodes that command the wire amplifier: clamp, watchdog, diagnostics."""
+
+    def __init__(self, name: str, cls: type, label: str, **node_kwargs: Any) -> None:
+        """Declare parameters of ``cls`` (gains live), create output and watchdog."""
+        super().__init__(name, **node_kwargs)
+        self.params = ParamBinding(self, cls, live=('pid.',), on_change=self._retune)
+        cfg = self.params.value
+        self.loop = cfg.loop
+        self.max_voltage = cfg.max_voltage
+        self.pid = Pid(cfg.pid)
+        self.inputs = InputPair(cfg.loop.lockstep)
+        self.pub = self.create_publisher(Float64, 'wire_voltage', qos_reliable(),
+                                         qos_overriding_options=qos_override())
+        self._out = Float64()
+        self.t_prev: float | None = None
+        self.published = 0
+        self.rejected = 0
+        self.stale = 0
+        self.safe = False
+        self.diag = Diagnostics(self, label)
+        self.create_timer(1.0, self._update_diag)
+        if not cfg.loop.lockstep:
+            self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
+
+    def _retune(self, cfg: StressPidParams) -> None:
+        self.pid.set_params(cfg.pid)
+
+    def command(self, t: float, setpoint: float, measurement: float) -> None:
+        """Run the PID for the sample stamped t and publish the clamped voltage."""
+        dt = 1e-3 if self.t_prev is None else t - self.t_prev
+        if dt <= 0.0:
+            self._reject(f'input stamp went back or repeated (dt={dt:.3g} s)')
+            return
+        self.t_prev = t
+        v = self.pid.update(setpoint, measurement, dt)
+        self.inputs.done()
+        self.safe = False
+        self.publish(v)
+
+    def publish(self, v: float) -> None:
+        """Publish a voltage, clamped to [0, max_voltage]; a NaN becomes 0 V."""
+        if not math.isfinite(v):
+            v = 0.0
+        self._out.data = min(max(v, 0.0), self.max_voltage)
+        self.pub.publish(self._out)
+        self.published += 1
+
+    def _watchdog(self) -> None:
+        now = self.get_clock().now().nanoseconds * 1e-9
+        oldest = min(self.inputs.t_primary, self.inputs.t_secondary)
+        if now - oldest > self.loop.input_timeout:
+            if not self.safe and self.published:
+                self.get_logger().error('inputs stale: commanding 0 V')
+            self.safe = True
+            self.stale += 1
+            self.pid.reset(0.0)
+            self.t_prev = None
+            self.publish(0.0)
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+
+    def _update_diag(self) -> None:
+        self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
+                                stale_inputs=self.stale, voltage_V=self._out.data,
+                                saturated=self.pid.saturated, safe_output=self.safe)
+
+
+class SmaStressPidNode(VoltageCommandNode):
+    """Inner loop: stress PID."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Create the PID node and its two stress inputs."""
+        super().__init__('sma_stress_pid', StressPidParams, 'stress PID', **node_kwargs)
+        qos = qos_reliable()
+        opts = qos_override()
+        self.create_subscription(FluidPressure, 'stress_setpoint', self._on_setpoint, qos,
+                                 qos_overriding_options=opts)
+        self.create_subscription(FluidPressure, 'stress_estimate', self._on_estimate, qos,
+                                 qos_overriding_options=opts)
+
+    def _on_setpoint(self, msg: FluidPressure) -> None:
+        try:
+            t, sigma_d = read_scalar(msg)
+        except InputError as exc:
+            return self._reject(f'stress set-point: {exc}')
+        if self.inputs.set_primary(t, sigma_d):
+            self._run()
+
+    def _on_estimate(self, msg: FluidPressure) -> None:
+        try:
+            t, sigma = read_scalar(msg)
+        except InputError as exc:
+            return self._reject(f'stress estimate: {exc}')
+        if self.inputs.set_secondary(t, sigma):
+            self._run()
+
+    def _run(self) -> None:
+        pair = self.inputs
+        if not pair.lockstep and pair.t_primary - pair.t_secondary > self.loop.input_timeout:
+            return          # the watchdog commands 0 V
+        self.command(pair.t_primary, pair.primary, pair.secondary)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point."""
+    return run_node(SmaStressPidNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,52 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Pairing two stamped inputs of a controller, in real time or in lockstep."""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ['InputPair']
+
+
+class InputPair:
+    """Latest value and stamp of a primary and a secondary input.
+
+    Real time: the controller runs on each primary input with the latest secondary one.
+    Lockstep: it runs once per stamp, when both inputs carry that same stamp, whichever
+    arrives last; this makes the loop deterministic.
+    """
+
+    def __init__(self, lockstep: bool) -> None:
+        """Empty pair."""
+        self.lockstep = lockstep
+        self.primary: Any = None
+        self.secondary: Any = None
+        self.t_primary = -1.0
+        self.t_secondary = -1.0
+        self.t_done = -1.0
+
+    def set_primary(self, t: float, value: Any) -> bool:
+        """Store; True if the controller should run now."""
+        self.primary = value
+        self.t_primary = t
+        if not self.lockstep:
+            return self.secondary is not None
+        return self._ready()
+
+    def set_secondary(self, t: float, value: Any) -> bool:
+        """Store; True if the controller should run now (lockstep only)."""
+        self.secondary = value
+        self.t_secondary = t
+        return self.lockstep and self._ready()
+
+    def _ready(self) -> bool:
+        if self.primary is None or self.secondary is None:
+            return False
+        if abs(self.t_primary - self.t_secondary) > 1e-6 or self.t_primary <= self.t_done:
+            return False
+        return True
+
+    def done(self) -> None:
+        """Mark the current primary stamp as computed."""
+        self.t_done = self.t_primary

@@ -1,0 +1,83 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""In-process node tests: one private context, the nodes under test and a probe node."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from sma_levitation_ros.nodes.common import qos_reliable
+
+NS = '/test'
+
+
+class RosHarness:
+    """Nodes of one test in their own context, spun by one executor."""
+
+    def __init__(self) -> None:
+        """Init a private context with a probe node in namespace /test."""
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.nodes: list[Node] = []
+        self.probe = Node('probe', namespace=NS, context=self.context)
+        self.executor.add_node(self.probe)
+
+    def start(self, cls: type, **params: Any) -> Any:
+        """Build a node class in namespace /test with parameter overrides."""
+        overrides = [Parameter(k, value=v) for k, v in params.items()]
+        node = cls(context=self.context, namespace=NS, parameter_overrides=overrides)
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def publisher(self, msg_type: Any, topic: str) -> Any:
+        """Probe publisher (reliable, depth 10)."""
+        return self.probe.create_publisher(msg_type, topic, qos_reliable(10))
+
+    def listen(self, msg_type: Any, topic: str) -> list[Any]:
+        """Every message received on ``topic`` from now on."""
+        got: list[Any] = []
+        self.probe.create_subscription(msg_type, topic, got.append, qos_reliable(100))
+        return got
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Spin until ``cond()`` holds or ``timeout`` (s) passes; returns ``cond()``."""
+        deadline = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for a while (to show that something does NOT happen)."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_matched(self, pubs: list[Any], subs_topics: list[str], timeout: float = 10.0
+                     ) -> None:
+        """Until the probe's publishers reach a subscriber and its topics have publishers."""
+        ok = self.spin_until(
+            lambda: all(p.get_subscription_count() > 0 for p in pubs)
+            and all(self.probe.count_publishers(t) > 0 for t in subs_topics), timeout)
+        assert ok, 'graph did not form'
+
+    def close(self) -> None:
+        """Destroy every node and the context."""
+        self.executor.shutdown()
+        for node in self.nodes:
+            node.destroy_node()
+        self.probe.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def set_param(node: Node, name: str, value: Any) -> Any:
+    """Set one parameter through the node's own API; returns the SetParametersResult."""
+    return node.set_parameters([Parameter(name, value=value)])[0]

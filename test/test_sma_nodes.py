@@ -1,0 +1,213 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Each SMA node in-process: inputs in, outputs and diagnostics out, parameters."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState, Temperature
+from std_msgs.msg import Float64
+
+from rostools import RosHarness, set_param
+from sma_levitation_ros.nodes.common import StartupError
+from sma_levitation_ros.nodes.sma_arm_sim import SmaArmSim
+from sma_levitation_ros.nodes.sma_ekf import SmaEkfNode
+from sma_levitation_ros.nodes.sma_setpoint import SmaSetpointNode
+from sma_levitation_ros.nodes.sma_sliding_mode import SmaSlidingModeNode
+from sma_levitation_ros.nodes.sma_stress_pid import SmaStressPidNode
+from sma_levitation_ros.sma.params import SmaSlidingModeConfig
+from sma_levitation_ros.sma.sliding_mode import SlidingModeController
+
+
+@pytest.fixture
+def ros():
+    h = RosHarness()
+    yield h
+    h.close()
+
+
+def joint(t: float, pos: float, vel: float | None = None, acc: float | None = None,
+          name: str = 'arm') -> JointState:
+    m = JointState()
+    m.header.stamp.sec = int(math.floor(t))
+    m.header.stamp.nanosec = int(round((t - math.floor(t)) * 1e9))
+    m.name = [name]
+    m.position = [pos]
+    m.velocity = [] if vel is None else [vel]
+    m.effort = [] if acc is None else [acc]
+    return m
+
+
+def pressure(t: float, value: float) -> FluidPressure:
+    m = FluidPressure()
+    m.header.stamp.sec = int(math.floor(t))
+    m.header.stamp.nanosec = int(round((t - math.floor(t)) * 1e9))
+    m.fluid_pressure = value
+    return m
+
+
+def stamp(m) -> float:
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def test_lockstep_sim_advances_one_sample_per_command(ros):
+    sim = ros.start(SmaArmSim, **{'node.lockstep': True, 'node.autostart': False})
+    meas = ros.listen(JointState, 'joint_states')
+    clock = ros.listen(Clock, '/clock')
+    cmd = ros.publisher(Float64, 'wire_voltage')
+    ros.wait_matched([cmd], ['joint_states', '/clock'])
+    assert sim.start()
+    assert ros.spin_until(lambda: len(meas) == 1)
+    for k in range(1, 6):
+        cmd.publish(Float64(data=8.0))
+        assert ros.spin_until(lambda: len(meas) == k + 1)
+    ros.spin_for(0.2)
+    assert len(meas) == 6                       # no command, no new sample
+    assert [round(stamp(m) * 1000) for m in meas] == [0, 1, 2, 3, 4, 5]
+    assert clock[-1].clock.nanosec == 5_000_000
+    assert sim.plant.voltage == 8.0
+    cmd.publish(Float64(data=math.nan))         # refused: no step, counted
+    assert ros.spin_until(lambda: sim.rejected == 1)
+    ros.spin_for(0.1)
+    assert len(meas) == 6
+    cmd.publish(Float64(data=1e6))              # clamped to the amplifier limit
+    assert ros.spin_until(lambda: len(meas) == 7)
+    assert sim.plant.voltage == 20.0
+
+
+def test_sim_start_service_and_realtime_command_timeout(ros):
+    sim = ros.start(SmaArmSim, **{'node.command_timeout': 0.05})
+    meas = ros.listen(JointState, 'joint_states')
+    cmd = ros.publisher(Float64, 'wire_voltage')
+    ros.wait_matched([cmd], ['joint_states'])
+    n0 = len(meas)
+    assert ros.spin_until(lambda: len(meas) > n0 + 50)      # real-time timer runs
+    cmd.publish(Float64(data=9.0))
+    assert ros.spin_until(lambda: sim.command == 9.0)
+    assert ros.spin_until(lambda: sim.command == 0.0, timeout=2.0)   # stale -> 0 V
+    assert all(math.isfinite(m.position[0]) for m in meas)
+
+
+def test_ekf_estimates_from_measurements_and_refuses_bad_input(ros):
+    ros.start(SmaEkfNode)
+    est = ros.listen(JointState, 'state_estimate')
+    stress = ros.listen(FluidPressure, 'stress_estimate')
+    temp = ros.listen(Temperature, 'temperature_estimate')
+    meas = ros.publisher(JointState, 'joint_states')
+    volt = ros.publisher(Float64, 'wire_voltage')
+    ros.wait_matched([meas, volt], [])
+    volt.publish(Float64(data=0.0))
+    for k in range(5):
+        meas.publish(joint(k * 1e-3, 0.0))
+        assert ros.spin_until(lambda: len(est) == k + 1)
+    assert ros.spin_until(lambda: len(stress) == 5 and len(temp) == 5)
+    assert stamp(est[-1]) == pytest.approx(4e-3)
+    assert 160e6 < stress[-1].fluid_pressure < 180e6          # sigma_s(0) = 169.5 MPa
+    assert stress[-1].variance > 0.0
+    assert temp[-1].temperature == pytest.approx(20.0, abs=0.5)
+    bad = [joint(0.005, math.nan), joint(0.006, 0.0, name='elbow'), joint(0.003, 0.0)]
+    wrong_len = joint(0.007, 0.0)
+    wrong_len.velocity = [0.0, 1.0]
+    for m in bad + [wrong_len]:
+        meas.publish(m)
+    ros.spin_for(0.3)
+    assert len(est) == 5                                      # all refused, no output
+    meas.publish(joint(0.008, 0.001))
+    assert ros.spin_until(lambda: len(est) == 6)              # and it keeps running
+    assert all(math.isfinite(v) for m in est for v in (*m.position, *m.velocity))
+
+
+def test_sliding_mode_node_is_the_core_law(ros):
+    node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': True})
+    out = ros.listen(FluidPressure, 'stress_setpoint')
+    est = ros.publisher(JointState, 'state_estimate')
+    sp = ros.publisher(JointState, 'angle_setpoint')
+    ros.wait_matched([est, sp], [])
+    cfg = SmaSlidingModeConfig()
+    law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
+    est.publish(joint(0.010, 0.30, 0.5))
+    ros.spin_for(0.2)
+    assert out == []                              # lockstep: waits for the set-point
+    sp.publish(joint(0.010, 0.70, 0.1, 0.2))
+    assert ros.spin_until(lambda: len(out) == 1)
+    assert out[0].fluid_pressure == pytest.approx(law.stress_setpoint(0.30, 0.5, 0.70, 0.1, 0.2))
+    assert stamp(out[0]) == pytest.approx(0.010)
+    # gains are live; an out-of-range value is refused with the range in the reason
+    assert set_param(node, 'smc.gain', 0.002).successful
+    bad = set_param(node, 'smc.surface_slope', -1.0)
+    assert not bad.successful and 'smc.surface_slope' in bad.reason and '0.01' in bad.reason
+    assert node.law.params.gain == 0.002
+    # model parameters are start-up only
+    res = set_param(node, 'arm.inertia', 1e-3)
+    assert not res.successful and 'start-up' in res.reason
+
+
+def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
+    ros.start(SmaStressPidNode, **{'loop.input_timeout': 0.05})
+    volts = ros.listen(Float64, 'wire_voltage')
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    sp = ros.publisher(FluidPressure, 'stress_setpoint')
+    est = ros.publisher(FluidPressure, 'stress_estimate')
+    ros.wait_matched([sp, est], ['wire_voltage'])
+    node = ros.nodes[0]
+
+    def now() -> float:
+        return node.get_clock().now().nanoseconds * 1e-9
+
+    def feed(n: int) -> None:
+        for _ in range(n):
+            t = now()
+            est.publish(pressure(t, 170e6))
+            sp.publish(pressure(t, 200e6))
+            ros.spin_for(0.002)
+    feed(20)
+    assert ros.spin_until(lambda: any(v.data > 0.5 for v in volts))
+    assert max(v.data for v in volts) <= 20.0                 # amplifier limit
+    ros.spin_for(0.3)                                         # inputs stop: stale
+    assert volts[-1].data == 0.0
+    assert ros.spin_until(lambda: any(
+        st.level == DiagnosticStatus.ERROR and 'sma_stress_pid' in st.name
+        for d in diags for st in d.status), timeout=3.0)
+    feed(20)
+    assert volts[-1].data > 0.5                               # fresh inputs: recovers
+
+
+def test_setpoint_publishes_analytic_derivatives_per_clock_tick(ros):
+    node = ros.start(SmaSetpointNode, reference='sine:30,10,2', use_sim_time=True,
+                     **{'loop.lockstep': True})
+    sp = ros.listen(JointState, 'angle_setpoint')
+    clock = ros.probe.create_publisher(Clock, '/clock', 10)
+    ros.wait_matched([clock], ['angle_setpoint'])
+    for k in range(3):
+        c = Clock()
+        c.clock.nanosec = 250_000_000 * k
+        clock.publish(c)
+        assert ros.spin_until(lambda: len(sp) == k + 1)
+    t = 0.5
+    m = sp[-1]
+    assert stamp(m) == pytest.approx(t)
+    assert m.position[0] == pytest.approx(math.radians(30 + 10 * math.sin(2 * t)))
+    assert m.velocity[0] == pytest.approx(math.radians(10) * 2 * math.cos(2 * t))
+    assert m.effort[0] == pytest.approx(-math.radians(10) * 4 * math.sin(2 * t))
+    res = set_param(node, 'reference', 'step:120')
+    assert not res.successful and "bad reference 'step:120'" in res.reason
+
+
+def test_unknown_or_bad_parameter_refuses_to_start(ros):
+    with pytest.raises(StartupError, match="unknown parameter 'smc.gian'"):
+        ros.start(SmaSlidingModeNode, **{'smc.gian': 1.0})
+    with pytest.raises(StartupError, match='smc.gain.*out of range Min: 0.0, Max: 1.0'):
+        ros.start(SmaSlidingModeNode, **{'smc.gain': -1.0})
+
+
+def test_hardware_limit_is_read_only_and_gains_are_checked_together(ros):
+    node = ros.start(SmaStressPidNode)
+    assert not set_param(node, 'max_voltage', 50.0).successful
+    res = set_param(node, 'pid.out_max', 50.0)
+    assert not res.successful and 'amplifier range [0, 20] V' in res.reason
+    assert set_param(node, 'pid.kp', 1e-6).successful
+    assert node.pid.params.kp == 1e-6

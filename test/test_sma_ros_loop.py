@@ -1,0 +1,106 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The SMA loop as separate node processes over DDS, in lockstep, against the core engine."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+
+from sma_levitation_ros.cli import main
+from sma_levitation_ros.control.metrics import step_metrics
+from sma_levitation_ros.control.setpoints import parse_reference
+from sma_levitation_ros.engine.sma_ros import run_sma_ros
+from sma_levitation_ros.sma.closed_loop import simulate
+from sma_levitation_ros.sma.config import SmaConfig
+from sma_levitation_ros.sma.report import read_csv
+
+CONTRACT = {
+    'joint_states': 'sensor_msgs/msg/JointState', 'wire_voltage': 'std_msgs/msg/Float64',
+    'angle_setpoint': 'sensor_msgs/msg/JointState',
+    'state_estimate': 'sensor_msgs/msg/JointState',
+    'stress_estimate': 'sensor_msgs/msg/FluidPressure',
+    'temperature_estimate': 'sensor_msgs/msg/Temperature',
+    'stress_setpoint': 'sensor_msgs/msg/FluidPressure',
+    'true_state': 'sensor_msgs/msg/JointState', 'true_stress': 'sensor_msgs/msg/FluidPressure',
+    'true_temperature': 'sensor_msgs/msg/Temperature',
+    'true_martensite_fraction': 'std_msgs/msg/Float64',
+}
+
+
+@pytest.fixture(scope='module')
+def ros_run(tmp_path_factory) -> Path:
+    """One lockstep run through the runner: 40 deg step, 2.5 s."""
+    out = tmp_path_factory.mktemp('ros') / 'run'
+    status = main(['run', 'sma', '--engine', 'ros', '--reference', 'step:40',
+                   '--controller', 'smc', '--duration', '2.5', '--out', str(out)])
+    assert status == 0
+    return out
+
+
+def test_lockstep_nodes_add_nothing_to_the_core_loop(ros_run):
+    ros = read_csv(ros_run / 'timeseries.csv')
+    core = simulate(SmaConfig(), parse_reference('step:40'), 'smc', 2.5)
+    assert len(ros['t']) == len(core['t']) == 2501
+    rms = math.degrees(float(np.sqrt(np.mean((ros['theta'] - core['theta']) ** 2))))
+    print(f'true theta, ros vs core: {rms:.3g} deg RMS')
+    assert rms <= 0.5
+    assert np.abs(ros['V'] - core['V']).max() < 1e-3          # the same commands
+    for col in ('theta_measured', 'sigma_hat', 'T_hat', 'sigma_ref', 'V', 'xi'):
+        assert np.isfinite(ros[col]).all(), col
+
+
+def test_run_reports_no_missed_deadline_and_no_lost_message(ros_run):
+    report = json.loads((ros_run / 'report.json').read_text())
+    stats = report['ros']
+    assert stats['missed_deadlines'] == 0
+    assert stats['samples'] == 2501
+    assert stats['commands'] >= 2500
+    assert set(stats['exit_codes'].values()) == {0}, stats['exit_codes']
+    for topic, n in stats['recorded_messages'].items():
+        if topic.rsplit('/', 1)[-1] in CONTRACT:
+            assert n == 2501, topic
+
+
+def test_bag_is_rosbag2_mcap_v9_with_the_contract_topics(ros_run):
+    bag = ros_run / 'bag'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9
+    assert meta['storage_identifier'] == 'mcap'
+    qos = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+           for t in meta['topics_with_message_count']}
+    assert all(qos.values())
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for name, msgtype in CONTRACT.items():
+            assert types[f'/sma_arm/{name}'] == msgtype
+        assert types['/clock'] == 'rosgraph_msgs/msg/Clock'
+        assert types['/diagnostics'] == 'diagnostic_msgs/msg/DiagnosticArray'
+        conn = [c for c in reader.connections if c.topic == '/sma_arm/stress_estimate']
+        msgs = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(conn)]
+    assert 150e6 < msgs[-1].fluid_pressure < 200e6
+
+
+@pytest.mark.parametrize('deg', [20.0, 60.0])
+def test_step_targets_hold_through_the_nodes(tmp_path, deg):
+    table, stats = run_sma_ros(SmaConfig(), f'step:{deg:g}', 'smc', 3.5, tmp_path / 'run')
+    m = step_metrics(table['t'], table['theta'], math.radians(deg), 0.0, tail=0.5)
+    print(f'ros engine {deg:g} deg: {m}, {stats.as_dict()["real_time_factor"]:.2f}x real time')
+    assert m['settling_time'] <= 3.0
+    assert m['overshoot'] <= 5.0
+    assert abs(math.degrees(m['steady_state_error'])) <= 0.2
+    assert stats.missed_deadlines == 0
+
+
+def test_position_pid_baseline_runs_over_dds(tmp_path):
+    table, stats = run_sma_ros(SmaConfig(), 'step:40', 'pid', 1.0, tmp_path / 'run')
+    core = simulate(SmaConfig(), parse_reference('step:40'), 'pid', 1.0)
+    assert np.abs(table['V'] - core['V']).max() < 1e-3
+    assert np.isnan(table['sigma_ref']).all()               # no stress loop in this one
+    assert stats.missed_deadlines == 0

@@ -294,8 +294,8 @@
   ros__parameters:
     # step:DEG | steps:DEG1,DEG2@PERIOD_S | ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S; range any
     reference: "step:40"
-    # publication rate in real time (lockstep: every /clock) [Hz]; range [1, 100000]
-    rate: 1000.0
+    # publication rate in real time (lockstep: every /clock); the sliding mode uses the latest set-point [Hz]; range [1, 100000]
+    rate: 100.0
     # largest angle the reference may reach [rad]; range [0.1, 3]
     max_angle: 1.5707963267948966
     loop:

@@ -29,6 +29,7 @@ from std_srvs.srv import Trigger
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
+from ..nodes.common import make_executor
 from .processes import NodeProcess, ros_env, stop_all
 from .recorder import BagRecorder
 
@@ -141,7 +142,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
         node = Node('sma_recorder', namespace=NAMESPACE, context=context,
                     parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
         recorder = BagRecorder(node, out / 'bag', TOPICS)
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
+        executor = make_executor(context)
         executor.add_node(node)
         _wait_for_graph(node, executor, procs, controller, lockstep, start_timeout)
         client = node.create_client(Trigger, 'sma_arm_sim/start')
@@ -154,9 +155,15 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
                 future.result().message if future.done() else 'no answer to ~/start'))
         n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
         joint_topic = node.resolve_topic_name('joint_states')
+        t_started = time.monotonic()
+
+        def finished() -> bool:
+            if lockstep:       # one sample per period, counted
+                return recorder.counts[joint_topic] >= n_samples
+            return time.monotonic() - t_started > duration + 0.3   # the sim stops itself
         stall_limit = 15.0 + (duration if realtime else 0.0)
         last_count, last_progress = -1, time.monotonic()
-        while recorder.counts[joint_topic] < n_samples:
+        while not finished():
             executor.spin_once(timeout_sec=0.1)
             dead = [p for p in procs if not p.alive()]
             if dead:
@@ -186,7 +193,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
             os.environ.pop('ROS_DOMAIN_ID', None)
         else:
             os.environ['ROS_DOMAIN_ID'] = prev
-    table, sim_diag = bag_to_table(out / 'bag', lockstep=lockstep, n_samples=n_samples)
+    table, sim_diag = bag_to_table(out / 'bag', lockstep=lockstep,
+                                   n_samples=n_samples if lockstep else None)
     stats.samples = int(sim_diag.get('samples', len(table['t'])))
     stats.commands = int(sim_diag.get('commands', 0))
     stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
@@ -264,11 +272,23 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     table['theta_measured'] = np.array([m.position[0] for _, m in samples])
 
     def join(topic: str, fields: dict[str, Any]) -> None:
-        for _, m in series.get(topic, []):
-            i = index.get(stamp(m))
-            if i is not None:
-                for col, get in fields.items():
-                    table[col][i] = get(m)
+        msgs = series.get(topic, [])
+        if lockstep:                       # every topic carries the sample stamps
+            for _, m in msgs:
+                i = index.get(stamp(m))
+                if i is not None:
+                    for col, get in fields.items():
+                        table[col][i] = get(m)
+            return
+        # real time: the latest message stamped at or before each sample
+        own = np.array([stamp(m) for _, m in msgs], dtype=np.int64)
+        order = np.argsort(own, kind='stable')
+        own = own[order]
+        pick = np.searchsorted(own, stamps, side='right') - 1
+        for col, get in fields.items():
+            values = np.array([get(msgs[j][1]) for j in order]) if len(msgs) else np.zeros(0)
+            ok = pick >= 0
+            table[col][ok] = values[pick[ok]]
 
     join('true_state', {'theta': lambda m: m.position[0], 'omega': lambda m: m.velocity[0]})
     join('true_stress', {'sigma': lambda m: m.fluid_pressure})

@@ -220,14 +220,14 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def make_executor() -> Any:
+def make_executor(context: Any = None) -> Any:
     """rclpy's EventsExecutor where available (holds 1 kHz on 2 cores), else single."""
     try:
         from rclpy.experimental import EventsExecutor
-        return EventsExecutor()
+        return EventsExecutor(context=context)
     except ImportError:  # pragma: no cover - older rclpy
         from rclpy.executors import SingleThreadedExecutor
-        return SingleThreadedExecutor()
+        return SingleThreadedExecutor(context=context)
 
 
 def spin(executor: Any, context: Any = None) -> None:

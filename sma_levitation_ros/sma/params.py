@@ -306,8 +306,9 @@ class SmaSetpointConfig(Params):
     reference: str = param('step:40', unit='', description=(
         'step:DEG | steps:DEG1,DEG2@PERIOD_S | ramp:DEG0,DEG1@SLOPE_DEG_PER_S | '
         'sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S'))
-    rate: float = param(1000.0, unit='Hz', lo=1.0, hi=100000.0,
-                        description='publication rate in real time (lockstep: every /clock)')
+    rate: float = param(100.0, unit='Hz', lo=1.0, hi=100000.0, description=(
+        'publication rate in real time (lockstep: every /clock); the sliding mode uses '
+        'the latest set-point'))
     max_angle: float = param(math.pi / 2, unit='rad', lo=0.1, hi=3.0,
                              description='largest angle the reference may reach')
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')

@@ -91,6 +91,10 @@
       max_voltage: 20.0
       # RK4 steps per sample period; range [1, 1000]
       substeps: 2
+      # wire temperature cut-off: above it the amplifier gives 0 V until the wire has cooled by cutoff_hysteresis [degC]; range [30, 300], read-only
+      max_temperature: 110.0
+      # cooling needed to re-enable the amplifier [degC]; range [0, 50], read-only
+      cutoff_hysteresis: 5.0
     # sample (and control) rate [Hz]; range [10, 100000]
     sample_rate: 1000.0
     node:
@@ -298,6 +302,8 @@
     rate: 100.0
     # largest angle the reference may reach [rad]; range [0.1, 3]
     max_angle: 1.5707963267948966
+    # start the trajectory (t = 0) at once; false: at a call of ~/start (std_srvs/Trigger), so a real-time run starts it with the simulator; range any
+    autostart: true
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

@@ -23,7 +23,7 @@ __all__ = ['main']
 
 EXIT_USAGE = 2
 DEMO_STEPS_DEG = (20, 30, 40, 50, 60)
-DEMO_DURATION_S = 6.0
+DEMO_DURATION_S = 8.0
 
 
 class UsageError(Exception):

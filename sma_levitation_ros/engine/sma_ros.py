@@ -85,7 +85,8 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
         'sma_sliding_mode': replace_flat(cfg.sliding_mode, loop),
         'sma_stress_pid': replace_flat(cfg.stress_pid, loop),
         'sma_position_pid': replace_flat(cfg.position_pid, loop),
-        'sma_setpoint': replace_flat(cfg.setpoint, {'reference': spec, **loop}),
+        'sma_setpoint': replace_flat(cfg.setpoint, {'reference': spec,
+                                                    'autostart': lockstep, **loop}),
     }
 
 
@@ -145,14 +146,9 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
         executor = make_executor(context)
         executor.add_node(node)
         _wait_for_graph(node, executor, procs, controller, lockstep, start_timeout)
-        client = node.create_client(Trigger, 'sma_arm_sim/start')
-        if not client.wait_for_service(timeout_sec=start_timeout):
-            raise RosRunError('sma_arm_sim: ~/start service did not appear')
-        future = client.call_async(Trigger.Request())
-        executor.spin_until_future_complete(future, timeout_sec=start_timeout)
-        if not future.done() or not future.result().success:
-            raise RosRunError('sma_arm_sim did not start: ' + (
-                future.result().message if future.done() else 'no answer to ~/start'))
+        # real time: the trajectory's t = 0 is the simulator's start
+        for target in ('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)):
+            _call_start(node, executor, target, start_timeout)
         n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
         joint_topic = node.resolve_topic_name('joint_states')
         t_started = time.monotonic()
@@ -200,6 +196,18 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
     stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))
     return table, stats
+
+
+def _call_start(node: Node, executor: Any, target: str, timeout: float) -> None:
+    """Call ``target``'s ~/start service (std_srvs/Trigger)."""
+    client = node.create_client(Trigger, f'{target}/start')
+    if not client.wait_for_service(timeout_sec=timeout):
+        raise RosRunError(f'{target}: ~/start service did not appear')
+    future = client.call_async(Trigger.Request())
+    executor.spin_until_future_complete(future, timeout_sec=timeout)
+    if not future.done() or not future.result().success:
+        raise RosRunError(f'{target} did not start: ' + (
+            future.result().message if future.done() else 'no answer to ~/start'))
 
 
 def _wait_for_graph(node: Node, executor: Any, procs: list[NodeProcess], controller: str,
@@ -305,9 +313,10 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
             values = [m.data for _, m in msgs][:n]
             table[col][:len(values)] = values
         else:
+            # the value in force at each sample: the last one received before it
             t_bag = np.array([t for t, _ in msgs], dtype=np.int64)
-            slots = np.searchsorted(stamps, t_bag, side='right') - 1
-            for slot, (_, m) in zip(slots, msgs):
-                if 0 <= slot < n:
-                    table[col][slot] = m.data
+            values = np.array([m.data for _, m in msgs])
+            pick = np.searchsorted(t_bag, stamps, side='right') - 1
+            ok = pick >= 0
+            table[col][ok] = values[pick[ok]]
     return table, sim_diag

@@ -174,7 +174,7 @@ class SmaArmSim(Node):
         if stop > 0.0 and self.sim_time >= stop - 0.5 * self.dt:
             self.finished = True
         self._publish_sample()
-        if self.k % 100 == 0:
+        if self.samples % 100 == 0 or self.plant.cut_off:
             self._update_diag()
 
     def _publish_sample(self) -> None:
@@ -202,6 +202,9 @@ class SmaArmSim(Node):
         v['missed_deadlines'] = self.missed
         v['rejected_commands'] = self.rejected
         v['voltage_V'] = self.command
+        v['temperature_cutoffs'] = self.plant.cutoffs
+        if self.plant.cut_off:
+            self.diag.report(ERROR, 'wire temperature above max_temperature: 0 V')
 
 
 def main(args: list[str] | None = None) -> int:

@@ -4,8 +4,9 @@
 
 JointState of the arm joint: position = theta_d (rad), velocity = dtheta_d/dt (rad/s),
 effort = d2theta_d/dt2 (rad/s^2, the acceleration feed-forward; JointState has no
-acceleration field). Time starts at the first publication. Real time: a timer at
-``rate``. Lockstep (use_sim_time): one set-point per /clock tick, stamped with it.
+acceleration field). Time starts at the first publication after start (``autostart``, or a call of
+``~/start``). Real time: a timer at ``rate``. Lockstep (use_sim_time): one set-point per
+/clock tick, stamped with it.
 The reference is live: ``ros2 param set /sma_arm/sma_setpoint reference step:30``.
 """
 
@@ -16,6 +17,7 @@ from typing import Any
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from ..sma.params import SmaSetpointConfig
 from .common import (Diagnostics, ParamBinding, qos_override, qos_reliable, run_node,
@@ -38,6 +40,8 @@ class SmaSetpointNode(Node):
                                          qos_overriding_options=qos_override())
         self._w = JointWriter(self.params.value.loop.joint_name, effort=True)
         self.t0: float | None = None
+        self.running = self.params.value.autostart
+        self.create_service(Trigger, '~/start', self._on_start)
         self.published = 0
         self.diag = Diagnostics(self, 'set-point')
         self.create_timer(1.0, self._update_diag)
@@ -49,6 +53,13 @@ class SmaSetpointNode(Node):
     def _retune(self, cfg: SmaSetpointConfig) -> None:
         self.reference = cfg.reference_object()
 
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        response.success = not self.running
+        response.message = 'started' if response.success else 'already running'
+        self.running = True
+        return response
+
     def _on_clock(self, msg: Clock) -> None:
         self._publish(stamp_to_sec(msg.clock))
 
@@ -56,6 +67,8 @@ class SmaSetpointNode(Node):
         self._publish(self.get_clock().now().nanoseconds * 1e-9)
 
     def _publish(self, now: float) -> None:
+        if not self.running:
+            return
         if self.t0 is None:
             self.t0 = now
         pos, vel, acc = self.reference.sample(now - self.t0)

@@ -167,6 +167,12 @@ class SensorParams(Params):
                                description='amplifier output limit')
     substeps: int = param(2, unit='', lo=1, hi=1000,
                           description='RK4 steps per sample period')
+    max_temperature: float = param(110.0, unit='degC', lo=30.0, hi=300.0, read_only=True,
+                                   description=(
+        'wire temperature cut-off: above it the amplifier gives 0 V until the wire '
+        'has cooled by cutoff_hysteresis'))
+    cutoff_hysteresis: float = param(5.0, unit='degC', lo=0.0, hi=50.0, read_only=True,
+                                     description='cooling needed to re-enable the amplifier')
 
 
 @dataclass(frozen=True)
@@ -311,6 +317,9 @@ class SmaSetpointConfig(Params):
         'the latest set-point'))
     max_angle: float = param(math.pi / 2, unit='rad', lo=0.1, hi=3.0,
                              description='largest angle the reference may reach')
+    autostart: bool = param(True, unit='', description=(
+        'start the trajectory (t = 0) at once; false: at a call of ~/start '
+        '(std_srvs/Trigger), so a real-time run starts it with the simulator'))
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     def reference_object(self) -> Reference:

@@ -75,6 +75,8 @@ class SmaArmPlant:
         self.x = (0.0, 0.0, m.static_stress(0.0), m.t_amb)
         self.time = 0.0
         self.voltage = 0.0
+        self.cut_off = False
+        self.cutoffs = 0
 
     @property
     def state(self) -> ArmState:
@@ -89,8 +91,15 @@ class SmaArmPlant:
         return min(max(voltage, 0.0), self.sensor.max_voltage)
 
     def step(self, voltage: float, dt: float) -> None:
-        """Hold ``voltage`` (V, clamped) for ``dt`` seconds."""
-        v = self.clamp_voltage(voltage)
+        """Hold ``voltage`` (V, clamped; 0 V while cut off by temperature) for ``dt`` s."""
+        temp = self.x[3]
+        limit = self.sensor.max_temperature
+        if not self.cut_off and temp > limit:
+            self.cut_off = True
+            self.cutoffs += 1
+        elif self.cut_off and temp < limit - self.sensor.cutoff_hysteresis:
+            self.cut_off = False
+        v = 0.0 if self.cut_off else self.clamp_voltage(voltage)
         self.voltage = v
         n = self.sensor.substeps
         h = dt / n

@@ -69,11 +69,14 @@ def score_run(data: Mapping[str, np.ndarray], reference: Reference,
         y0 = target
     sigma = np.asarray(data['sigma'])
     af_shifted = wire.austenite_finish + sigma / wire.stress_influence_austenite
+    ref = np.asarray(data['theta_ref'])
+    ok = np.isfinite(theta) & np.isfinite(ref)     # a real-time bag may start before the
+    tr, yr, rr = t[ok], theta[ok], ref[ok]          # first set-point arrives
     report: dict[str, Any] = {
-        'rms_tracking_error_deg': math.degrees(rms_error(t, theta, data['theta_ref'])),
+        'rms_tracking_error_deg': math.degrees(rms_error(tr, yr, rr)),
         'rms_tracking_error_after_2s_deg': (
-            math.degrees(rms_error(t, theta, data['theta_ref'], t_from=2.0))
-            if duration > 2.0 else None),
+            math.degrees(rms_error(tr, yr, rr, t_from=2.0)) if duration > 2.0 else None),
+        'samples_without_reference': int(np.count_nonzero(~ok)),
         'peak_temperature_degC': float(np.max(data['T'])),
         'peak_temperature_above_af_degC': float(np.max(np.asarray(data['T']) - af_shifted)),
         'peak_voltage_V': float(np.max(data['V'])),

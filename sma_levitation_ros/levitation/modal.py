@@ -1,0 +1,228 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Modal basis of the levitated plate (REFERENCE.md §2, seed eqs. 6-14).
+
+The plate deflection ``w(x, y, t) = sum_i phi_i(x, y) W_i(t)`` (positive downward, i.e.
+opening the magnet gaps) is expanded in products of beam functions ``X_j(x) Y_k(y)``:
+
+- ``j = 1``: translation, ``1``;
+- ``j = 2``: rotation, ``sqrt(3) (1 - 2 xi)`` with ``xi = x / a``;
+- ``j >= 3``: the free-free beam function of root ``lambda_{j-2}`` of
+  ``cosh(l) cos(l) = 1``: ``cosh(l xi) + cos(l xi) - s (sinh(l xi) + sin(l xi))``,
+  ``s = (cosh l - cos l) / (sinh l - sin l)``.
+
+Every function has mean square 1 over the span, so the modal masses are all the plate
+mass. The seed's five modes are heave ``X1 Y1``, pitch ``X2 Y1``, roll ``X1 Y2``, twist
+``X2 Y2`` and the first bending mode ``X1 Y3`` (:data:`SEED_MODES`). Modal stiffnesses
+come from the Kirchhoff plate strain energy (Rayleigh-Ritz), so the twist of two rigid
+functions has its own stiffness ``D (1 - nu)`` term, and bending gives eq. 14.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .params import PlateParams
+
+__all__ = ['SEED_MODES', 'ModalError', 'free_free_roots', 'beam_function', 'PlateModes']
+
+#: (x-function index, y-function index) of the seed's five modes, in seed order
+SEED_MODES: tuple[tuple[int, int], ...] = ((1, 1), (2, 1), (1, 2), (2, 2), (1, 3))
+
+#: Gauss-Legendre points per span for the energy integrals (exact far beyond need)
+_QUADRATURE_POINTS = 96
+
+
+class ModalError(ValueError):
+    """Invalid mode index, derivative order or point; the message names it."""
+
+
+def free_free_roots(count: int) -> np.ndarray:
+    """First ``count`` positive roots of ``cosh(l) cos(l) = 1`` (the zero root excluded).
+
+    Solved as ``cos(l) - 1/cosh(l) = 0`` (well scaled) by bracketing each root between
+    ``k pi`` and ``(k + 1) pi``, where ``cos`` changes sign exactly once.
+
+    Returns:
+        shape (count,), ascending: 4.7300, 7.8532, 10.9956, ...
+    """
+    if count < 0:
+        raise ModalError(f'count={count} must be >= 0')
+
+    def g(lam: float) -> float:
+        return math.cos(lam) - 1.0 / math.cosh(lam)
+
+    roots = [brentq(g, (k + 1) * math.pi, (k + 2) * math.pi, xtol=1e-15, rtol=1e-15)
+             for k in range(count)]
+    return np.array(roots, dtype=float)
+
+
+def _elastic(lam: float, xi: np.ndarray, deriv: int) -> np.ndarray:
+    """d^deriv/dxi^deriv of the free-free beam function of root ``lam``.
+
+    ``cosh - s sinh`` is evaluated as ``((1+s) e^-u + (1-s) e^u) / 2`` with ``1 - s``
+    computed without cancellation, so high roots stay accurate.
+    """
+    u = lam * xi
+    denom = math.sinh(lam) - math.sin(lam)
+    s = (math.cosh(lam) - math.cos(lam)) / denom
+    one_minus_s = (-math.exp(-lam) - math.sin(lam) + math.cos(lam)) / denom
+    em, ep = np.exp(-u), np.exp(u)
+    # hyperbolic part: cosh(u) - s sinh(u) and its derivatives (sign of e^-u alternates)
+    sign = -1.0 if deriv % 2 else 1.0
+    hyper = 0.5 * (sign * (1.0 + s) * em + one_minus_s * ep)
+    # trigonometric part: cos(u) - s sin(u), derivative k shifts the phase by k pi/2
+    shift = deriv * math.pi / 2.0
+    trig = np.cos(u + shift) - s * np.sin(u + shift)
+    return lam ** deriv * (hyper + trig)
+
+
+def beam_function(index: int, xi: np.ndarray | float, deriv: int = 0) -> np.ndarray:
+    """Beam function ``index`` (1, 2 rigid; >= 3 elastic) at ``xi`` in [0, 1].
+
+    Args:
+        index: 1 translation, 2 rotation, ``j >= 3`` free-free root ``j - 2``.
+        xi: normalised coordinate(s), any shape.
+        deriv: derivative order with respect to ``xi`` (0..4).
+
+    Returns:
+        values, shape of ``xi`` (dimensionless; divide by span^deriv for 1/m^deriv).
+    """
+    if deriv < 0 or deriv > 4:
+        raise ModalError(f'deriv={deriv} must be in 0..4')
+    xi = np.asarray(xi, dtype=float)
+    if index == 1:
+        return np.ones_like(xi) if deriv == 0 else np.zeros_like(xi)
+    if index == 2:
+        root3 = math.sqrt(3.0)
+        if deriv == 0:
+            return root3 * (1.0 - 2.0 * xi)
+        return np.full_like(xi, -2.0 * root3) if deriv == 1 else np.zeros_like(xi)
+    if index < 1:
+        raise ModalError(f'beam function index {index} must be >= 1')
+    lam = float(free_free_roots(index - 2)[-1])
+    return _elastic(lam, xi, deriv)
+
+
+class PlateModes:
+    """The plate's modal basis: shapes, masses, stiffnesses and frequencies.
+
+    Attributes:
+        modes: (x index, y index) per mode, length M.
+        mass: modal masses, shape (M,) (kg; all equal to the plate mass).
+        stiffness: modal stiffness matrix from the plate strain energy, shape (M, M)
+            (N/m; diagonal for the seed's modes).
+        flexural_rigidity: D = E h^3 / (12 (1 - nu^2)) (N m).
+    """
+
+    def __init__(self, plate: PlateParams,
+                 modes: Sequence[tuple[int, int]] = SEED_MODES) -> None:
+        """Build the basis for ``plate`` with the given (x, y) function indices."""
+        if not modes:
+            raise ModalError('at least one mode is needed')
+        for jx, jy in modes:
+            if jx < 1 or jy < 1:
+                raise ModalError(f'mode ({jx}, {jy}): indices must be >= 1')
+        self.plate = plate
+        self.modes = tuple((int(jx), int(jy)) for jx, jy in modes)
+        a, b, h = plate.length_x, plate.length_y, plate.thickness
+        nu = plate.poisson_ratio
+        self.flexural_rigidity = plate.youngs_modulus * h ** 3 / (12.0 * (1.0 - nu ** 2))
+        self.surface_density = plate.density * h
+        self.plate_mass = self.surface_density * a * b
+        n = len(self.modes)
+        gx, wx = np.polynomial.legendre.leggauss(_QUADRATURE_POINTS)
+        xi = 0.5 * (gx + 1.0)
+        w = 0.5 * wx
+        # 1-D integrals over [0, 1] of products of derivatives, per axis
+        fx = {(j, d): beam_function(j, xi, d) for j in {m[0] for m in self.modes}
+              for d in (0, 1, 2)}
+        fy = {(j, d): beam_function(j, xi, d) for j in {m[1] for m in self.modes}
+              for d in (0, 1, 2)}
+
+        def ix(i: int, j: int, di: int, dj: int) -> float:
+            return a * float(np.sum(w * fx[(i, di)] * fx[(j, dj)])) / a ** (di + dj)
+
+        def iy(i: int, j: int, di: int, dj: int) -> float:
+            return b * float(np.sum(w * fy[(i, di)] * fy[(j, dj)])) / b ** (di + dj)
+
+        mass = np.zeros((n, n))
+        stiff = np.zeros((n, n))
+        d = self.flexural_rigidity
+        for p, (px, py) in enumerate(self.modes):
+            for q, (qx, qy) in enumerate(self.modes):
+                mass[p, q] = self.surface_density * ix(px, qx, 0, 0) * iy(py, qy, 0, 0)
+                stiff[p, q] = d * (
+                    ix(px, qx, 2, 2) * iy(py, qy, 0, 0)
+                    + ix(px, qx, 0, 0) * iy(py, qy, 2, 2)
+                    + nu * (ix(px, qx, 2, 0) * iy(py, qy, 0, 2)
+                            + ix(px, qx, 0, 2) * iy(py, qy, 2, 0))
+                    + 2.0 * (1.0 - nu) * ix(px, qx, 1, 1) * iy(py, qy, 1, 1))
+        self.mass_matrix = mass
+        self.mass = np.diag(mass).copy()
+        # the energy integrals of rigid functions are exactly zero; drop round-off
+        scale = max(float(np.max(np.abs(stiff))), 1.0)
+        stiff[np.abs(stiff) < 1e-12 * scale] = 0.0
+        self.stiffness = stiff
+
+    @property
+    def count(self) -> int:
+        """Number of modes M."""
+        return len(self.modes)
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        """Free (unsupported) natural frequencies, shape (M,) (Hz; 0 for rigid modes)."""
+        lam = np.linalg.eigvals(np.linalg.solve(self.mass_matrix, self.stiffness))
+        lam = np.sort(np.clip(lam.real, 0.0, None))
+        return np.sqrt(lam) / (2.0 * math.pi)
+
+    @property
+    def modal_frequencies(self) -> np.ndarray:
+        """sqrt(K_ii / M_ii) / 2 pi per mode, in basis order, shape (M,) (Hz)."""
+        return np.sqrt(np.diag(self.stiffness) / self.mass) / (2.0 * math.pi)
+
+    def is_elastic(self) -> np.ndarray:
+        """Boolean mask, shape (M,): the mode stores strain energy (K_ii > 0)."""
+        return np.diag(self.stiffness) > 0.0
+
+    def shapes(self, x: np.ndarray | float, y: np.ndarray | float,
+               deriv: tuple[int, int] = (0, 0)) -> np.ndarray:
+        """Mode shapes (or their derivatives) at points.
+
+        Args:
+            x, y: coordinates (m), broadcastable shapes, inside the plate.
+            deriv: derivative orders (d/dx, d/dy).
+
+        Returns:
+            shape (..., M); unit 1/m^(dx + dy).
+        """
+        a, b = self.plate.length_x, self.plate.length_y
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if np.any((x < 0.0) | (x > a) | (y < 0.0) | (y > b)):
+            raise ModalError(f'points must lie on the plate [0, {a:g}] x [0, {b:g}] m')
+        dx, dy = deriv
+        out = [beam_function(jx, x / a, dx) * beam_function(jy, y / b, dy)
+               / (a ** dx * b ** dy) for jx, jy in self.modes]
+        return np.stack(np.broadcast_arrays(*out), axis=-1)
+
+    def matrix(self, points: np.ndarray) -> np.ndarray:
+        """Phi: mode shapes at points, shape (P, M) for ``points`` of shape (P, 2) (m)."""
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != 2:
+            raise ModalError(f'points must have shape (P, 2), got {pts.shape}')
+        return self.shapes(pts[:, 0], pts[:, 1])
+
+    def gravity_load(self, gravity: float) -> np.ndarray:
+        """Modal load of the plate's weight, shape (M,) (N): rho h g times each mean."""
+        # every function but the translation is orthogonal to 1: zero mean
+        q = np.zeros(self.count)
+        for p, (jx, jy) in enumerate(self.modes):
+            if jx == 1 and jy == 1:
+                q[p] = self.plate_mass * gravity
+        return q

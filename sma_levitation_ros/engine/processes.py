@@ -14,6 +14,17 @@ from typing import Sequence
 
 __all__ = ['NodeProcess', 'ros_env', 'stop_all']
 
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """In the child: get SIGTERM when the runner dies, however it dies (Linux)."""
+    try:
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
 
 def ros_env(domain_id: int, extra: dict[str, str] | None = None) -> dict[str, str]:
     """Environment for nodes of one run: own domain, discovery on this host only."""
@@ -39,7 +50,8 @@ class NodeProcess:
         cmd = [sys.executable, '-m', f'sma_levitation_ros.nodes.{name}', '--ros-args',
                *ros_args]
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     preexec_fn=_die_with_parent)
 
     def alive(self) -> bool:
         """True while the process runs."""

@@ -19,6 +19,8 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from ..nodes.common import PUBLISHER_DEPTH
+
 __all__ = ['BagRecorder', 'RecorderError']
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -30,9 +32,10 @@ class RecorderError(RuntimeError):
     """The bag cannot be opened or written; the message names it."""
 
 
-def _qos(depth: int) -> Qos:
+def _qos(depth: int, latched: bool) -> Qos:
+    durability = QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE
     return Qos(history=QosHistory.KEEP_LAST, depth=depth, reliability=QosReliability.RELIABLE,
-               durability=QosDurability.VOLATILE, deadline=_INF, lifespan=_INF,
+               durability=durability, deadline=_INF, lifespan=_INF,
                liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=_INF,
                avoid_ros_namespace_conventions=False)
 
@@ -50,8 +53,12 @@ class BagRecorder:
     """
 
     def __init__(self, node: Node, path: Path, topics: Sequence[tuple[str, Any]],
-                 depth: int = 1000) -> None:
-        """Open ``path`` (must not exist) and subscribe to ``topics`` [(name, class)]."""
+                 depth: int = 1000, volatile: Sequence[str] = ('/diagnostics',)) -> None:
+        """Open ``path`` (must not exist) and subscribe to ``topics`` [(name, class)].
+
+        Subscriptions are transient-local (the node publishers keep their last samples
+        for a recorder that matched late), except for the ``volatile`` topics.
+        """
         self._node = node
         self.path = Path(path)
         try:
@@ -61,13 +68,16 @@ class BagRecorder:
             raise RecorderError(f'cannot open bag {self.path}: {exc}') from None
         self.counts: dict[str, int] = {}
         self._subs = []
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
         for name, cls in topics:
+            latched = name not in volatile
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                         else DurabilityPolicy.VOLATILE))
             full = node.resolve_topic_name(name)
+            offered = _qos(PUBLISHER_DEPTH, True) if latched else _qos(10, False)
             conn = self._writer.add_connection(full, ros_type_name(cls), typestore=_TYPESTORE,
-                                               offered_qos_profiles=[_qos(1)])
+                                               offered_qos_profiles=[offered])
             self.counts[full] = 0
             self._subs.append(node.create_subscription(
                 cls, name, self._callback(conn, full), qos, raw=True))

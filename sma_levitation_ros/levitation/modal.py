@@ -24,6 +24,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+
 from scipy.optimize import brentq
 
 from .params import PlateParams
@@ -192,7 +193,7 @@ class PlateModes:
 
     def shapes(self, x: np.ndarray | float, y: np.ndarray | float,
                deriv: tuple[int, int] = (0, 0)) -> np.ndarray:
-        """Mode shapes (or their derivatives) at points.
+        """Evaluate every mode (or a derivative of it) at the given points.
 
         Args:
             x, y: coordinates (m), broadcastable shapes, inside the plate.

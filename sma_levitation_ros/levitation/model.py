@@ -33,10 +33,11 @@ Magnet tilt (seed Fig. 4), modelled as simply as the five-mode basis allows:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
+from dataclasses import dataclass
 
 import numpy as np
+
 from scipy.optimize import brentq
 
 from .modal import PlateModes
@@ -142,7 +143,7 @@ class PlateModel:
         return s
 
     def bend_for(self, tilt: float) -> np.ndarray:
-        """Static modal coordinates W_s whose slope dw/dy at the outer units is the tilt.
+        """Return the static bend W_s whose slope dw/dy at the outer units is the tilt.
 
         Least squares over the elastic modes (rigid modes stay zero), shape (M,) (m).
         """
@@ -157,7 +158,7 @@ class PlateModel:
         return bend
 
     def static_forces(self, tilt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Forces along the unit axes holding the plate bent for ``tilt`` (rad).
+        """Return the forces along the unit axes that hold the plate bent for ``tilt``.
 
         Returns:
             (F0 (5,) N, cos theta_n (5,), W_s (M,) m); F0 may be negative (no equilibrium).
@@ -213,7 +214,7 @@ class PlateModel:
     # ---------------------------------------------------------------- linear model
 
     def linear(self) -> LinearModel:
-        """The 15-state linear model at the operating point (eqs. 15-19)."""
+        """Return the 15-state linear model at the operating point (eqs. 15-19)."""
         op = self.op
         m = N_UNITS
         minv = 1.0 / self.modes.mass
@@ -394,8 +395,11 @@ class PlateSim:
 
     def rates(self, state: np.ndarray, dynamic_voltage: np.ndarray,
               force: float = 0.0) -> np.ndarray:
-        """dx/dt (shape (15,)) at an absolute ``state`` for dynamic voltages (V, (5,))
-        and disturbance force (N); no clamp. For tests and linearisation checks."""
+        """Return dx/dt, shape (15,), at an absolute ``state`` (no voltage clamp).
+
+        For tests and linearisation checks: ``dynamic_voltage`` (V, (5,)) is added to
+        the bias voltages; ``force`` (N, downward) acts at the disturbance point.
+        """
         self._volt[:] = self._bias + np.asarray(dynamic_voltage, dtype=float)
         self._acc_const[:] = self._gravity + self._dist_map * force
         out = np.empty(3 * N_UNITS)

@@ -98,9 +98,9 @@ class MagnetParams(Params):
 class AmplifierParams(Params):
     """Coil amplifiers (one per unit)."""
 
-    max_voltage: float = param(24.0, unit='V', lo=0.0, hi=200.0, read_only=True,
-                               description=(
-        'bipolar limit of the total coil voltage R I0 + v (assumed)'))
+    max_voltage: float = param(
+        24.0, unit='V', lo=0.0, hi=200.0, read_only=True,
+        description='bipolar limit of the total coil voltage R I0 + v (assumed)')
 
 
 @dataclass(frozen=True)
@@ -132,7 +132,7 @@ class PlateSensorParams(Params):
 class DisturbanceParams(Params):
     """Broadband force on the plate: a vertical point force, white, held per sample."""
 
-    force_std: float = param(0.05, unit='N', lo=0.0, hi=10.0, description=(
+    force_std: float = param(0.2, unit='N', lo=0.0, hi=10.0, description=(
         'standard deviation of the force, a new Gaussian value each sample (assumed)'))
     x: float = param(0.4, unit='m', lo=0.0, hi=10.0,
                      description='x of the point of application')
@@ -149,7 +149,7 @@ class LqrWeights(Params):
     the modal LQR (on W, dW, i) and the 1-DOF baseline (on each unit's z, dz, i).
     """
 
-    q: float = param(1e6, unit='1/m^2', lo=0.0, hi=1e12, description=(
+    q: float = param(3e6, unit='1/m^2', lo=0.0, hi=1e12, description=(
         'weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside '
         'the control bandwidth)'))
     q_s: float = param(1e3, unit='s^2/m^2', lo=0.0, hi=1e9,
@@ -168,7 +168,7 @@ class ObserverParams(Params):
     force held per sample at each unit and a voltage noise on each coil.
     """
 
-    force_std: float = param(0.05, unit='N', lo=0.0, hi=100.0,
+    force_std: float = param(0.2, unit='N', lo=0.0, hi=100.0,
                              description='assumed force noise per unit and sample')
     voltage_std: float = param(0.01, unit='V', lo=0.0, hi=100.0,
                                description='assumed coil voltage noise per sample')
@@ -246,13 +246,13 @@ class PlateModalLqrConfig(Params):
     lqr: LqrWeights = group(LqrWeights, 'LQR weights')
     observer: ObserverParams = group(ObserverParams, 'velocity observer')
     sample_rate: float = param(1000.0, unit='Hz', lo=1000.0, hi=10000.0,
-                               description='design sample rate 1/Ts (equal to the plant\'s)')
+                               description="design sample rate 1/Ts (equal to the plant's)")
     max_voltage: float = param(24.0, unit='V', lo=0.0, hi=200.0, read_only=True,
                                description='amplifier limit of the total coil voltage')
     loop: PlateLoopParams = group(PlateLoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:
-        """Unit points must lie on the plate."""
+        """Check that the unit points lie on the plate."""
         _check_points(self.plate, self.units)
 
 

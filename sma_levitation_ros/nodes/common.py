@@ -22,13 +22,14 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from ..params import ParamError, Params, flatten, from_flat, specs
 
 __all__ = [
-    'ParamBinding', 'Diagnostics', 'StartupError', 'qos_reliable', 'qos_override',
+    'ParamBinding', 'Diagnostics', 'StartupError', 'qos_reliable', 'qos_publisher',
+    'qos_override', 'PUBLISHER_DEPTH',
     'stamp_to_sec', 'sec_to_stamp', 'run_node', 'make_executor', 'spin', 'OK', 'WARN', 'ERROR',
 ]
 
@@ -46,10 +47,26 @@ class StartupError(RuntimeError):
     """A node cannot start (bad parameter file or value); the message says why."""
 
 
+#: publisher history: a reliable, transient-local writer keeps this many samples for
+#: slow or late-matched readers (a recorder under load or still matching), so nothing is
+#: lost; control subscriptions stay volatile with depth 1 and act on the newest
+PUBLISHER_DEPTH = 100
+
+
 def qos_reliable(depth: int = 1) -> QoSProfile:
-    """Reliable keep-last profile: what control topics use unless overridden."""
+    """Reliable keep-last profile: what control subscriptions use unless overridden."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+def qos_publisher() -> QoSProfile:
+    """Reliable, transient-local, keep-last PUBLISHER_DEPTH: what every node publishes with.
+
+    Volatile and best-effort subscribers match it too.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=PUBLISHER_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def qos_override() -> QoSOverridingOptions:

@@ -24,7 +24,8 @@ from std_srvs.srv import Trigger
 
 from ..sma.params import SmaSimConfig
 from ..sma.plant import SmaArmPlant
-from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, qos_override, qos_reliable,
+from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable,
                      run_node, sec_to_stamp)
 from .messages import JointWriter, ScalarWriter
 
@@ -43,18 +44,19 @@ class SmaArmSim(Node):
         self.dt = 1.0 / cfg.sample_rate
         self.node_cfg = cfg.node
         qos = qos_reliable()
+        pub_qos = qos_publisher()
         opts = qos_override()
-        self.pub_joint = self.create_publisher(JointState, 'joint_states', qos,
+        self.pub_joint = self.create_publisher(JointState, 'joint_states', pub_qos,
                                                qos_overriding_options=opts)
-        self.pub_true = self.create_publisher(JointState, 'true_state', qos,
+        self.pub_true = self.create_publisher(JointState, 'true_state', pub_qos,
                                               qos_overriding_options=opts)
-        self.pub_stress = self.create_publisher(FluidPressure, 'true_stress', qos,
+        self.pub_stress = self.create_publisher(FluidPressure, 'true_stress', pub_qos,
                                                 qos_overriding_options=opts)
-        self.pub_temp = self.create_publisher(Temperature, 'true_temperature', qos,
+        self.pub_temp = self.create_publisher(Temperature, 'true_temperature', pub_qos,
                                               qos_overriding_options=opts)
-        self.pub_xi = self.create_publisher(Float64, 'true_martensite_fraction', qos,
+        self.pub_xi = self.create_publisher(Float64, 'true_martensite_fraction', pub_qos,
                                             qos_overriding_options=opts)
-        self.pub_clock = (self.create_publisher(Clock, '/clock', qos)
+        self.pub_clock = (self.create_publisher(Clock, '/clock', pub_qos)
                           if cfg.node.lockstep else None)
         self.create_subscription(Float64, 'wire_voltage', self._on_command, qos,
                                  qos_overriding_options=opts)

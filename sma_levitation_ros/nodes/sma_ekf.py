@@ -19,7 +19,8 @@ from std_msgs.msg import Float64
 
 from ..sma.ekf import SmaEkf
 from ..sma.params import SmaEkfConfig
-from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, qos_override, qos_reliable,
+from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable,
                      run_node)
 from .messages import InputError, JointWriter, ScalarWriter, read_joint
 
@@ -42,12 +43,13 @@ class SmaEkfNode(Node):
         self.loop = cfg.loop
         self.ekf = SmaEkf(cfg.model, cfg.ekf)
         qos = qos_reliable()
+        pub_qos = qos_publisher()
         opts = qos_override()
-        self.pub_state = self.create_publisher(JointState, 'state_estimate', qos,
+        self.pub_state = self.create_publisher(JointState, 'state_estimate', pub_qos,
                                                qos_overriding_options=opts)
-        self.pub_stress = self.create_publisher(FluidPressure, 'stress_estimate', qos,
+        self.pub_stress = self.create_publisher(FluidPressure, 'stress_estimate', pub_qos,
                                                 qos_overriding_options=opts)
-        self.pub_temp = self.create_publisher(Temperature, 'temperature_estimate', qos,
+        self.pub_temp = self.create_publisher(Temperature, 'temperature_estimate', pub_qos,
                                               qos_overriding_options=opts)
         self.create_subscription(JointState, 'joint_states', self._on_measurement, qos,
                                  qos_overriding_options=opts)

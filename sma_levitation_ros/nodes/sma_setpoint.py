@@ -20,8 +20,8 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from ..sma.params import SmaSetpointConfig
-from .common import (Diagnostics, ParamBinding, qos_override, qos_reliable, run_node,
-                     stamp_to_sec)
+from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node, stamp_to_sec)
 from .messages import JointWriter
 
 __all__ = ['SmaSetpointNode', 'main']
@@ -36,7 +36,7 @@ class SmaSetpointNode(Node):
         self.params = ParamBinding(self, SmaSetpointConfig, live=('reference',),
                                    on_change=self._retune)
         self.reference = self.params.value.reference_object()
-        self.pub = self.create_publisher(JointState, 'angle_setpoint', qos_reliable(),
+        self.pub = self.create_publisher(JointState, 'angle_setpoint', qos_publisher(),
                                          qos_overriding_options=qos_override())
         self._w = JointWriter(self.params.value.loop.joint_name, effort=True)
         self.t0: float | None = None

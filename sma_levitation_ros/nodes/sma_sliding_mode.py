@@ -15,7 +15,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 
 from ..sma.params import SmaSlidingModeConfig
 from ..sma.sliding_mode import SlidingModeController
-from .common import (Diagnostics, ParamBinding, qos_override, qos_reliable,
+from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable,
                      run_node)
 from .messages import InputError, ScalarWriter, read_joint
 from .sync import InputPair
@@ -35,8 +36,9 @@ class SmaSlidingModeNode(Node):
         self.loop = cfg.loop
         self.law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
         qos = qos_reliable()
+        pub_qos = qos_publisher()
         opts = qos_override()
-        self.pub = self.create_publisher(FluidPressure, 'stress_setpoint', qos,
+        self.pub = self.create_publisher(FluidPressure, 'stress_setpoint', pub_qos,
                                          qos_overriding_options=opts)
         self.create_subscription(JointState, 'state_estimate', self._on_estimate, qos,
                                  qos_overriding_options=opts)

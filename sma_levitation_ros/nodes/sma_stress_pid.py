@@ -19,7 +19,8 @@ from std_msgs.msg import Float64
 
 from ..control.pid import Pid
 from ..sma.params import StressPidParams
-from .common import Diagnostics, ParamBinding, qos_override, qos_reliable, run_node
+from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node)
 from .messages import InputError, read_scalar
 from .sync import InputPair
 
@@ -38,7 +39,7 @@ class VoltageCommandNode(Node):
         self.max_voltage = cfg.max_voltage
         self.pid = Pid(cfg.pid)
         self.inputs = InputPair(cfg.loop.lockstep)
-        self.pub = self.create_publisher(Float64, 'wire_voltage', qos_reliable(),
+        self.pub = self.create_publisher(Float64, 'wire_voltage', qos_publisher(),
                                          qos_overriding_options=qos_override())
         self._out = Float64()
         self.t_prev: float | None = None

@@ -1,0 +1,239 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plate closed loop in one process ("core engine"), sample by sample, and its scores.
+
+Per sample k (t = k Ts), in the order the ROS nodes run it: measure the gaps and
+dynamic coil currents -> controller -> dynamic voltages held over the next period.
+The run ends early at a touchdown (a gap limit reached), reported, never a NaN.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from .config import PlateConfig
+from .controllers import DiscreteLqg, modal_lqr, one_dof
+from .lqrd import c2d_zoh
+from .model import ModelError, N_UNITS, PlateModel, PlateSim
+from .params import ScoreParams
+from ..params import replace_flat
+
+__all__ = ['CONTROLLERS', 'COLUMNS', 'with_tilt', 'build', 'simulate', 'score',
+           'amplitude_spectrum', 'closed_loop_modes', 'elastic_mode_index']
+
+CONTROLLERS = ('modal-lqr', 'one-dof')
+#: recorded columns (SI: s, m, A, V, m): true gap displacements, dynamic currents,
+#: applied dynamic voltages, modal coordinates about the equilibrium
+COLUMNS = (('t',) + tuple(f'z{n}' for n in range(1, 6)) + tuple(f'i{n}' for n in range(1, 6))
+           + tuple(f'v{n}' for n in range(1, 6)) + tuple(f'q{n}' for n in range(1, 6)))
+
+
+def with_tilt(cfg: PlateConfig, tilt: float) -> PlateConfig:
+    """Copy of ``cfg`` with the outer-unit tilt (rad) of the plant and every model."""
+    change = {'magnet.tilt': float(tilt)}
+    return PlateConfig(sim=replace_flat(cfg.sim, change),
+                       modal_lqr=replace_flat(cfg.modal_lqr, change),
+                       one_dof=replace_flat(cfg.one_dof, change))
+
+
+def build(cfg: PlateConfig, controller: str) -> tuple[PlateSim, DiscreteLqg]:
+    """Build the plant and the named controller, each from its own parameters.
+
+    Raises:
+        ValueError: unknown controller name.
+        ModelError: no equilibrium (tilt past the natural deflection angle).
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(f'controller {controller!r} is not one of {", ".join(CONTROLLERS)}')
+    s = cfg.sim
+    model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
+    sim = PlateSim(model, s.amplifier, s.limits, s.sensor, s.disturbance,
+                   1.0 / s.sample_rate)
+    ctrl = modal_lqr(cfg.modal_lqr) if controller == 'modal-lqr' else one_dof(cfg.one_dof)
+    return sim, ctrl
+
+
+def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | None = None,
+             duration: float = 20.0) -> dict[str, Any]:
+    """Run the closed loop for ``duration`` seconds (shorter at a touchdown).
+
+    Args:
+        cfg: all node parameters. controller: one of :data:`CONTROLLERS`.
+        tilt_rad: outer-unit tilt (rad) for plant and models; None keeps ``cfg``'s.
+        duration: simulated time (s).
+
+    Returns:
+        ``{column: array (N,)}`` for :data:`COLUMNS` plus ``touchdown`` (None or
+        ``{'time', 'unit', 'kind', 'gap'}``), ``saturated_samples`` (int), ``tilt``
+        (rad), ``controller`` and ``sample_period`` (s).
+
+    Raises:
+        ModelError: the tilt has no equilibrium (past the natural deflection angle).
+    """
+    if tilt_rad is not None:
+        cfg = with_tilt(cfg, tilt_rad)
+    sim, ctrl = build(cfg, controller)
+    ts = sim.sample_period
+    n = int(round(duration / ts)) + 1
+    data = np.empty((n, len(COLUMNS)))
+    m = N_UNITS
+    saturated = 0
+    count = n
+    for k in range(n):
+        row = data[k]
+        row[0] = sim.time
+        row[1:1 + m] = sim.gap_displacement
+        row[1 + m:1 + 2 * m] = sim.dynamic_current
+        row[1 + 3 * m:] = sim.modal_displacement
+        y = sim.measure()
+        v = ctrl.update(y)
+        saturated += ctrl.saturated
+        sim.step(v)
+        row[1 + 2 * m:1 + 3 * m] = sim.dynamic_voltage
+        if sim.touchdown is not None:
+            count = k + 1
+            break
+    out: dict[str, Any] = {c: data[:count, j].copy() for j, c in enumerate(COLUMNS)}
+    td = sim.touchdown
+    out['touchdown'] = None if td is None else dataclasses.asdict(td)
+    out['saturated_samples'] = saturated
+    out['tilt'] = sim.model.op.tilt
+    out['controller'] = controller
+    out['sample_period'] = ts
+    return out
+
+
+def amplitude_spectrum(x: np.ndarray, ts: float, segment: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Averaged single-sided amplitude spectrum (Welch, Hann, 50 % overlap).
+
+    Scaled so that a sinusoid of amplitude A shows a peak of about A; segments are
+    averaged in power (root mean square of the amplitudes).
+
+    Args:
+        x: signal, shape (N,). ts: sample period (s). segment: segment length (s).
+
+    Returns:
+        (frequencies (Hz), amplitudes (unit of x)).
+    """
+    x = np.asarray(x, dtype=float)
+    nseg = min(x.size, max(8, int(round(segment / ts))))
+    step = max(1, nseg // 2)
+    win = np.hanning(nseg)
+    starts = range(0, x.size - nseg + 1, step)
+    acc = np.zeros(nseg // 2 + 1)
+    count = 0
+    for s in starts:
+        seg = x[s:s + nseg]
+        spec = np.fft.rfft((seg - seg.mean()) * win)
+        acc += np.abs(spec) ** 2
+        count += 1
+    amp = 2.0 * np.sqrt(acc / max(count, 1)) / win.sum()
+    return np.fft.rfftfreq(nseg, ts), amp
+
+
+def score(result: dict[str, Any], cfg: PlateConfig,
+          params: ScoreParams | None = None) -> dict[str, Any]:
+    """Scores of one run (after ``params.settle_time``).
+
+    Returns:
+        ``std`` (5,) gap std (m), ``peak`` amplitude-spectrum peak of z1 in the band
+        around the free first elastic mode (m), ``peak_frequency`` (Hz), ``band`` (Hz
+        pair), ``min_gap`` smallest true gap (m), ``min_clearance`` smallest distance
+        to either gap limit (m), ``touchdowns`` (0 or 1), ``duration`` (s).
+    """
+    params = params if params is not None else ScoreParams()
+    s = cfg.sim
+    model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
+    f_el = float(model.modes.modal_frequencies[elastic_mode_index(model)])
+    t = result['t']
+    z = np.stack([result[f'z{n}'] for n in range(1, 6)], axis=1)
+    mask = t >= params.settle_time
+    ts = result['sample_period']
+    gap = z + s.magnet.nominal_gap
+    out: dict[str, Any] = {
+        'touchdowns': 0 if result['touchdown'] is None else 1,
+        'duration': float(t[-1]) if t.size else 0.0,
+        'min_gap': float(gap.min()),
+        'min_clearance': float(min(gap.min() - s.limits.min_gap,
+                                   s.limits.max_gap - gap.max())),
+        'band': (f_el * (1.0 - params.band), f_el * (1.0 + params.band)),
+    }
+    if np.count_nonzero(mask) < 16:
+        out.update(std=np.full(N_UNITS, math.nan), peak=math.nan, peak_frequency=math.nan)
+        return out
+    zs = z[mask]
+    out['std'] = zs.std(axis=0)
+    f, amp = amplitude_spectrum(zs[:, 0], ts, params.segment)
+    lo, hi = out['band']
+    sel = (f >= lo) & (f <= hi)
+    j = int(np.argmax(np.where(sel, amp, -1.0)))
+    out['peak'] = float(amp[j])
+    out['peak_frequency'] = float(f[j])
+    return out
+
+
+def elastic_mode_index(model: PlateModel) -> int:
+    """Index of the first bending mode: the elastic mode of highest free frequency."""
+    freq = np.where(model.modes.is_elastic(), model.modes.modal_frequencies, -1.0)
+    return int(np.argmax(freq))
+
+
+def closed_loop_modes(cfg: PlateConfig, controller: str) -> dict[str, Any]:
+    """Eigen-analysis of the linear closed loop (true plant model, unsaturated).
+
+    The plant's 15-state model is discretised (ZOH) and closed with the controller's
+    state-space form. The first elastic mode is the oscillatory closed-loop pole that
+    dominates the response of the bending coordinate to a bending-mode force: the pole
+    with the largest resonance contribution ``|residue| / |e^(j w Ts) - z_k|``.
+
+    Returns:
+        ``poles`` (continuous equivalents ln(z)/Ts, 1/s), ``elastic_frequency`` (Hz),
+        ``elastic_damping`` (ratio), ``max_abs_z`` (spectral radius), ``stable``.
+    """
+    sim, ctrl = build(cfg, controller)
+    model = sim.model
+    lin = model.linear()
+    ts = sim.sample_period
+    phi, gamma = c2d_zoh(lin.a, lin.b, ts)
+    j_el = elastic_mode_index(model)
+    _, g_el = c2d_zoh(lin.a, lin.e_units @ np.linalg.pinv(model.phi.T)[:, [j_el]], ts)
+    ac, bc, cc, dc = ctrl.state_space()
+    cm = lin.c_measured
+    n, nc = phi.shape[0], ac.shape[0]
+    big = np.zeros((n + nc, n + nc))
+    big[:n, :n] = phi + gamma @ dc @ cm
+    big[:n, n:] = gamma @ cc
+    big[n:, :n] = bc @ cm
+    big[n:, n:] = ac
+    zeig, right = np.linalg.eig(big)
+    left = np.linalg.inv(right)              # rows: left eigenvectors, normalised
+    s = np.log(zeig.astype(complex)) / ts
+    b_el = np.zeros(n + nc)
+    b_el[:n] = g_el[:, 0]
+    residue = np.abs(right[j_el, :] * (left @ b_el))
+    on_circle = np.exp(1j * np.abs(s.imag) * ts)
+    contribution = residue / np.maximum(np.abs(on_circle - zeig), 1e-300)
+    contribution = np.where(s.imag > 1e-9, contribution, 0.0)
+    k = int(np.argmax(contribution))
+    wn = abs(s[k])
+    return {
+        'poles': s,
+        'elastic_frequency': wn / (2.0 * math.pi),
+        'elastic_damping': float(-s[k].real / wn) if wn > 0 else math.nan,
+        'max_abs_z': float(np.max(np.abs(zeig))),
+        'stable': bool(np.max(np.abs(zeig)) < 1.0),
+    }
+
+
+def try_simulate(cfg: PlateConfig, controller: str, tilt_rad: float,
+                 duration: float) -> dict[str, Any] | str:
+    """:func:`simulate`, or the reason (text) when the tilt has no equilibrium."""
+    try:
+        return simulate(cfg, controller, tilt_rad, duration)
+    except ModelError as exc:
+        return str(exc)

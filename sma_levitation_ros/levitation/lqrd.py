@@ -1,0 +1,139 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Discrete LQR of a continuous cost (MATLAB ``lqrd``) and the zero-order-hold model.
+
+For a continuous plant ``x' = A x + B u`` held by a zero-order hold over ``Ts``, the
+continuous cost ``J = int (x'Qx + u'Ru + 2 x'Nu) dt`` equals exactly the discrete cost
+``sum x_k'Qd x_k + u_k'Rd u_k + 2 x_k'Nd u_k`` (seed eqs. 20-31). Van Loan's matrix
+exponential gives ``Qd, Rd, Nd`` together with ``Phi = e^(A Ts)``, ``Gamma``; the discrete
+Riccati equation with the cross term then gives ``u_k = -K x_k``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scipy.linalg import expm, solve_discrete_are
+
+__all__ = ['LqrdError', 'c2d_zoh', 'discretize_cost', 'dlqr', 'lqrd']
+
+
+class LqrdError(ValueError):
+    """Inconsistent shapes or a non-positive sample period; the message names them."""
+
+
+def _check(a: np.ndarray, b: np.ndarray, q: np.ndarray | None = None,
+           r: np.ndarray | None = None, n: np.ndarray | None = None
+           ) -> tuple[np.ndarray, ...]:
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.asarray(b, dtype=float)
+    b = b.reshape(-1, 1) if b.ndim == 1 else np.atleast_2d(b)
+    ns = a.shape[0]
+    if a.shape != (ns, ns):
+        raise LqrdError(f'A must be square, got {a.shape}')
+    if b.shape[0] != ns:
+        raise LqrdError(f'B must have {ns} rows, got {b.shape}')
+    mi = b.shape[1]
+    out = [a, b]
+    for name, mat, shape in (('Q', q, (ns, ns)), ('R', r, (mi, mi)), ('N', n, (ns, mi))):
+        if mat is None:
+            continue
+        mat = np.atleast_2d(np.asarray(mat, dtype=float))
+        if mat.shape != shape:
+            raise LqrdError(f'{name} must have shape {shape}, got {mat.shape}')
+        out.append(mat)
+    return tuple(out)
+
+
+def c2d_zoh(a: np.ndarray, b: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold discretisation.
+
+    Args:
+        a: (n, n). b: (n, m). ts: sample period (s, > 0).
+
+    Returns:
+        (Phi = e^(A ts), Gamma = int_0^ts e^(A s) ds B), shapes (n, n), (n, m).
+    """
+    if not ts > 0.0:
+        raise LqrdError(f'Ts={ts!r} must be > 0')
+    a, b = _check(a, b)
+    ns, mi = b.shape
+    big = np.zeros((ns + mi, ns + mi))
+    big[:ns, :ns] = a
+    big[:ns, ns:] = b
+    e = expm(big * ts)
+    return e[:ns, :ns], e[:ns, ns:]
+
+
+def discretize_cost(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
+                    ts: float, n: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, ...]:
+    """Van Loan: the discrete model and the exact discrete weights of a continuous cost.
+
+    With ``F = [[A, B], [0, 0]]`` and ``W = [[Q, N], [N', R]]``, the exponential of
+    ``[[-F', W], [0, F]] ts`` holds ``e^(F ts)`` (lower right) and, premultiplied by
+    its transpose, ``int_0^ts e^(F't) W e^(Ft) dt = [[Qd, Nd], [Nd', Rd]]``.
+
+    Args:
+        a: (n, n). b: (n, m). q: (n, n) state weight. r: (m, m) input weight.
+        ts: sample period (s). n: (n, m) cross weight (default 0).
+
+    Returns:
+        (Phi, Gamma, Qd, Rd, Nd), shapes (n, n), (n, m), (n, n), (m, m), (n, m).
+    """
+    if not ts > 0.0:
+        raise LqrdError(f'Ts={ts!r} must be > 0')
+    if n is None:
+        a, b, q, r = _check(a, b, q, r)
+        n = np.zeros(b.shape)
+    else:
+        a, b, q, r, n = _check(a, b, q, r, n)
+    ns, mi = b.shape
+    k = ns + mi
+    f = np.zeros((k, k))
+    f[:ns, :ns] = a
+    f[:ns, ns:] = b
+    w = np.block([[q, n], [n.T, r]])
+    big = np.zeros((2 * k, 2 * k))
+    big[:k, :k] = -f.T
+    big[:k, k:] = w
+    big[k:, k:] = f
+    e = expm(big * ts)
+    ef = e[k:, k:]
+    wd = ef.T @ e[:k, k:]
+    wd = 0.5 * (wd + wd.T)
+    return (ef[:ns, :ns], ef[:ns, ns:], wd[:ns, :ns], wd[ns:, ns:], wd[:ns, ns:])
+
+
+def dlqr(phi: np.ndarray, gamma: np.ndarray, q: np.ndarray, r: np.ndarray,
+         n: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete LQR ``u_k = -K x_k`` minimising ``sum x'Qx + u'Ru + 2 x'Nu``.
+
+    Returns:
+        (K (m, n), S (n, n) Riccati solution, closed-loop eigenvalues (n,)).
+    """
+    if n is None:
+        phi, gamma, q, r = _check(phi, gamma, q, r)
+        n = np.zeros(gamma.shape)
+    else:
+        phi, gamma, q, r, n = _check(phi, gamma, q, r, n)
+    s = solve_discrete_are(phi, gamma, q, r, s=n)
+    k = np.linalg.solve(r + gamma.T @ s @ gamma, gamma.T @ s @ phi + n.T)
+    return k, s, np.linalg.eigvals(phi - gamma @ k)
+
+
+def lqrd(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, ts: float,
+         n: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Discrete LQR gain equivalent to a continuous cost (MATLAB ``lqrd``).
+
+    Args:
+        a: (n, n) continuous system matrix. b: (n, m) input matrix.
+        q: (n, n) state weight, r: (m, m) input weight, n: (n, m) cross weight of the
+            continuous cost. ts: sample period of the zero-order hold (s, > 0).
+
+    Returns:
+        (K (m, n) for ``u_k = -K x_k``, S (n, n) discrete Riccati solution,
+        closed-loop eigenvalues of ``Phi - Gamma K`` (n,)).
+    """
+    phi, gamma, qd, rd, nd = discretize_cost(a, b, q, r, ts, n)
+    return dlqr(phi, gamma, qd, rd, nd)

@@ -59,6 +59,7 @@ class RosRunStats:
     samples: int = 0
     commands: int = 0
     missed_deadlines: int = 0
+    resent_samples: int = 0
     samples_with_command: int = 0
     wall_time_s: float = 0.0
     recorded: dict[str, int] = field(default_factory=dict)
@@ -69,9 +70,31 @@ class RosRunStats:
         return {'samples': self.samples, 'commands': self.commands,
                 'commands_per_sample': self.commands / max(self.samples, 1),
                 'samples_with_command': self.samples_with_command,
-                'missed_deadlines': self.missed_deadlines, 'wall_time_s': self.wall_time_s,
+                'missed_deadlines': self.missed_deadlines,
+                'resent_samples': self.resent_samples, 'wall_time_s': self.wall_time_s,
                 'real_time_factor': (self.samples / 1000.0) / max(self.wall_time_s, 1e-9),
                 'recorded_messages': self.recorded, 'exit_codes': self.exit_codes}
+
+
+#: topics each node publishes (relative to the namespace unless absolute)
+PUBLISHES = {
+    'sma_arm_sim': ('joint_states', 'true_state', 'true_stress', 'true_temperature',
+                    'true_martensite_fraction', '/clock'),
+    'sma_ekf': ('state_estimate', 'stress_estimate', 'temperature_estimate'),
+    'sma_sliding_mode': ('stress_setpoint',),
+    'sma_stress_pid': ('wire_voltage',),
+    'sma_position_pid': ('wire_voltage',),
+    'sma_setpoint': ('angle_setpoint',),
+}
+
+
+def _history_args(name: str, depth: int) -> list[str]:
+    """Publisher history deep enough that the recorder can lose nothing in one run."""
+    args = []
+    for topic in PUBLISHES[name]:
+        full = topic if topic.startswith('/') else f'{NAMESPACE}/{topic}'
+        args += ['-p', f'qos_overrides.{full}.publisher.depth:={depth}']
+    return args
 
 
 def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
@@ -137,8 +160,10 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     recorder = None
     t_wall = time.monotonic()
     try:
+        n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
         for name in names:
             extra = ['-p', 'use_sim_time:=true'] if lockstep and name != 'sma_arm_sim' else []
+            extra += _history_args(name, n_samples + 100)
             procs.append(NodeProcess(name, common + extra, env, logs))
         node = Node('sma_recorder', namespace=NAMESPACE, context=context,
                     parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
@@ -149,8 +174,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
         # real time: the trajectory's t = 0 is the simulator's start
         for target in ('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)):
             _call_start(node, executor, target, start_timeout)
-        n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
-        joint_topic = node.resolve_topic_name('joint_states')
+        # true_state is published once per sample (joint_states again on a resend)
+        joint_topic = node.resolve_topic_name('true_state')
         t_started = time.monotonic()
 
         def finished() -> bool:
@@ -159,14 +184,18 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
             return time.monotonic() - t_started > duration + 0.3   # the sim stops itself
         stall_limit = 15.0 + (duration if realtime else 0.0)
         last_count, last_progress = -1, time.monotonic()
+        next_check = 0.0
         while not finished():
             executor.spin_once(timeout_sec=0.1)
+            now = time.monotonic()
+            if now < next_check:          # keep the recorder's loop light
+                continue
+            next_check = now + 0.25
             dead = [p for p in procs if not p.alive()]
             if dead:
                 raise RosRunError(f'{dead[0].name} exited ({dead[0].proc.returncode}): '
                                   + dead[0].log_tail())
             count = recorder.counts[joint_topic]
-            now = time.monotonic()
             if count != last_count:
                 last_count, last_progress = count, now
             elif now - last_progress > stall_limit:
@@ -194,6 +223,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     stats.samples = int(sim_diag.get('samples', len(table['t'])))
     stats.commands = int(sim_diag.get('commands', 0))
     stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
+    stats.resent_samples = int(sim_diag.get('resent_samples', 0))
     stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))
     return table, stats
 
@@ -269,7 +299,11 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     def stamp(m: Any) -> int:
         return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
 
-    samples = series.get('joint_states', [])
+    samples, seen = [], set()
+    for item in series.get('joint_states', []):     # a resent sample appears twice
+        if stamp(item[1]) not in seen:
+            seen.add(stamp(item[1]))
+            samples.append(item)
     if n_samples is not None:
         samples = samples[:n_samples]
     stamps = np.array([stamp(m) for _, m in samples], dtype=np.int64)

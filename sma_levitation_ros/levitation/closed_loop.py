@@ -138,15 +138,19 @@ def amplitude_spectrum(x: np.ndarray, ts: float, segment: float
 
 def score(result: dict[str, Any], cfg: PlateConfig,
           params: ScoreParams | None = None) -> dict[str, Any]:
-    """Scores of one run (after ``params.settle_time``).
+    """Scores of one run (after ``params.settle_time``); ``cfg`` at the run's tilt.
 
     Returns:
         ``std`` (5,) gap std (m), ``peak`` amplitude-spectrum peak of z1 in the band
         around the free first elastic mode (m), ``peak_frequency`` (Hz), ``band`` (Hz
-        pair), ``min_gap`` smallest true gap (m), ``min_clearance`` smallest distance
-        to either gap limit (m), ``touchdowns`` (0 or 1), ``duration`` (s).
+        pair), ``elastic_amplitude`` spectrum of z1 at the free elastic frequency
+        (power mean over +-1/segment Hz, m), ``min_gap`` smallest true gap (m), ``min_clearance`` smallest distance
+        to either gap limit (m), ``touchdowns`` (0 or 1), ``duration`` (s), and from
+        :func:`closed_loop_modes` of the run's controller ``elastic_frequency`` (Hz),
+        ``elastic_damping`` (ratio) of the linear closed loop.
     """
     params = params if params is not None else ScoreParams()
+    cfg = with_tilt(cfg, result['tilt'])
     s = cfg.sim
     model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
     f_el = float(model.modes.modal_frequencies[elastic_mode_index(model)])
@@ -163,8 +167,12 @@ def score(result: dict[str, Any], cfg: PlateConfig,
                                    s.limits.max_gap - gap.max())),
         'band': (f_el * (1.0 - params.band), f_el * (1.0 + params.band)),
     }
+    modes = closed_loop_modes(cfg, result['controller'])
+    out['elastic_frequency'] = modes['elastic_frequency']
+    out['elastic_damping'] = modes['elastic_damping']
     if np.count_nonzero(mask) < 16:
-        out.update(std=np.full(N_UNITS, math.nan), peak=math.nan, peak_frequency=math.nan)
+        out.update(std=np.full(N_UNITS, math.nan), peak=math.nan, peak_frequency=math.nan,
+                   elastic_amplitude=math.nan)
         return out
     zs = z[mask]
     out['std'] = zs.std(axis=0)
@@ -174,6 +182,8 @@ def score(result: dict[str, Any], cfg: PlateConfig,
     j = int(np.argmax(np.where(sel, amp, -1.0)))
     out['peak'] = float(amp[j])
     out['peak_frequency'] = float(f[j])
+    near = np.abs(f - f_el) <= 1.0 / params.segment
+    out['elastic_amplitude'] = float(np.sqrt(np.mean(amp[near] ** 2)))
     return out
 
 

@@ -67,11 +67,33 @@ def load_plate_config(path: str | Path | None = None,
 HEADER = """\
 # Parameters of the levitated flexible steel plate (REFERENCE.md §2), one section per node.
 #
+# Regenerate with `python -m sma_levitation_ros.levitation.config > config/plate.yaml`.
 # Sections are keyed /**/NODE so they apply in any namespace. SI units and radians.
 # Each entry states unit and range; values outside the range are refused with a reason,
 # unknown keys are reported by name. The controllers (plate_modal_lqr, plate_one_dof)
 # carry their own copy of the plant model (plate, units, magnet): by default equal to
 # plate_sim's. A bare key (`--set magnet.tilt=0.1222`) changes the plant and every copy.
+#
+# Derived from these values (levitation.modal / levitation.model), not stored:
+# - plate mass 1.017 kg, D = E h^3 / 12(1 - nu^2) = 0.371 N m; free modes 0, 0, 0,
+#   1.97 Hz (twist X2 Y2), 4.14 Hz (first bending X1 Y3).
+# - flat plate: corner F0 = 1.585 N, centre 3.640 N (I0 = 0.758 A); k = 1.59e-4 N m^2/A^2,
+#   L0 = 63 mH, L_eff = 93 mH; open-loop unstable poles 44.5 .. 56.2 1/s.
+# - magnet.tilt bends the plate so its slope at the outer units matches the faces; the
+#   centre unit's share falls (1.52 N at 5 deg, 0.66 N at 7 deg) and reaches zero at the
+#   natural deflection angle 8.53 deg (seed: 8.5 deg); past it there is no equilibrium.
+#
+# Choices for the assumed values:
+# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
+#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
+#   the hold exactly, and a 20 s run costs about 3 s of core-engine time.
+# - lqr.q = 5e6 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the bandwidth).
+#   Linear analysis, centre force to sensor 1, largest response in 2.9..5.4 Hz, 1-DOF
+#   above modal LQR: q = 1e6: 7.3 dB flat / 5.8 dB at 7 deg; 3e6: 7.0 / 9.0;
+#   5e6: 6.8 / 10.4; 1e7: 5.3 / 14.6 (flat / 7 deg). 5e6 is the largest q that keeps
+#   >= 6 dB on the flat plate.
+# - disturbance: 0.2 N white force at the plate centre, held per sample (1.6 % of the
+#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre).
 """
 
 

@@ -309,6 +309,7 @@ class PlateSim:
         self._tmp2 = np.empty(m)
         self._tmp3 = np.empty(m)
         self._xprev = np.empty(3 * m)
+        self._gap = np.empty(m)
         self._acc_const = np.empty(m)
         self._volt = np.empty(m)
         self._meas = np.empty(2 * m)
@@ -435,8 +436,14 @@ class PlateSim:
         """
         if self.touchdown is not None:
             return None
-        self.voltage = self.clamp_voltage(dynamic_voltage)
-        self._volt[:] = self.voltage
+        volt = self._volt
+        np.copyto(volt, dynamic_voltage)
+        if not math.isfinite(float(volt.sum())):
+            volt[~np.isfinite(volt)] = 0.0
+        volt += self._bias
+        lim = self.amplifier.max_voltage
+        np.clip(volt, -lim, lim, out=volt)
+        np.copyto(self.voltage, volt)
         self.force = self._next_force()
         np.multiply(self._dist_map, self.force, out=self._acc_const)
         self._acc_const += self._gravity
@@ -463,21 +470,31 @@ class PlateSim:
             k1 += k4
             k1 *= h / 6.0
             x += k1
-            gap = self._gap_map[:m, :m] @ x[:m] + self._gap_offset
-            t_sub = self.time + (s + 1) * h
-            lo = int(np.argmin(gap))
-            hi = int(np.argmax(gap))
-            if gap[lo] <= self._min_gap or not np.all(np.isfinite(x)):
-                self.touchdown = Touchdown(t_sub, lo + 1, 'contact', float(gap[lo]))
-            elif gap[hi] >= self._max_gap:
-                self.touchdown = Touchdown(t_sub, hi + 1, 'fall', float(gap[hi]))
-            if self.touchdown is not None:
-                if not np.all(np.isfinite(x)):
-                    x[:] = self._xprev     # never leave a NaN in the state
-                self.time = t_sub
-                return self.touchdown
+            gap = self._gap
+            np.dot(self._gap_map[:m, :m], x[:m], out=gap)
+            gap += self._gap_offset
+            # a NaN fails both comparisons, so it takes the slow path too
+            if not (gap.min() > self._min_gap and gap.max() < self._max_gap
+                    and math.isfinite(float(x.sum()))):
+                return self._touchdown(self.time + (s + 1) * h)
         self.time += self.sample_period
         return None
+
+    def _touchdown(self, t: float) -> Touchdown:
+        """Record the touchdown after a substep ending at ``t``; never keep a NaN."""
+        if not np.all(np.isfinite(self.x)):
+            self.x[:] = self._xprev
+            self._gap[:] = self.gaps
+        gap = self._gap
+        lo, hi = int(np.argmin(gap)), int(np.argmax(gap))
+        if gap[lo] <= self._min_gap or not np.all(np.isfinite(gap)):
+            self.touchdown = Touchdown(t, lo + 1, 'contact', float(gap[lo]))
+        elif gap[hi] >= self._max_gap:
+            self.touchdown = Touchdown(t, hi + 1, 'fall', float(gap[hi]))
+        else:   # non-finite rates from a finite state: report as contact at the minimum
+            self.touchdown = Touchdown(t, lo + 1, 'contact', float(gap[lo]))
+        self.time = t
+        return self.touchdown
 
     def measure(self) -> np.ndarray:
         """Measured [z_1..5 (m), i_1..5 (A)] with sensor noise, shape (10,).

@@ -149,7 +149,7 @@ class LqrWeights(Params):
     the modal LQR (on W, dW, i) and the 1-DOF baseline (on each unit's z, dz, i).
     """
 
-    q: float = param(3e6, unit='1/m^2', lo=0.0, hi=1e12, description=(
+    q: float = param(5e6, unit='1/m^2', lo=0.0, hi=1e12, description=(
         'weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside '
         'the control bandwidth)'))
     q_s: float = param(1e3, unit='s^2/m^2', lo=0.0, hi=1e9,
@@ -195,7 +195,7 @@ class ScoreParams(Params):
 
     settle_time: float = param(2.0, unit='s', lo=0.0, hi=1e4,
                                description='initial stretch left out of every score')
-    segment: float = param(4.0, unit='s', lo=0.1, hi=1e4, description=(
+    segment: float = param(2.0, unit='s', lo=0.1, hi=1e4, description=(
         'Welch segment length of the amplitude spectrum (resolution 1/segment)'))
     band: float = param(0.3, unit='', lo=0.01, hi=0.9, description=(
         'half-width of the band around the first elastic mode searched for the '

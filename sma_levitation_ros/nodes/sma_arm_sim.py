@@ -56,7 +56,8 @@ class SmaArmSim(Node):
                                               qos_overriding_options=opts)
         self.pub_xi = self.create_publisher(Float64, 'true_martensite_fraction', pub_qos,
                                             qos_overriding_options=opts)
-        self.pub_clock = (self.create_publisher(Clock, '/clock', pub_qos)
+        self.pub_clock = (self.create_publisher(Clock, '/clock', pub_qos,
+                                                qos_overriding_options=opts)
                           if cfg.node.lockstep else None)
         self.create_subscription(Float64, 'wire_voltage', self._on_command, qos,
                                  qos_overriding_options=opts)
@@ -73,6 +74,8 @@ class SmaArmSim(Node):
         self.commands = 0
         self.rejected = 0
         self.missed = 0
+        self.resent = 0
+        self._resends = 0
         self.on_time = 0
         self.samples = 0
         self._commands_since_tick = 0
@@ -134,6 +137,7 @@ class SmaArmSim(Node):
 
     # ------------------------------------------------------------------- steps
     def _advance(self) -> None:
+        self._resends = 0
         self.plant.step(self.command, self.dt)
         self.k += 1
         stop = self.node_cfg.stop_time
@@ -151,7 +155,12 @@ class SmaArmSim(Node):
         if time.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
             self.missed += 1
             self.diag.report(WARN, f'missed deadline at t={self.sim_time:.3f} s')
-            self._advance()
+            if self._resends < self.node_cfg.lockstep_resends:
+                self._resends += 1
+                self.resent += 1
+                self._resend_sample()
+            else:
+                self._advance()
         self._update_diag()
 
     def _realtime_tick(self) -> None:
@@ -179,6 +188,13 @@ class SmaArmSim(Node):
         if self.samples % 100 == 0 or self.plant.cut_off:
             self._update_diag()
 
+    def _resend_sample(self) -> None:
+        """Publish the current sample's clock and measurement again, unchanged."""
+        if self.pub_clock is not None:
+            self.pub_clock.publish(self._clock_msg)
+        self.pub_joint.publish(self._w_meas.msg)
+        self._waiting_since = time.monotonic()
+
     def _publish_sample(self) -> None:
         t = self.sim_time if self.node_cfg.lockstep else (
             self.get_clock().now().nanoseconds * 1e-9)
@@ -202,6 +218,7 @@ class SmaArmSim(Node):
         v['commands'] = self.commands
         v['samples_with_command'] = self.on_time
         v['missed_deadlines'] = self.missed
+        v['resent_samples'] = self.resent
         v['rejected_commands'] = self.rejected
         v['voltage_V'] = self.command
         v['temperature_cutoffs'] = self.plant.cutoffs

@@ -37,6 +37,10 @@ class SimNodeParams(Params):
     lockstep_timeout: float = param(1.0, unit='s', lo=1e-3, hi=60.0, description=(
         'lockstep: wall time to wait for a command before counting a missed deadline '
         'and holding the last command'))
+    lockstep_resends: int = param(3, unit='', lo=0, hi=1000, description=(
+        'lockstep: after a missed deadline, publish the same sample again this many times '
+        '(a message lost while a node was still matching is recovered, and the run stays '
+        'deterministic) before advancing with the last command'))
     autostart: bool = param(True, unit='', description=(
         'start at once; false: wait for a call of the ~/start service (std_srvs/Trigger)'))
     stop_time: float = param(0.0, unit='s', lo=0.0, hi=1e6, description=(

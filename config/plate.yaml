@@ -1,0 +1,280 @@
+# Parameters of the levitated flexible steel plate (REFERENCE.md §2), one section per node.
+#
+# Regenerate with `python -m sma_levitation_ros.levitation.config > config/plate.yaml`.
+# Sections are keyed /**/NODE so they apply in any namespace. SI units and radians.
+# Each entry states unit and range; values outside the range are refused with a reason,
+# unknown keys are reported by name. The controllers (plate_modal_lqr, plate_one_dof)
+# carry their own copy of the plant model (plate, units, magnet): by default equal to
+# plate_sim's. A bare key (`--set magnet.tilt=0.1222`) changes the plant and every copy.
+#
+# Derived from these values (levitation.modal / levitation.model), not stored:
+# - plate mass 1.017 kg, D = E h^3 / 12(1 - nu^2) = 0.371 N m; free modes 0, 0, 0,
+#   1.97 Hz (twist X2 Y2), 4.14 Hz (first bending X1 Y3).
+# - flat plate: corner F0 = 1.585 N, centre 3.640 N (I0 = 0.758 A); k = 1.59e-4 N m^2/A^2,
+#   L0 = 63 mH, L_eff = 93 mH; open-loop unstable poles 44.5 .. 56.2 1/s.
+# - magnet.tilt bends the plate so its slope at the outer units matches the faces; the
+#   centre unit's share falls (1.52 N at 5 deg, 0.66 N at 7 deg) and reaches zero at the
+#   natural deflection angle 8.53 deg (seed: 8.5 deg); past it there is no equilibrium.
+#
+# Choices for the assumed values:
+# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
+#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
+#   the hold exactly, and a 20 s run costs about 3 s of core-engine time.
+# - lqr.q = 5e6 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the bandwidth).
+#   Linear analysis, centre force to sensor 1, largest response in 2.9..5.4 Hz, 1-DOF
+#   above modal LQR: q = 1e6: 7.3 dB flat / 5.8 dB at 7 deg; 3e6: 7.0 / 9.0;
+#   5e6: 6.8 / 10.4; 1e7: 5.3 / 14.6 (flat / 7 deg). 5e6 is the largest q that keeps
+#   >= 6 dB on the flat plate.
+# - disturbance: 0.2 N white force at the plate centre, held per sample (1.6 % of the
+#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre).
+
+/**/plate_sim:
+  ros__parameters:
+    plate:
+      # plate length a along x (seed: 800 mm) [m]; range [0.05, 10]
+      length_x: 0.8
+      # plate width b along y (seed: 600 mm) [m]; range [0.05, 10]
+      length_y: 0.6
+      # plate thickness h (seed: 0.27 mm) [m]; range [1e-05, 0.01]
+      thickness: 0.00027
+      # Young modulus E (seed Table 1) [Pa]; range [1e+09, 1e+12]
+      youngs_modulus: 206000000000.0
+      # Poisson ratio nu (seed Table 1); range [0, 0.5)
+      poisson_ratio: 0.3
+      # density rho (seed Table 1) [kg/m^3]; range [100, 30000]
+      density: 7850.0
+      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
+      modal_damping: 0.005
+      # gravitational acceleration g [m/s^2]; range [9.7, 9.9]
+      gravity: 9.81
+    units:
+      # unit 1 x (155 mm) [m]; range [0, 10]
+      x1: 0.155
+      # unit 1 y (85 mm) [m]; range [0, 10]
+      y1: 0.085
+      # unit 2 x (645 mm) [m]; range [0, 10]
+      x2: 0.645
+      # unit 2 y (85 mm) [m]; range [0, 10]
+      y2: 0.085
+      # unit 3 x (155 mm) [m]; range [0, 10]
+      x3: 0.155
+      # unit 3 y (515 mm) [m]; range [0, 10]
+      y3: 0.515
+      # unit 4 x (645 mm) [m]; range [0, 10]
+      x4: 0.645
+      # unit 4 y (515 mm) [m]; range [0, 10]
+      y4: 0.515
+      # unit 5 x (400 mm) [m]; range [0, 10]
+      x5: 0.4
+      # unit 5 y (300 mm) [m]; range [0, 10]
+      y5: 0.3
+    magnet:
+      # equilibrium gap Z0 of every unit (assumed) [m]; range [0.0001, 0.05]
+      nominal_gap: 0.005
+      # equilibrium current I0 of the corner units on the flat plate (assumed); fixes the magnet constant k = F0 Z0^2 / I0^2 shared by all units [A]; range [0.01, 20]
+      corner_current: 0.5
+      # coil resistance R of one unit (assumed) [ohm]; range [0.1, 1000]
+      resistance: 10.0
+      # leakage inductance L_leak (assumed) [H]; range [0, 10]
+      leakage_inductance: 0.03
+      # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
+      tilt: 0.0
+    amplifier:
+      # bipolar limit of the total coil voltage R I0 + v (assumed) [V]; range [0, 200], read-only
+      max_voltage: 24.0
+    limits:
+      # gap at which the plate touches the magnet cover (assumed 0.5 mm); the force law is never evaluated below it [m]; range (0, 0.05]
+      min_gap: 0.0005
+      # gap beyond which the plate has fallen off [m]; range [0.0001, 0.5]
+      max_gap: 0.015
+    sensor:
+      # standard deviation of gap noise (assumed) [m]; range [0, 0.001]
+      gap_noise_std: 1.0e-06
+      # standard deviation of current noise (assumed) [A]; range [0, 1]
+      current_noise_std: 0.001
+      # noise random seed; range [0, 2.14748e+09]
+      seed: 2
+      # RK4 steps per sample period; range [1, 1000]
+      substeps: 2
+    disturbance:
+      # standard deviation of the force, a new Gaussian value each sample (assumed) [N]; range [0, 10]
+      force_std: 0.2
+      # x of the point of application [m]; range [0, 10]
+      x: 0.4
+      # y of the point of application [m]; range [0, 10]
+      y: 0.3
+      # disturbance random seed; range [0, 2.14748e+09]
+      seed: 3
+    # sample (and control) rate: 1 kHz resolves the fastest closed-loop mode (< 30 Hz) with > 30 samples and the coil time constant with 9 [Hz]; range [1000, 10000]
+    sample_rate: 1000.0
+    node:
+      # advance one sample only when the command for the last one has arrived, and publish /clock (all other nodes use_sim_time); range any
+      lockstep: false
+      # lockstep: wall time to wait for a command before counting a missed deadline and holding the last command [s]; range [0.001, 60]
+      lockstep_timeout: 1.0
+      # lockstep: after a missed deadline, publish the same sample again this many times (a message lost while a node was still matching is recovered, and the run stays deterministic) before advancing with the last command; range [0, 1000]
+      lockstep_resends: 3
+      # start at once; false: wait for a call of the ~/start service (std_srvs/Trigger); range any
+      autostart: true
+      # stop advancing at this simulated time (0: never) [s]; range [0, 1e+06]
+      stop_time: 0.0
+      # real time: a command older than this is replaced by 0 V [s]; range [0.001, 10]
+      command_timeout: 0.1
+
+/**/plate_modal_lqr:
+  ros__parameters:
+    plate:
+      # plate length a along x (seed: 800 mm) [m]; range [0.05, 10]
+      length_x: 0.8
+      # plate width b along y (seed: 600 mm) [m]; range [0.05, 10]
+      length_y: 0.6
+      # plate thickness h (seed: 0.27 mm) [m]; range [1e-05, 0.01]
+      thickness: 0.00027
+      # Young modulus E (seed Table 1) [Pa]; range [1e+09, 1e+12]
+      youngs_modulus: 206000000000.0
+      # Poisson ratio nu (seed Table 1); range [0, 0.5)
+      poisson_ratio: 0.3
+      # density rho (seed Table 1) [kg/m^3]; range [100, 30000]
+      density: 7850.0
+      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
+      modal_damping: 0.005
+      # gravitational acceleration g [m/s^2]; range [9.7, 9.9]
+      gravity: 9.81
+    units:
+      # unit 1 x (155 mm) [m]; range [0, 10]
+      x1: 0.155
+      # unit 1 y (85 mm) [m]; range [0, 10]
+      y1: 0.085
+      # unit 2 x (645 mm) [m]; range [0, 10]
+      x2: 0.645
+      # unit 2 y (85 mm) [m]; range [0, 10]
+      y2: 0.085
+      # unit 3 x (155 mm) [m]; range [0, 10]
+      x3: 0.155
+      # unit 3 y (515 mm) [m]; range [0, 10]
+      y3: 0.515
+      # unit 4 x (645 mm) [m]; range [0, 10]
+      x4: 0.645
+      # unit 4 y (515 mm) [m]; range [0, 10]
+      y4: 0.515
+      # unit 5 x (400 mm) [m]; range [0, 10]
+      x5: 0.4
+      # unit 5 y (300 mm) [m]; range [0, 10]
+      y5: 0.3
+    magnet:
+      # equilibrium gap Z0 of every unit (assumed) [m]; range [0.0001, 0.05]
+      nominal_gap: 0.005
+      # equilibrium current I0 of the corner units on the flat plate (assumed); fixes the magnet constant k = F0 Z0^2 / I0^2 shared by all units [A]; range [0.01, 20]
+      corner_current: 0.5
+      # coil resistance R of one unit (assumed) [ohm]; range [0.1, 1000]
+      resistance: 10.0
+      # leakage inductance L_leak (assumed) [H]; range [0, 10]
+      leakage_inductance: 0.03
+      # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
+      tilt: 0.0
+    lqr:
+      # weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside the control bandwidth) [1/m^2]; range [0, 1e+12]
+      q: 5000000.0
+      # weight on velocities (assumed) [s^2/m^2]; range [0, 1e+09]
+      q_s: 1000.0
+      # weight on dynamic coil currents (assumed) [1/A^2]; range [0, 1e+09]
+      q_i: 1.0
+      # weight on dynamic coil voltages (assumed) [1/V^2]; range (0, 1e+09]
+      r: 1.0
+    observer:
+      # assumed force noise per unit and sample [N]; range [0, 100]
+      force_std: 0.2
+      # assumed coil voltage noise per sample [V]; range [0, 100]
+      voltage_std: 0.01
+      # assumed gap measurement noise [m]; range [1e-09, 0.01]
+      gap_std: 1.0e-06
+      # assumed current measurement noise [A]; range [1e-09, 10]
+      current_std: 0.001
+    # design sample rate 1/Ts (equal to the plant's) [Hz]; range [1000, 10000]
+    sample_rate: 1000.0
+    # amplifier limit of the total coil voltage [V]; range [0, 200], read-only
+    max_voltage: 24.0
+    loop:
+      # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: zero dynamic voltage and an ERROR diagnostic [s]; range [0.0001, 10]
+      input_timeout: 0.01
+
+/**/plate_one_dof:
+  ros__parameters:
+    plate:
+      # plate length a along x (seed: 800 mm) [m]; range [0.05, 10]
+      length_x: 0.8
+      # plate width b along y (seed: 600 mm) [m]; range [0.05, 10]
+      length_y: 0.6
+      # plate thickness h (seed: 0.27 mm) [m]; range [1e-05, 0.01]
+      thickness: 0.00027
+      # Young modulus E (seed Table 1) [Pa]; range [1e+09, 1e+12]
+      youngs_modulus: 206000000000.0
+      # Poisson ratio nu (seed Table 1); range [0, 0.5)
+      poisson_ratio: 0.3
+      # density rho (seed Table 1) [kg/m^3]; range [100, 30000]
+      density: 7850.0
+      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
+      modal_damping: 0.005
+      # gravitational acceleration g [m/s^2]; range [9.7, 9.9]
+      gravity: 9.81
+    units:
+      # unit 1 x (155 mm) [m]; range [0, 10]
+      x1: 0.155
+      # unit 1 y (85 mm) [m]; range [0, 10]
+      y1: 0.085
+      # unit 2 x (645 mm) [m]; range [0, 10]
+      x2: 0.645
+      # unit 2 y (85 mm) [m]; range [0, 10]
+      y2: 0.085
+      # unit 3 x (155 mm) [m]; range [0, 10]
+      x3: 0.155
+      # unit 3 y (515 mm) [m]; range [0, 10]
+      y3: 0.515
+      # unit 4 x (645 mm) [m]; range [0, 10]
+      x4: 0.645
+      # unit 4 y (515 mm) [m]; range [0, 10]
+      y4: 0.515
+      # unit 5 x (400 mm) [m]; range [0, 10]
+      x5: 0.4
+      # unit 5 y (300 mm) [m]; range [0, 10]
+      y5: 0.3
+    magnet:
+      # equilibrium gap Z0 of every unit (assumed) [m]; range [0.0001, 0.05]
+      nominal_gap: 0.005
+      # equilibrium current I0 of the corner units on the flat plate (assumed); fixes the magnet constant k = F0 Z0^2 / I0^2 shared by all units [A]; range [0.01, 20]
+      corner_current: 0.5
+      # coil resistance R of one unit (assumed) [ohm]; range [0.1, 1000]
+      resistance: 10.0
+      # leakage inductance L_leak (assumed) [H]; range [0, 10]
+      leakage_inductance: 0.03
+      # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
+      tilt: 0.0
+    lqr:
+      # weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside the control bandwidth) [1/m^2]; range [0, 1e+12]
+      q: 5000000.0
+      # weight on velocities (assumed) [s^2/m^2]; range [0, 1e+09]
+      q_s: 1000.0
+      # weight on dynamic coil currents (assumed) [1/A^2]; range [0, 1e+09]
+      q_i: 1.0
+      # weight on dynamic coil voltages (assumed) [1/V^2]; range (0, 1e+09]
+      r: 1.0
+    observer:
+      # assumed force noise per unit and sample [N]; range [0, 100]
+      force_std: 0.2
+      # assumed coil voltage noise per sample [V]; range [0, 100]
+      voltage_std: 0.01
+      # assumed gap measurement noise [m]; range [1e-09, 0.01]
+      gap_std: 1.0e-06
+      # assumed current measurement noise [A]; range [1e-09, 10]
+      current_std: 0.001
+    # design sample rate 1/Ts (equal to the plant's) [Hz]; range [1000, 10000]
+    sample_rate: 1000.0
+    # amplifier limit of the total coil voltage [V]; range [0, 200], read-only
+    max_voltage: 24.0
+    loop:
+      # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: zero dynamic voltage and an ERROR diagnostic [s]; range [0.0001, 10]
+      input_timeout: 0.01

@@ -144,8 +144,9 @@ def score(result: dict[str, Any], cfg: PlateConfig,
         ``std`` (5,) gap std (m), ``peak`` amplitude-spectrum peak of z1 in the band
         around the free first elastic mode (m), ``peak_frequency`` (Hz), ``band`` (Hz
         pair), ``elastic_amplitude`` spectrum of z1 at the free elastic frequency
-        (power mean over +-1/segment Hz, m), ``min_gap`` smallest true gap (m), ``min_clearance`` smallest distance
-        to either gap limit (m), ``touchdowns`` (0 or 1), ``duration`` (s), and from
+        (power mean over +-1/segment Hz, m), ``min_gap`` smallest true gap (m),
+        ``min_clearance`` smallest distance to either gap limit (m), ``touchdowns``
+        (0 or 1), ``duration`` (s), and from
         :func:`closed_loop_modes` of the run's controller ``elastic_frequency`` (Hz),
         ``elastic_damping`` (ratio) of the linear closed loop.
     """

@@ -1,0 +1,202 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Plate controllers and closed loop: modal LQR against the 1-DOF baseline.
+
+Linear checks (observer convergence, closed-loop stability, the stationary gap std of
+the linear loop by the discrete Lyapunov equation) and 20 s nonlinear runs with the
+shipped disturbance and noise seeds: no touchdown; with the plate bent to 7 deg the
+1-DOF loop shows a spectrum peak near the first elastic mode that the modal LQR
+lowers by >= 6 dB, and the modal LQR gives the smaller gap std at sensor 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import pytest
+
+from scipy.linalg import solve_discrete_lyapunov
+
+from sma_levitation_ros.levitation import closed_loop as cl
+from sma_levitation_ros.levitation.config import PlateConfig
+from sma_levitation_ros.levitation.controllers import modal_lqr, one_dof
+from sma_levitation_ros.levitation.lqrd import c2d_zoh
+from sma_levitation_ros.levitation.model import ModelError, PlateModel
+from sma_levitation_ros.params import replace_flat
+
+CFG = PlateConfig()
+TILT7 = math.radians(7.0)
+DURATION = 20.0
+
+
+@pytest.fixture(scope='module')
+def runs():
+    out = {}
+    for tilt in (0.0, TILT7):
+        for ctrl in cl.CONTROLLERS:
+            res = cl.simulate(CFG, ctrl, tilt, DURATION)
+            out[tilt, ctrl] = (res, cl.score(res, cl.with_tilt(CFG, tilt)))
+    return out
+
+
+def _linear_loop(cfg, controller):
+    """Close the plant's linear model (ZOH) with the controller's state space.
+
+    Returns (A, B, Cz): inputs [centre force (N), gap noise (5, m), current noise (5, A)].
+    """
+    sim, ctrl = cl.build(cfg, controller)
+    lin = sim.model.linear()
+    ts = sim.sample_period
+    phi, g = c2d_zoh(lin.a, np.column_stack([lin.b, lin.e_point]), ts)
+    gamma, gd = g[:, :5], g[:, 5]
+    ac, bc, cc, dc = ctrl.state_space()
+    cm = lin.c_measured
+    n, nc = 15, ac.shape[0]
+    a = np.block([[phi + gamma @ dc @ cm, gamma @ cc], [bc @ cm, ac]])
+    b = np.zeros((n + nc, 11))
+    b[:n, 0] = gd
+    b[:n, 1:] = gamma @ dc
+    b[n:, 1:] = bc
+    cz = np.zeros((5, n + nc))
+    cz[:, :n] = lin.c
+    return a, b, cz
+
+
+def test_observer_recovers_the_state_of_the_linear_plant():
+    model = PlateModel(CFG.sim.plate, CFG.sim.units, CFG.sim.magnet)
+    lin = model.linear()
+    ctrl = modal_lqr(CFG.modal_lqr)
+    phi, gamma = c2d_zoh(lin.a, lin.b, ctrl.sample_period)
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal(15) * np.r_[np.full(5, 1e-4), np.full(5, 1e-3), np.full(5, 1e-3)]
+    err0 = None
+    for k in range(300):
+        v = ctrl.update(lin.c_measured @ x).copy()
+        err = np.abs(ctrl.x_est - x).max()
+        err0 = err if err0 is None else err0
+        x = phi @ x + gamma @ v
+    assert err < 1e-6 * err0
+    assert np.abs(x).max() < 1e-3 * 1e-4          # and the loop regulates it away
+
+
+@pytest.mark.parametrize('tilt', [0.0, TILT7])
+@pytest.mark.parametrize('controller', cl.CONTROLLERS)
+def test_linear_closed_loops_are_stable(tilt, controller):
+    modes = cl.closed_loop_modes(cl.with_tilt(CFG, tilt), controller)
+    assert modes['stable'] and modes['max_abs_z'] < 1.0
+    assert 0.0 < modes['elastic_damping'] < 1.0
+    assert 1.0 < modes['elastic_frequency'] < 30.0
+
+
+def test_modal_lqr_damps_the_elastic_mode_better_when_bent():
+    cfg = cl.with_tilt(CFG, TILT7)
+    modal = cl.closed_loop_modes(cfg, 'modal-lqr')
+    base = cl.closed_loop_modes(cfg, 'one-dof')
+    assert base['elastic_damping'] < 0.3 < 0.6 < modal['elastic_damping']
+
+
+def test_both_loops_levitate_20_s_without_touchdown(runs):
+    for (tilt, ctrl), (res, sc) in runs.items():
+        assert res['touchdown'] is None, (tilt, ctrl)
+        assert sc['touchdowns'] == 0
+        assert res['t'][-1] == pytest.approx(DURATION)
+        assert set(cl.COLUMNS) <= set(res)
+        assert all(np.all(np.isfinite(res[c])) for c in cl.COLUMNS)
+        assert sc['min_clearance'] > 3e-3          # gaps stay within 5 +- 0.5 mm
+        assert res['saturated_samples'] == 0
+
+
+def test_simulated_std_matches_the_linear_theory(runs):
+    s = CFG.sim
+    noise = np.r_[s.disturbance.force_std, np.full(5, s.sensor.gap_noise_std),
+                  np.full(5, s.sensor.current_noise_std)]
+    for ctrl in cl.CONTROLLERS:
+        a, b, cz = _linear_loop(CFG, ctrl)
+        bn = b * noise
+        p = solve_discrete_lyapunov(a, bn @ bn.T)
+        std_lin = np.sqrt(np.diag(cz @ p @ cz.T))
+        std_sim = runs[0.0, ctrl][1]['std']
+        # 18 s of data: the sample std is within about 10 % of the stationary value
+        assert std_sim == pytest.approx(std_lin, rel=0.15)
+
+
+def test_bent_plate_one_dof_peak_is_lowered_by_the_modal_lqr(runs):
+    base = runs[TILT7, 'one-dof'][1]
+    modal = runs[TILT7, 'modal-lqr'][1]
+    lo, hi = base['band']
+    assert lo < 4.14 < hi
+    assert 20.0 * math.log10(base['peak'] / modal['peak']) >= 6.0
+    assert 20.0 * math.log10(base['elastic_amplitude'] / modal['elastic_amplitude']) >= 6.0
+    assert modal['std'][0] < base['std'][0]
+    # the 1-DOF peak is a resonance of the elastic mode: its linear closed-loop pole
+    # is lightly damped and its half-power band (f (1 +- zeta)) reaches the scored band
+    el = cl.closed_loop_modes(cl.with_tilt(CFG, TILT7), 'one-dof')
+    f_el, zeta = el['elastic_frequency'], el['elastic_damping']
+    assert zeta < 0.3 and f_el * (1 - zeta) < hi and f_el * (1 + zeta) > lo
+    assert base['elastic_damping'] == pytest.approx(el['elastic_damping'])
+
+
+def test_flat_plate_modal_lqr_is_better_too(runs):
+    # flat, the 1-DOF bending mode is well damped (no resonance in the band), but its
+    # response at the elastic frequency is still clearly above the modal LQR's
+    base = runs[0.0, 'one-dof'][1]
+    modal = runs[0.0, 'modal-lqr'][1]
+    assert base['elastic_damping'] > 0.5
+    assert 20.0 * math.log10(base['elastic_amplitude'] / modal['elastic_amplitude']) >= 3.0
+    assert modal['std'][0] < base['std'][0]
+
+
+def test_amplitude_spectrum_scaling():
+    ts = 1e-3
+    t = np.arange(20000) * ts
+    x = 3e-6 * np.sin(2 * math.pi * 4.25 * t)
+    f, amp = cl.amplitude_spectrum(x, ts, 2.0)
+    k = int(np.argmax(amp))
+    assert f[k] == pytest.approx(4.25, abs=0.5)
+    assert amp[k] == pytest.approx(3e-6, rel=0.2)
+
+
+def test_voltage_limits_are_respected():
+    tight = PlateConfig(
+        sim=replace_flat(CFG.sim, {'amplifier.max_voltage': 7.7,
+                                   'disturbance.force_std': 1.0}),
+        modal_lqr=replace_flat(CFG.modal_lqr, {'max_voltage': 7.7}),
+        one_dof=replace_flat(CFG.one_dof, {'max_voltage': 7.7}))
+    res = cl.simulate(tight, 'modal-lqr', 0.0, 1.0)
+    bias = PlateModel(CFG.sim.plate, CFG.sim.units, CFG.sim.magnet).op.bias_voltage
+    for n in range(5):
+        total = res[f'v{n + 1}'] + bias[n]
+        assert np.all(np.abs(total) <= 7.7 + 1e-12)
+    assert res['saturated_samples'] > 0
+    assert all(np.all(np.isfinite(res[c])) for c in cl.COLUMNS)
+
+
+def test_runs_are_deterministic_and_seeded():
+    a = cl.simulate(CFG, 'one-dof', 0.0, 0.5)
+    b = cl.simulate(CFG, 'one-dof', 0.0, 0.5)
+    assert np.array_equal(a['z1'], b['z1']) and np.array_equal(a['v5'], b['v5'])
+    other = PlateConfig(sim=replace_flat(CFG.sim, {'disturbance.seed': 99}),
+                        modal_lqr=CFG.modal_lqr, one_dof=CFG.one_dof)
+    c = cl.simulate(other, 'one-dof', 0.0, 0.5)
+    assert not np.array_equal(a['z1'], c['z1'])
+
+
+def test_one_dof_units_carry_their_static_share():
+    ctrl = one_dof(CFG.one_dof)
+    assert ctrl.gain.shape == (5, 15)
+    # block structure: unit n uses only its own gap, velocity and current
+    for n in range(5):
+        own = [n, 5 + n, 10 + n]
+        others = [j for j in range(15) if j not in own]
+        assert np.all(ctrl.gain[n, others] == 0.0)
+
+
+def test_no_equilibrium_past_the_natural_deflection_angle():
+    with pytest.raises(ModelError):
+        cl.simulate(CFG, 'modal-lqr', math.radians(10.0), 0.1)
+    reason = cl.try_simulate(CFG, 'one-dof', math.radians(10.0), 0.1)
+    assert isinstance(reason, str) and 'natural deflection angle 8.53 deg' in reason
+    with pytest.raises(ValueError):
+        cl.simulate(CFG, 'pid', 0.0, 0.1)

@@ -205,26 +205,8 @@ class SmaModel:
         The stop at theta = 0 holds the arm while the wire cannot lift it; a slack
         wire (sigma <= 0) cannot be compressed.
         """
-        torque = self.k_sigma * sigma - self.load_torque(theta) - self.damping * omega
-        if theta <= 0.0 and omega <= 0.0 and torque <= 0.0:
-            dtheta = 0.0
-            domega = 0.0
-            omega = 0.0
-        else:
-            dtheta = omega
-            domega = torque / self.inertia
-        h = self.h0 + self.h2 * temp * temp
-        dtemp = (voltage * voltage / self.resistance
-                 - h * self.lateral_area * (temp - self.t_amb)) / self.heat_capacity
-        xi, xi_t, xi_s = self.xi(sigma, temp, mem)
-        mod = self.d_a + xi * (self.d_m - self.d_a)
-        big_omega = -self.eps_l * mod
-        deps = -self.strain_per_rad * omega
-        dsigma = ((mod * deps + (self.theta_coef + big_omega * xi_t) * dtemp)
-                  / (1.0 - big_omega * xi_s))
-        if sigma <= 0.0 and dsigma < 0.0:
-            dsigma = 0.0
-        return dtheta, domega, dsigma, dtemp
+        xi, k_t, k_s = self.xi(sigma, temp, mem)
+        return self._rates(theta, omega, sigma, temp, xi, k_t, k_s, voltage)[:4]
 
     # ------------------------------------------------- estimator form (xi a state)
     def derivatives_xi(self, theta: float, omega: float, sigma: float, temp: float,
@@ -237,6 +219,13 @@ class SmaModel:
         the curve, this is :meth:`derivatives` plus xi'. The EKF uses this form so that
         it can correct xi from the measured motion.
         """
+        _, k_t, k_s = self.xi(sigma, temp, mem)
+        return self._rates(theta, omega, sigma, temp, xi, k_t, k_s, voltage)
+
+    def _rates(self, theta: float, omega: float, sigma: float, temp: float, xi: float,
+               k_t: float, k_s: float,
+               voltage: float) -> tuple[float, float, float, float, float]:
+        """Eqs. 1-6 with xi (moduli) and the kinetics' partials k_t, k_s given."""
         torque = self.k_sigma * sigma - self.load_torque(theta) - self.damping * omega
         if theta <= 0.0 and omega <= 0.0 and torque <= 0.0:
             dtheta = domega = omega = 0.0
@@ -246,7 +235,6 @@ class SmaModel:
         h = self.h0 + self.h2 * temp * temp
         dtemp = (voltage * voltage / self.resistance
                  - h * self.lateral_area * (temp - self.t_amb)) / self.heat_capacity
-        _, k_t, k_s = self.xi(sigma, temp, mem)
         mod = self.d_a + xi * (self.d_m - self.d_a)
         big_omega = -self.eps_l * mod
         deps = -self.strain_per_rad * omega

@@ -69,6 +69,20 @@ def _parser() -> _Parser:
     sma.add_argument('--out', required=True, type=Path, metavar='DIR', help='output folder')
     _common(sma)
 
+    plate = systems.add_parser('plate', help='levitated flexible plate')
+    plate.add_argument('--engine', choices=('core',), default='core',
+                       help='core: all in one process (the ros engine for the plate is '
+                            'not there yet)')
+    plate.add_argument('--controller', choices=('modal-lqr', 'one-dof'), default='modal-lqr',
+                       help='modal-lqr: 15-state modal LQR; one-dof: each unit on its own '
+                            'sensor')
+    plate.add_argument('--tilt-deg', type=_tilt, default=None, metavar='X',
+                       help='outer-magnet tilt in degrees, 0..10 (default: the YAML value)')
+    plate.add_argument('--duration', type=_duration, default=20.0, metavar='S',
+                       help='simulated seconds (default 20)')
+    plate.add_argument('--out', required=True, type=Path, metavar='DIR', help='output folder')
+    _common(plate, 'plate.yaml')
+
     fig = sub.add_parser('figures', help="regenerate the paper's figures")
     fig_sys = fig.add_subparsers(dest='system', required=True, parser_class=_Parser)
     fsma = fig_sys.add_parser('sma', help='Figs. 2, 4-16 of the SMA paper')
@@ -84,9 +98,19 @@ def _parser() -> _Parser:
     return p
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _tilt(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not (math.isfinite(value) and 0.0 <= value <= 10.0):
+        raise argparse.ArgumentTypeError(f'{text} deg is outside [0, 10] deg')
+    return value
+
+
+def _common(p: argparse.ArgumentParser, config: str = 'sma_arm.yaml') -> None:
     p.add_argument('--params', type=Path, default=None, metavar='FILE',
-                   help='ROS 2 params file (default: the shipped config/sma_arm.yaml)')
+                   help=f'ROS 2 params file (default: the shipped config/{config})')
     p.add_argument('--set', action='append', default=[], metavar='KEY=VALUE',
                    help='override a parameter: SECTION.NAME=V (one node) or NAME=V '
                         '(every node that has it); repeatable')
@@ -146,6 +170,29 @@ def _print_summary(spec: str, controller: str, r: dict[str, Any]) -> None:
           f'ess {f("steady_state_error_deg", "%+6.3f")} deg  '
           f'rms {r["rms_tracking_error_deg"]:6.2f} deg  T_max {r["peak_temperature_degC"]:5.1f} C'
           f'  {"ok" if r["all_targets_met"] else "MISSED"}')
+
+
+def _cmd_run_plate(args: argparse.Namespace) -> int:
+    """One plate run on the core engine: timeseries.csv, report.json, run.png."""
+    from .levitation.closed_loop import score, simulate
+    from .levitation.config import load_plate_config
+    from .levitation.model import ModelError
+    from .levitation.report import write_run
+
+    cfg = load_plate_config(args.params, args.set)
+    tilt = None if args.tilt_deg is None else math.radians(args.tilt_deg)
+    try:
+        result = simulate(cfg, args.controller, tilt, args.duration)
+    except ModelError as exc:       # past the natural deflection angle: nothing levitates
+        raise UsageError(str(exc)) from None
+    scores = score(result, cfg)
+    meta = {'engine': args.engine, 'controller': args.controller, 'overrides': args.set,
+            'params_file': str(args.params) if args.params else 'config/plate.yaml'}
+    report = write_run(args.out, result, scores, meta)
+    print(f'{args.controller:9s} tilt {report["tilt_deg"]:4.1f} deg  std z1 '
+          f'{report["std_m"][0] * 1e6:6.2f} um  peak {report["spectrum_peak_m"] * 1e6:6.3f} um '
+          f'at {report["spectrum_peak_frequency_Hz"]:4.2f} Hz  touchdowns {report["touchdowns"]}')
+    return 0
 
 
 def _cmd_figures(args: argparse.Namespace, cfg: Any) -> int:
@@ -209,6 +256,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sma-levitation``; returns the exit status."""
     try:
         args = _parser().parse_args(argv)
+        if args.command == 'run' and args.system == 'plate':
+            return _cmd_run_plate(args)
         from .sma.config import load_sma_config
         cfg = load_sma_config(args.params, args.set)
         handler = {'run': _cmd_run, 'figures': _cmd_figures, 'demo': _cmd_demo}

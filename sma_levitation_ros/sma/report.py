@@ -12,6 +12,7 @@ import numpy as np
 
 from ..control.metrics import rms_error, step_metrics
 from ..control.setpoints import Reference
+from ..tables import read_table, write_table
 from .closed_loop import COLUMNS
 from .params import WireParams
 
@@ -27,15 +28,12 @@ TARGETS = {'settling_time_s': 4.0, 'overshoot_percent': 5.0, 'steady_state_error
 
 def write_csv(data: Mapping[str, np.ndarray], path: Path) -> None:
     """Write the run as CSV with a header row (undefined values as ``nan``)."""
-    table = np.column_stack([np.asarray(data[c], dtype=float) for c in CSV_COLUMNS])
-    np.savetxt(path, table, delimiter=',', header=','.join(CSV_COLUMNS), comments='',
-               fmt='%.9g')
+    write_table(path, data, CSV_COLUMNS)
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
     """Read a timeseries.csv back into ``{column: array}``."""
-    table = np.genfromtxt(path, delimiter=',', names=True)
-    return {name: np.asarray(table[name]) for name in table.dtype.names}
+    return read_table(path)
 
 
 def score_run(data: Mapping[str, np.ndarray], reference: Reference,

@@ -70,9 +70,11 @@ def _parser() -> _Parser:
     _common(sma)
 
     plate = systems.add_parser('plate', help='levitated flexible plate')
-    plate.add_argument('--engine', choices=('core',), default='core',
-                       help='core: all in one process (the ros engine for the plate is '
-                            'not there yet)')
+    plate.add_argument('--engine', choices=('core', 'ros'), default='core',
+                       help='core: all in one process; ros: plate_sim and the controller '
+                            'as processes over DDS, recorded to DIR/bag')
+    plate.add_argument('--realtime', action='store_true',
+                       help='ros engine: wall-clock timers instead of lockstep')
     plate.add_argument('--controller', choices=('modal-lqr', 'one-dof'), default='modal-lqr',
                        help='modal-lqr: 15-state modal LQR; one-dof: each unit on its own '
                             'sensor')
@@ -176,18 +178,34 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
     """One plate run on the core engine: timeseries.csv, report.json, run.png."""
     from .levitation.closed_loop import score, simulate
     from .levitation.config import load_plate_config
-    from .levitation.model import ModelError
+    from .levitation.model import ModelError, PlateModel
     from .levitation.report import write_run
 
     cfg = load_plate_config(args.params, args.set)
     tilt = None if args.tilt_deg is None else math.radians(args.tilt_deg)
+    if args.realtime and args.engine != 'ros':
+        raise UsageError('--realtime needs --engine ros')
+    meta = {'engine': args.engine, 'controller': args.controller, 'overrides': args.set,
+            'params_file': str(args.params) if args.params else 'config/plate.yaml'}
     try:
-        result = simulate(cfg, args.controller, tilt, args.duration)
+        if args.engine == 'ros':
+            from .engine.plate_ros import run_plate_ros
+            if (args.out / 'bag').exists():
+                raise UsageError(f'{args.out / "bag"} exists: choose another --out')
+            PlateModel(cfg.sim.plate, cfg.sim.units, cfg.sim.magnet).operating_point(
+                cfg.sim.magnet.tilt if tilt is None else tilt)    # refuse before starting
+            result, stats = run_plate_ros(cfg, args.controller, tilt, args.duration, args.out,
+                                          realtime=args.realtime)
+            meta.update(ros=stats.as_dict(), mode='realtime' if args.realtime else 'lockstep')
+            result.update(tilt=cfg.sim.magnet.tilt if tilt is None else tilt,
+                          controller=args.controller, touchdown=stats.touchdown,
+                          sample_period=1.0 / cfg.sim.sample_rate,
+                          saturated_samples=None)    # known to the controller node only
+        else:
+            result = simulate(cfg, args.controller, tilt, args.duration)
     except ModelError as exc:       # past the natural deflection angle: nothing levitates
         raise UsageError(str(exc)) from None
     scores = score(result, cfg)
-    meta = {'engine': args.engine, 'controller': args.controller, 'overrides': args.set,
-            'params_file': str(args.params) if args.params else 'config/plate.yaml'}
     report = write_run(args.out, result, scores, meta)
     print(f'{args.controller:9s} tilt {report["tilt_deg"]:4.1f} deg  std z1 '
           f'{report["std_m"][0] * 1e6:6.2f} um  peak {report["spectrum_peak_m"] * 1e6:6.3f} um '

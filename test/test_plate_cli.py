@@ -43,3 +43,15 @@ def test_plate_usage_errors_exit_2_and_write_nothing(tmp_path, capsys, args, mes
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and message in err
     assert not out.exists()
+
+
+def test_plate_ros_engine_through_the_runner(tmp_path):
+    out = tmp_path / 'ros'
+    assert main(['run', 'plate', '--engine', 'ros', '--controller', 'modal-lqr',
+                 '--duration', '1', '--out', str(out)]) == 0
+    report = json.loads((out / 'report.json').read_text())
+    assert report['ros']['samples'] == 1001
+    assert report['ros']['missed_deadlines'] == report['ros']['resent_samples']
+    assert report['touchdowns'] == 0
+    assert (out / 'bag' / 'metadata.yaml').is_file()
+    assert len(read_table(out / 'timeseries.csv')['t']) == 1001

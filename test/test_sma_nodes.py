@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -80,14 +81,14 @@ def test_lockstep_sim_advances_one_sample_per_command(ros):
 
 
 def test_sim_start_service_and_realtime_command_timeout(ros):
-    sim = ros.start(SmaArmSim, **{'node.command_timeout': 0.05})
+    sim = ros.start(SmaArmSim, **{'node.command_timeout': 0.5})
     meas = ros.listen(JointState, 'joint_states')
     cmd = ros.publisher(Float64, 'wire_voltage')
     ros.wait_matched([cmd], ['joint_states'])
     n0 = len(meas)
     assert ros.spin_until(lambda: len(meas) > n0 + 50)      # real-time timer runs
     cmd.publish(Float64(data=9.0))
-    assert ros.spin_until(lambda: sim.command == 9.0)
+    assert ros.spin_until(lambda: sim.commands == 1 and sim.command == 9.0)
     assert ros.spin_until(lambda: sim.command == 0.0, timeout=2.0)   # stale -> 0 V
     assert all(math.isfinite(m.position[0]) for m in meas)
 
@@ -147,33 +148,32 @@ def test_sliding_mode_node_is_the_core_law(ros):
 
 
 def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
-    ros.start(SmaStressPidNode, **{'loop.input_timeout': 0.05})
+    node = ros.start(SmaStressPidNode, **{'loop.input_timeout': 0.2})
     volts = ros.listen(Float64, 'wire_voltage')
     diags = ros.listen(DiagnosticArray, '/diagnostics')
     sp = ros.publisher(FluidPressure, 'stress_setpoint')
     est = ros.publisher(FluidPressure, 'stress_estimate')
     ros.wait_matched([sp, est], ['wire_voltage'])
-    node = ros.nodes[0]
 
-    def now() -> float:
-        return node.get_clock().now().nanoseconds * 1e-9
+    def driving() -> bool:
+        return not node.safe and bool(volts) and volts[-1].data > 0.5
 
-    def feed(n: int) -> None:
-        for _ in range(n):
-            t = now()
+    def feed_until(cond) -> bool:       # fresh inputs every few ms until cond() (or 10 s)
+        deadline = time.monotonic() + 10.0
+        while not cond() and time.monotonic() < deadline:
+            t = node.get_clock().now().nanoseconds * 1e-9
             est.publish(pressure(t, 170e6))
             sp.publish(pressure(t, 200e6))
             ros.spin_for(0.002)
-    feed(20)
-    assert ros.spin_until(lambda: any(v.data > 0.5 for v in volts))
+        return cond()
+    assert feed_until(driving)
     assert max(v.data for v in volts) <= 20.0                 # amplifier limit
-    ros.spin_for(0.3)                                         # inputs stop: stale
-    assert volts[-1].data == 0.0
+    # inputs stop: stale -> 0 V and an ERROR diagnostic
+    assert ros.spin_until(lambda: node.safe and volts[-1].data == 0.0, timeout=5.0)
     assert ros.spin_until(lambda: any(
         st.level == DiagnosticStatus.ERROR and 'sma_stress_pid' in st.name
         for d in diags for st in d.status), timeout=3.0)
-    feed(20)
-    assert volts[-1].data > 0.5                               # fresh inputs: recovers
+    assert feed_until(driving)                                # fresh inputs: recovers
 
 
 def test_setpoint_publishes_analytic_derivatives_per_clock_tick(ros):

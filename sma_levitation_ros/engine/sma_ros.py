@@ -10,9 +10,7 @@ node uses sim time and pairs inputs by stamp, so a run is deterministic. Real ti
 from __future__ import annotations
 
 import os
-import random
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,12 +22,13 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
-from std_srvs.srv import Trigger
 
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
 from ..nodes.common import make_executor
+from .common import (RosRunError, RosRunStats, call_start, check_alive, free_domain_id,
+                     history_args, wait_for_graph)
 from .processes import NodeProcess, ros_env, stop_all
 from .recorder import BagRecorder
 
@@ -48,34 +47,6 @@ TOPICS: tuple[tuple[str, Any], ...] = (
 )
 
 
-class RosRunError(RuntimeError):
-    """The ROS run could not start or finish; the message says which node and why."""
-
-
-@dataclass
-class RosRunStats:
-    """What the run measured about itself."""
-
-    samples: int = 0
-    commands: int = 0
-    missed_deadlines: int = 0
-    resent_samples: int = 0
-    samples_with_command: int = 0
-    wall_time_s: float = 0.0
-    recorded: dict[str, int] = field(default_factory=dict)
-    exit_codes: dict[str, int] = field(default_factory=dict)
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {'samples': self.samples, 'commands': self.commands,
-                'commands_per_sample': self.commands / max(self.samples, 1),
-                'samples_with_command': self.samples_with_command,
-                'missed_deadlines': self.missed_deadlines,
-                'resent_samples': self.resent_samples, 'wall_time_s': self.wall_time_s,
-                'real_time_factor': (self.samples / 1000.0) / max(self.wall_time_s, 1e-9),
-                'recorded_messages': self.recorded, 'exit_codes': self.exit_codes}
-
-
 #: topics each node publishes (relative to the namespace unless absolute)
 PUBLISHES = {
     'sma_arm_sim': ('joint_states', 'true_state', 'true_stress', 'true_temperature',
@@ -86,15 +57,6 @@ PUBLISHES = {
     'sma_position_pid': ('wire_voltage',),
     'sma_setpoint': ('angle_setpoint',),
 }
-
-
-def _history_args(name: str, depth: int) -> list[str]:
-    """Publisher history deep enough that the recorder can lose nothing in one run."""
-    args = []
-    for topic in PUBLISHES[name]:
-        full = topic if topic.startswith('/') else f'{NAMESPACE}/{topic}'
-        args += ['-p', f'qos_overrides.{full}.publisher.depth:={depth}']
-    return args
 
 
 def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
@@ -111,11 +73,6 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
         'sma_setpoint': replace_flat(cfg.setpoint, {'reference': spec,
                                                     'autostart': lockstep, **loop}),
     }
-
-
-def _free_domain_id() -> int:
-    """A domain for this run (tests run several; 1..101 stay clear of the default 0)."""
-    return random.Random(os.getpid() ^ time.monotonic_ns()).randint(1, 101)
 
 
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
@@ -143,7 +100,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     params_file = out / 'params.yaml'
     sections = _node_sections(cfg, spec, duration, lockstep)
     params_file.write_text(format_params_yaml(sections, comments=False))
-    domain = _free_domain_id() if domain_id is None else domain_id
+    domain = free_domain_id() if domain_id is None else domain_id
     env = ros_env(domain)
     names = ['sma_arm_sim', 'sma_setpoint']
     names += ['sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'] if controller == 'smc' \
@@ -163,17 +120,18 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
         n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
         for name in names:
             extra = ['-p', 'use_sim_time:=true'] if lockstep and name != 'sma_arm_sim' else []
-            extra += _history_args(name, n_samples + 100)
+            extra += history_args(PUBLISHES[name], NAMESPACE, n_samples + 100)
             procs.append(NodeProcess(name, common + extra, env, logs))
         node = Node('sma_recorder', namespace=NAMESPACE, context=context,
                     parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
         recorder = BagRecorder(node, out / 'bag', TOPICS)
         executor = make_executor(context)
         executor.add_node(node)
-        _wait_for_graph(node, executor, procs, controller, lockstep, start_timeout)
+        wait_for_graph(node, executor, procs, _graph_needs(controller, lockstep, len(procs)),
+                       start_timeout)
         # real time: the trajectory's t = 0 is the simulator's start
         for target in ('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)):
-            _call_start(node, executor, target, start_timeout)
+            call_start(node, executor, target, start_timeout)
         # true_state is published once per sample (joint_states again on a resend)
         joint_topic = node.resolve_topic_name('true_state')
         t_started = time.monotonic()
@@ -191,10 +149,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
             if now < next_check:          # keep the recorder's loop light
                 continue
             next_check = now + 0.25
-            dead = [p for p in procs if not p.alive()]
-            if dead:
-                raise RosRunError(f'{dead[0].name} exited ({dead[0].proc.returncode}): '
-                                  + dead[0].log_tail())
+            check_alive(procs)
             count = recorder.counts[joint_topic]
             if count != last_count:
                 last_count, last_progress = count, now
@@ -228,43 +183,16 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     return table, stats
 
 
-def _call_start(node: Node, executor: Any, target: str, timeout: float) -> None:
-    """Call ``target``'s ~/start service (std_srvs/Trigger)."""
-    client = node.create_client(Trigger, f'{target}/start')
-    if not client.wait_for_service(timeout_sec=timeout):
-        raise RosRunError(f'{target}: ~/start service did not appear')
-    future = client.call_async(Trigger.Request())
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    if not future.done() or not future.result().success:
-        raise RosRunError(f'{target} did not start: ' + (
-            future.result().message if future.done() else 'no answer to ~/start'))
-
-
-def _wait_for_graph(node: Node, executor: Any, procs: list[NodeProcess], controller: str,
-                    lockstep: bool, timeout: float) -> None:
-    """Until every publisher and subscription of the loop is matched (or a node died)."""
+def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int]:
+    """Subscribers each topic needs before the run starts (the recorder's included)."""
     smc = controller == 'smc'
-    # subscribers counted include this recorder's own subscription on every topic
-    need_sub = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
-                'state_estimate': 2 if smc else 1}
+    need = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
+            'state_estimate': 2 if smc else 1}
     if smc:
-        need_sub.update({'stress_setpoint': 2, 'stress_estimate': 2})
+        need.update({'stress_setpoint': 2, 'stress_estimate': 2})
     if lockstep:   # every sim-time node's clock, sma_setpoint's own, and the recorder's two
-        need_sub['/clock'] = len(procs) + 2
-    need_pub = [t for t in need_sub if t != '/clock']
-    deadline = time.monotonic() + timeout
-    while True:
-        executor.spin_once(timeout_sec=0.05)
-        dead = [p for p in procs if not p.alive()]
-        if dead:
-            raise RosRunError(f'{dead[0].name} exited ({dead[0].proc.returncode}): '
-                              + dead[0].log_tail())
-        missing = [t for t in need_pub if node.count_publishers(t) < 1]
-        missing += [t for t, n in need_sub.items() if node.count_subscribers(t) < n]
-        if not missing:
-            return
-        if time.monotonic() > deadline:
-            raise RosRunError(f'graph incomplete after {timeout:g} s: waiting for {missing}')
+        need['/clock'] = n_procs + 2
+    return need
 
 
 def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None

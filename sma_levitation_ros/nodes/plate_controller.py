@@ -1,0 +1,153 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plate controller node (the amplifier edge), shared by plate_modal_lqr and plate_one_dof.
+
+gap_sensors (gaps and dynamic coil currents of the five units) -> the core controller's
+``update(y)`` -> coil_voltage (five dynamic voltages). The output is clamped to the
+read-only amplifier limit (total voltage R I0 + v within +-max_voltage) whatever the
+controller computed, and is never NaN. An input with a NaN, arrays of the wrong length
+or names other than gap_1..gap_5 is refused (counted, WARN diagnostic; the last good
+output stays). In real time a watchdog commands the safe output -- zero dynamic
+voltage, i.e. the bias currents only -- while the gap input is older than
+input_timeout, with an ERROR diagnostic; the estimator restarts from the equilibrium
+when fresh input returns. In lockstep the controller runs once per sample stamp.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..levitation.controllers import DiscreteLqg
+from ..levitation.model import N_UNITS, ModelError
+from .common import (Diagnostics, ParamBinding, StartupError, qos_override, qos_publisher,
+                     qos_reliable, run_node, stamp_to_sec)
+from .messages import InputError
+from .plate_sim import GAP_NAMES, coil_voltage_msg
+
+__all__ = ['read_gap_sensors', 'PlateControllerNode', 'controller_main']
+
+
+def read_gap_sensors(msg: JointState) -> tuple[float, np.ndarray]:
+    """(stamp s, y = [z_1..5 (m), i_1..5 (A)]) of a gap_sensors message, in unit order.
+
+    Raises:
+        InputError: names other than gap_1..gap_5, arrays of the wrong length, or a
+            non-finite value.
+    """
+    names = list(msg.name)
+    if sorted(names) != sorted(GAP_NAMES) or len(names) != N_UNITS:
+        raise InputError(f'names {names} are not {list(GAP_NAMES)}')
+    if len(msg.position) != N_UNITS or len(msg.effort) != N_UNITS:
+        raise InputError(f'{len(msg.position)} positions and {len(msg.effort)} efforts '
+                         f'for {N_UNITS} gaps')
+    y = np.empty(2 * N_UNITS)
+    if names == list(GAP_NAMES):
+        y[:N_UNITS] = msg.position
+        y[N_UNITS:] = msg.effort
+    else:
+        order = [names.index(n) for n in GAP_NAMES]
+        pos, eff = list(msg.position), list(msg.effort)
+        y[:N_UNITS] = [pos[j] for j in order]
+        y[N_UNITS:] = [eff[j] for j in order]
+    if not np.all(np.isfinite(y)):
+        raise InputError('non-finite gap or current')
+    return stamp_to_sec(msg.header.stamp), y
+
+
+class PlateControllerNode(Node):
+    """Gap sensors -> dynamic coil voltages, through a core DiscreteLqg."""
+
+    def __init__(self, name: str, cls: type, factory: Callable[[Any], DiscreteLqg],
+                 label: str, **node_kwargs: Any) -> None:
+        """Declare parameters of ``cls`` (all start-up only), build ``factory(cfg)``."""
+        super().__init__(name, **node_kwargs)
+        self.params = ParamBinding(self, cls)
+        cfg = self.params.value
+        try:
+            self.ctrl = factory(cfg)
+        except ModelError as exc:
+            raise StartupError(f'{name}: {exc}') from None
+        self.loop = cfg.loop
+        self.max_voltage = cfg.max_voltage
+        self.pub = self.create_publisher(Float64MultiArray, 'coil_voltage', qos_publisher(),
+                                         qos_overriding_options=qos_override())
+        self.create_subscription(JointState, 'gap_sensors', self._on_gaps, qos_reliable(),
+                                 qos_overriding_options=qos_override())
+        self._out = coil_voltage_msg()
+        self.v = np.zeros(N_UNITS)
+        self.t_input = -math.inf          # stamp of the last good input
+        self.t_done = -math.inf           # stamp of the last computed sample
+        self.published = 0
+        self.rejected = 0
+        self.repeated = 0
+        self.stale = 0
+        self.safe = False
+        self.diag = Diagnostics(self, label)
+        self.create_timer(1.0, self._update_diag)
+        if not cfg.loop.lockstep:
+            self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_gaps(self, msg: JointState) -> None:
+        try:
+            t, y = read_gap_sensors(msg)
+        except InputError as exc:
+            return self._reject(f'gap_sensors: {exc}')
+        if t <= self.t_done:
+            if t == self.t_done:        # a resent sample: computed already
+                self.repeated += 1
+                return
+            return self._reject(f'stamp went back ({t:.6f} s after {self.t_done:.6f} s)')
+        self.t_input = t
+        if not self.loop.lockstep and self._now() - t > self.loop.input_timeout:
+            return                      # stale on arrival: the watchdog holds 0 V
+        if self.safe:                   # fresh input after a stale spell: start over
+            self.ctrl.reset()
+            self.safe = False
+        self.t_done = t
+        self.publish(self.ctrl.update(y))
+
+    def publish(self, v: np.ndarray) -> None:
+        """Publish dynamic voltages, clamped to the amplifier; a NaN becomes 0 V."""
+        ctrl = self.ctrl
+        out = np.where(np.isfinite(v), v, 0.0)
+        np.clip(out, ctrl.v_min, ctrl.v_max, out=out)
+        self.v[:] = out
+        self._out.data = out.tolist()
+        self.pub.publish(self._out)
+        self.published += 1
+
+    def _watchdog(self) -> None:
+        if self._now() - self.t_input > self.loop.input_timeout:
+            self.stale += 1
+            self.publish(np.zeros(N_UNITS))
+            if not self.safe:
+                self.safe = True
+                if self.published > 1:
+                    self.get_logger().error('gap input stale: zero dynamic voltage '
+                                            '(bias currents only)')
+                self._update_diag()         # the ERROR goes out at once, not in 1 s
+                self.diag.publish()
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+
+    def _update_diag(self) -> None:
+        self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
+                                stale_inputs=self.stale, repeated_inputs=self.repeated,
+                                max_abs_voltage_V=float(np.max(np.abs(self.v))),
+                                saturated=self.ctrl.saturated, safe_output=self.safe)
+
+
+def controller_main(cls: type[Node], args: list[str] | None = None) -> int:
+    """Console entry point of a controller node class."""
+    return run_node(cls, args)

@@ -1,0 +1,35 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""plate_modal_lqr: the 15-state modal discrete LQR with its Kalman observer, as a node.
+
+gap_sensors -> coil_voltage; clamp, input checks and stale-input watchdog are those of
+:class:`.plate_controller.PlateControllerNode`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..levitation.controllers import modal_lqr
+from ..levitation.params import PlateModalLqrConfig
+from .plate_controller import PlateControllerNode, controller_main
+
+__all__ = ['PlateModalLqrNode', 'main']
+
+
+class PlateModalLqrNode(PlateControllerNode):
+    """Modal LQR controller node."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Build the modal LQR from the node's parameters."""
+        super().__init__('plate_modal_lqr', PlateModalLqrConfig, modal_lqr, 'modal LQR',
+                         **node_kwargs)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point."""
+    return controller_main(PlateModalLqrNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

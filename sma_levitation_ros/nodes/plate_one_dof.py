@@ -1,0 +1,35 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""plate_one_dof: the 1-DOF baseline (each unit on its own lumped model), as a node.
+
+gap_sensors -> coil_voltage; clamp, input checks and stale-input watchdog are those of
+:class:`.plate_controller.PlateControllerNode`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..levitation.controllers import one_dof
+from ..levitation.params import PlateOneDofConfig
+from .plate_controller import PlateControllerNode, controller_main
+
+__all__ = ['PlateOneDofNode', 'main']
+
+
+class PlateOneDofNode(PlateControllerNode):
+    """1-DOF baseline controller node."""
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        """Build the 1-DOF controller from the node's parameters."""
+        super().__init__('plate_one_dof', PlateOneDofConfig, one_dof, '1-DOF',
+                         **node_kwargs)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point."""
+    return controller_main(PlateOneDofNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

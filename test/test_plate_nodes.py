@@ -1,0 +1,221 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Each plate node in-process: inputs in, outputs and diagnostics out, parameters."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from rostools import RosHarness
+from sma_levitation_ros.levitation.controllers import modal_lqr, one_dof
+from sma_levitation_ros.levitation.model import PlateModel, PlateSim
+from sma_levitation_ros.levitation.params import (PlateModalLqrConfig, PlateOneDofConfig,
+                                                  PlateSimConfig)
+from sma_levitation_ros.nodes.common import StartupError
+from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
+from sma_levitation_ros.nodes.plate_one_dof import PlateOneDofNode
+from sma_levitation_ros.nodes.plate_sim import GAP_NAMES, PlateSimNode, coil_voltage_msg
+
+
+@pytest.fixture
+def ros():
+    h = RosHarness()
+    yield h
+    h.close()
+
+
+def stamp(m) -> float:
+    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def gaps(t: float, y, names=GAP_NAMES) -> JointState:
+    m = JointState()
+    m.header.stamp.sec = int(math.floor(t))
+    m.header.stamp.nanosec = int(round((t - math.floor(t)) * 1e9))
+    m.name = list(names)
+    m.position = [float(v) for v in y[:5]]
+    m.effort = [float(v) for v in y[5:]]
+    return m
+
+
+def core_sim() -> PlateSim:
+    s = PlateSimConfig()
+    model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
+    return PlateSim(model, s.amplifier, s.limits, s.sensor, s.disturbance,
+                    1.0 / s.sample_rate)
+
+
+def errors(diags: list, name: str) -> list:
+    return [st for d in diags for st in d.status
+            if st.level == DiagnosticStatus.ERROR and name in st.name]
+
+
+def test_lockstep_sim_advances_one_sample_per_command_like_the_core(ros):
+    sim = ros.start(PlateSimNode, **{'node.lockstep': True, 'node.autostart': False})
+    meas = ros.listen(JointState, 'gap_sensors')
+    modal = ros.listen(JointState, 'modal_state')
+    clock = ros.listen(Clock, '/clock')
+    cmd = ros.publisher(Float64MultiArray, 'coil_voltage')
+    ros.wait_matched([cmd], ['gap_sensors', 'modal_state', '/clock'])
+    assert sim.start()
+    assert ros.spin_until(lambda: len(meas) == 1)
+    core = core_sim()
+    y0 = core.measure().copy()
+    assert list(meas[0].name) == list(GAP_NAMES)
+    assert np.array_equal(np.r_[meas[0].position, meas[0].effort], y0)
+    volts = [0.1 * k * np.array([1.0, -1.0, 0.5, 0.0, 2.0]) for k in range(1, 6)]
+    for k, v in enumerate(volts, start=1):
+        cmd.publish(coil_voltage_msg(v))
+        assert ros.spin_until(lambda: len(meas) == k + 1 and len(modal) == k + 1)
+        core.step(v)
+        y = core.measure()
+        assert np.array_equal(np.r_[meas[-1].position, meas[-1].effort], y)   # the core's
+        assert np.array_equal(np.asarray(modal[-1].position), core.modal_displacement)
+    ros.spin_for(0.2)
+    assert len(meas) == 6 and len(modal) == 6            # no command, no new sample
+    assert [round(stamp(m) * 1000) for m in meas] == [0, 1, 2, 3, 4, 5]
+    assert clock[-1].clock.nanosec == 5_000_000
+    # refused: NaN, wrong length, wrong layout -- no step, counted
+    bad_layout = coil_voltage_msg(np.zeros(5))
+    bad_layout.layout.dim = [MultiArrayDimension(label='unit', size=5, stride=5)]
+    for bad in (coil_voltage_msg([0.0, math.nan, 0.0, 0.0, 0.0]),
+                coil_voltage_msg(np.zeros(4)), bad_layout):
+        n = sim.rejected
+        cmd.publish(bad)                                  # (the sim keeps the newest only)
+        assert ros.spin_until(lambda: sim.rejected == n + 1)
+    assert sim.rejected == 3
+    ros.spin_for(0.1)
+    assert len(meas) == 6
+    cmd.publish(coil_voltage_msg(np.full(5, 1e6)))       # clamped to the amplifier limit
+    assert ros.spin_until(lambda: len(meas) == 7)
+    assert np.all(sim.plant.voltage == PlateSimConfig().amplifier.max_voltage)
+    assert sim.clamped == 1
+    assert all(np.isfinite(np.r_[m.position, m.effort]).all() for m in meas)
+
+
+def test_touchdown_is_an_event_that_stops_the_sim(ros):
+    sim = ros.start(PlateSimNode, **{'node.lockstep': True})
+    meas = ros.listen(JointState, 'gap_sensors')
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    cmd = ros.publisher(Float64MultiArray, 'coil_voltage')
+    ros.wait_matched([cmd], ['gap_sensors'])
+    assert ros.spin_until(lambda: len(meas) >= 1)
+    pull = coil_voltage_msg(np.full(5, 100.0))           # full voltage: the plate is pulled up
+    for _ in range(2000):
+        n = len(meas)
+        cmd.publish(pull)
+        if not ros.spin_until(lambda: len(meas) > n, timeout=0.5):
+            break
+    assert sim.finished and sim.plant.touchdown is not None
+    assert sim.plant.touchdown.kind == 'contact'
+    n = len(meas)
+    cmd.publish(pull)
+    ros.spin_for(0.1)
+    assert len(meas) == n                                 # stopped advancing
+    assert ros.spin_until(lambda: any('touchdown' in st.message
+                                      for st in errors(diags, 'plate_sim')), timeout=3.0)
+    assert all(np.isfinite(np.r_[m.position, m.effort]).all() for m in meas)
+    assert np.isfinite(sim.plant.x).all()
+
+
+def test_realtime_sim_falls_back_to_bias_currents_on_a_stale_command(ros):
+    # open loop the plate is unstable: no disturbance and a tiny command keep it up
+    sim = ros.start(PlateSimNode, **{'node.command_timeout': 0.05,
+                                     'disturbance.force_std': 0.0})
+    meas = ros.listen(JointState, 'gap_sensors')
+    cmd = ros.publisher(Float64MultiArray, 'coil_voltage')
+    ros.wait_matched([cmd], ['gap_sensors'])
+    n0 = len(meas)
+    assert ros.spin_until(lambda: len(meas) > n0 + 50)   # the wall timer runs
+    cmd.publish(coil_voltage_msg(np.full(5, 1e-9)))
+    assert ros.spin_until(lambda: sim.commands == 1)     # received (and applied)
+    assert ros.spin_until(lambda: not sim.command.any(), timeout=2.0)   # stale -> v = 0
+    assert sim.plant.touchdown is None and not sim.finished
+
+
+@pytest.mark.parametrize('cls, cfg_cls, factory', [
+    (PlateModalLqrNode, PlateModalLqrConfig, modal_lqr),
+    (PlateOneDofNode, PlateOneDofConfig, one_dof)])
+def test_controller_node_is_the_core_controller(ros, cls, cfg_cls, factory):
+    node = ros.start(cls, **{'loop.lockstep': True})
+    out = ros.listen(Float64MultiArray, 'coil_voltage')
+    pub = ros.publisher(JointState, 'gap_sensors')
+    ros.wait_matched([pub], ['coil_voltage'])
+    core = factory(cfg_cls())
+    rng = np.random.default_rng(7)
+    ys = [np.r_[rng.normal(0.0, 1e-4, 5), rng.normal(0.0, 1e-2, 5)] for _ in range(4)]
+    ys.append(np.r_[np.full(5, -4e-3), np.zeros(5)])     # far off: saturates, clamped
+    for k, y in enumerate(ys):
+        pub.publish(gaps(k * 1e-3, y))
+        assert ros.spin_until(lambda: len(out) == k + 1)
+        want = core.update(y).copy()
+        assert np.array_equal(np.asarray(out[-1].data), want)
+        assert out[-1].layout.dim[0].label == 'coil' and out[-1].layout.dim[0].size == 5
+    assert core.saturated
+    bias = node.ctrl.v_max - cfg_cls().max_voltage
+    total = np.asarray(out[-1].data) - bias
+    assert np.all(np.abs(total) <= cfg_cls().max_voltage + 1e-9)
+    # refused: NaN, unknown name, wrong length; a resent stamp is not computed twice
+    y = ys[0]
+    nan = y.copy()
+    nan[3] = math.nan
+    short = gaps(0.010, y)
+    short.effort = short.effort[:4]
+    for bad in (gaps(0.010, nan), gaps(0.010, y, names=('gap_1', 'gap_2', 'gap_3', 'gap_4',
+                                                        'gap_9')), short,
+                gaps(4e-3, y)):
+        n = node.rejected + node.repeated
+        pub.publish(bad)
+        assert ros.spin_until(lambda: node.rejected + node.repeated == n + 1)
+    assert node.rejected == 3 and node.repeated == 1
+    ros.spin_for(0.1)
+    assert len(out) == len(ys)                            # the last good output stands
+    # names in another order are read by name
+    pub.publish(gaps(0.011, y[[4, 3, 2, 1, 0, 9, 8, 7, 6, 5]],
+                     names=tuple(reversed(GAP_NAMES))))
+    assert ros.spin_until(lambda: len(out) == len(ys) + 1)
+    assert np.array_equal(np.asarray(out[-1].data), core.update(y))
+    assert all(np.isfinite(m.data).all() for m in out)
+
+
+def test_controller_commands_bias_currents_on_stale_input_and_recovers(ros):
+    node = ros.start(PlateModalLqrNode, **{'loop.input_timeout': 0.2})
+    out = ros.listen(Float64MultiArray, 'coil_voltage')
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    pub = ros.publisher(JointState, 'gap_sensors')
+    ros.wait_matched([pub], ['coil_voltage'])
+
+    def driving() -> bool:
+        return not node.safe and bool(out) and np.abs(out[-1].data).max() > 1e-3
+
+    def feed_until(cond) -> bool:       # fresh input every few ms until cond() (or 10 s)
+        deadline = time.monotonic() + 10.0
+        while not cond() and time.monotonic() < deadline:
+            t = node.get_clock().now().nanoseconds * 1e-9
+            pub.publish(gaps(t, np.r_[np.full(5, 1e-4), np.zeros(5)]))
+            ros.spin_for(0.002)
+        return cond()
+    assert feed_until(driving)
+    diags.clear()                                         # (it starts safe: no input yet)
+    # input stops: stale -> zero dynamic voltage (the bias currents only) and an ERROR
+    assert ros.spin_until(lambda: node.safe and list(out[-1].data) == [0.0] * 5, timeout=5.0)
+    assert ros.spin_until(lambda: any('stale' in st.message
+                                      for st in errors(diags, 'plate_modal_lqr')), timeout=3.0)
+    assert feed_until(driving)                            # fresh input: recovers
+
+
+def test_unknown_parameter_refuses_to_start(ros):
+    with pytest.raises(StartupError, match="unknown parameter 'lqr.qq'"):
+        ros.start(PlateModalLqrNode, **{'lqr.qq': 1.0})
+    with pytest.raises(StartupError, match="unknown parameter 'node.lockstp'"):
+        ros.start(PlateSimNode, **{'node.lockstp': True})
+    with pytest.raises(StartupError, match='loop.input_timeout'):
+        ros.start(PlateOneDofNode, **{'loop.input_timeout': -1.0})

@@ -1,0 +1,70 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plate loop as separate node processes over DDS, in lockstep, against the core engine."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.highlevel import AnyReader
+
+from sma_levitation_ros.engine.plate_ros import run_plate_ros
+from sma_levitation_ros.levitation.closed_loop import COLUMNS, simulate
+from sma_levitation_ros.levitation.config import PlateConfig
+
+DURATION = 2.0
+N = 2001
+
+CONTRACT = {
+    '/plate/gap_sensors': 'sensor_msgs/msg/JointState',
+    '/plate/coil_voltage': 'std_msgs/msg/Float64MultiArray',
+    '/plate/modal_state': 'sensor_msgs/msg/JointState',
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+@pytest.fixture(scope='module', params=['modal-lqr', 'one-dof'])
+def run(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp('plate') / request.param
+    table, stats = run_plate_ros(PlateConfig(), request.param, None, DURATION, out)
+    core = simulate(PlateConfig(), request.param, None, DURATION)
+    print(f'{request.param}: {stats.as_dict()}')
+    return request.param, out, table, stats, core
+
+
+def test_lockstep_gaps_equal_the_core_engine(run):
+    name, _, table, stats, core = run
+    assert core['touchdown'] is None and stats.touchdown is None
+    assert set(COLUMNS) <= set(table)
+    assert len(table['t']) == len(core['t']) == N
+    assert np.allclose(table['t'], core['t'], atol=1e-9)
+    dz = max(np.abs(table[f'z{n}'] - core[f'z{n}']).max() for n in range(1, 6))
+    dq = max(np.abs(table[f'q{n}'] - core[f'q{n}']).max() for n in range(1, 6))
+    dv = max(np.abs(table[f'v{n}'] - core[f'v{n}']).max() for n in range(1, 6))
+    print(f'{name}: ros vs core max |dz| = {dz:.3g} m, |dq| = {dq:.3g} m, '
+          f'|dv| = {dv:.3g} V; wall {stats.wall_time_s:.2f} s')
+    assert dz < 1e-9 and dq < 1e-9 and dv < 1e-9
+    # i: the measured currents (sensor noise 1 mA) -- no topic carries the true ones
+    di = max(np.abs(table[f'i{n}'] - core[f'i{n}']).max() for n in range(1, 6))
+    assert di < 10 * PlateConfig().sim.sensor.current_noise_std
+    for c in COLUMNS:
+        assert np.isfinite(table[c]).all(), c
+
+
+def test_every_message_is_recorded_and_nothing_is_skipped(run):
+    _, out, _, stats, _ = run
+    assert stats.samples == N
+    assert stats.commands >= N - 1
+    assert stats.missed_deadlines == stats.resent_samples       # resent, never skipped
+    assert set(stats.exit_codes.values()) == {0}, stats.exit_codes
+    rec = stats.recorded
+    assert rec['/plate/modal_state'] == N and rec['/plate/coil_voltage'] == N
+    assert rec['/clock'] == rec['/plate/gap_sensors'] == N + stats.resent_samples
+    bag = out / 'bag'
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'
+    with AnyReader([bag]) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+    assert all(types[t] == m for t, m in CONTRACT.items())

@@ -18,22 +18,19 @@ publish the sample's measurement, wait for the command, step with it.
 
 from __future__ import annotations
 
-import math
-import time
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import Trigger
 
 from ..levitation.model import N_UNITS, ModelError, PlateModel, PlateSim
 from ..levitation.params import PlateSimConfig
-from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, StartupError, qos_override,
+from .common import (ERROR, WARN, ParamBinding, StartupError, qos_override,
                      qos_publisher, qos_reliable, run_node, sec_to_stamp)
 from .messages import InputError
+from .simulator import SimulatorNode
 
 __all__ = ['GAP_NAMES', 'MODE_NAMES', 'COIL_LABEL', 'PlateSimNode', 'read_coil_voltage',
            'coil_voltage_msg', 'main']
@@ -95,7 +92,7 @@ class _JointArray:
         return m
 
 
-class PlateSimNode(Node):
+class PlateSimNode(SimulatorNode):
     """Simulated plate, magnets, coils, amplifiers and sensors."""
 
     def __init__(self, **node_kwargs: Any) -> None:
@@ -109,8 +106,6 @@ class PlateSimNode(Node):
                                   cfg.disturbance, 1.0 / cfg.sample_rate)
         except ModelError as exc:
             raise StartupError(f'{self.get_name()}: {exc}') from None
-        self.dt = self.plant.sample_period
-        self.node_cfg = cfg.node
         pub_qos = qos_publisher()
         opts = qos_override()
         self.pub_gaps = self.create_publisher(JointState, 'gap_sensors', pub_qos,
@@ -122,57 +117,12 @@ class PlateSimNode(Node):
                           if cfg.node.lockstep else None)
         self.create_subscription(Float64MultiArray, 'coil_voltage', self._on_command,
                                  qos_reliable(), qos_overriding_options=opts)
-        self.create_service(Trigger, '~/start', self._on_start)
         self._w_gaps = _JointArray(GAP_NAMES, velocity=False, effort=True)
         self._w_modal = _JointArray(MODE_NAMES, velocity=True, effort=False)
         self._clock_msg = Clock()
-        self.k = 0
         self.command = np.zeros(N_UNITS)
-        self.command_wall = -math.inf
-        self.commands = 0
-        self.rejected = 0
         self.clamped = 0
-        self.missed = 0
-        self.resent = 0
-        self._resends = 0
-        self.on_time = 0
-        self.samples = 0
-        self._commands_since_tick = 0
-        self.running = False
-        self.finished = False
-        self._waiting_since = 0.0
-        self._t0_wall = 0.0
-        self.diag = Diagnostics(self, 'simulator')
-        self._timer = None
-        if cfg.node.lockstep:
-            self._timer = self.create_timer(min(0.05, cfg.node.lockstep_timeout / 4),
-                                            self._lockstep_watchdog)
-        if cfg.node.autostart:
-            self.start()
-
-    # ----------------------------------------------------------------- control
-    def start(self) -> bool:
-        """Begin stepping (idempotent)."""
-        if self.running:
-            return False
-        self.running = True
-        self._t0_wall = time.monotonic()
-        if not self.node_cfg.lockstep:
-            self._timer = self.create_timer(self.dt, self._realtime_tick)
-        self._publish_sample()
-        self.diag.report(OK, 'running')
-        return True
-
-    def _on_start(self, request: Trigger.Request, response: Trigger.Response
-                  ) -> Trigger.Response:
-        response.success = self.start()
-        response.message = 'started' if response.success else 'already running'
-        return response
-
-    @property
-    def sim_time(self) -> float:
-        """Simulated time of the current sample (s)."""
-        return self.k * self.dt
+        self.init_time_keeping(cfg.node, self.plant.sample_period)
 
     def _on_command(self, msg: Float64MultiArray) -> None:
         try:
@@ -187,109 +137,45 @@ class PlateSimNode(Node):
         if np.any(np.abs(applied - v) > 1e-9 * (1.0 + np.abs(v))):   # the step clamps
             self.clamped += 1
         self.command[:] = v
-        self.command_wall = time.monotonic()
-        self.commands += 1
-        self._commands_since_tick += 1
-        if self.node_cfg.lockstep and self.running and not self.finished:
-            self.on_time += 1
-            self._advance()
+        self.command_received()
 
-    # ------------------------------------------------------------------- steps
-    def _advance(self) -> None:
-        self._resends = 0
-        if self._step():
-            return
-        stop = self.node_cfg.stop_time
-        if stop > 0.0 and self.sim_time >= stop - 0.5 * self.dt:
-            self.finished = True
-            self._publish_sample()
-            self.diag.report(OK, f'finished at {self.sim_time:.3f} s')
-            self._update_diag()
-            return
-        self._publish_sample()
-
-    def _step(self) -> bool:
-        """One sample with the current command; True at a touchdown (run over)."""
+    # ------------------------------------------------------------ plant hooks
+    def step_plant(self) -> bool:
+        """One sample with the held dynamic voltages; True at a touchdown (run over)."""
         td = self.plant.step(self.command)
         if td is None:
-            self.k += 1
             return False
-        self.finished = True
-        self._update_diag()
         self.get_logger().error(f'touchdown: {td.kind} at unit {td.unit}, '
                                 f't = {td.time:.4f} s, gap {td.gap * 1e3:.3f} mm')
-        self.diag.publish()
         return True
 
-    def _lockstep_watchdog(self) -> None:
-        if not self.running or self.finished:
-            return
-        if time.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
-            self.missed += 1
-            self.diag.report(WARN, f'missed deadline at t={self.sim_time:.3f} s')
-            if self._resends < self.node_cfg.lockstep_resends:
-                self._resends += 1
-                self.resent += 1
-                self._resend_sample()
-            else:
-                self._advance()
-        self._update_diag()
+    def hold_safe_command(self) -> bool:
+        """Zero dynamic voltage: the bias currents only."""
+        changed = bool(np.any(self.command != 0.0))
+        self.command[:] = 0.0
+        return changed
 
-    def _realtime_tick(self) -> None:
-        if self.finished:
-            return
-        if self._commands_since_tick:
-            self.on_time += 1
-        self._commands_since_tick = 0
-        now = time.monotonic()
-        if now - self.command_wall > self.node_cfg.command_timeout:
-            if np.any(self.command != 0.0):
-                self.diag.report(ERROR, 'command stale: bias currents only')
-            self.command[:] = 0.0
-        elif self.plant.touchdown is None:
-            self.diag.report(OK, 'running')
-        # integrate the wall time that passed (late ticks catch up, at most 10 samples)
-        behind = int((now - self._t0_wall) / self.dt) - self.k
-        for _ in range(max(1, min(behind, 10))):
-            if self._step():
-                return
-        stop = self.node_cfg.stop_time
-        if stop > 0.0 and self.sim_time >= stop - 0.5 * self.dt:
-            self.finished = True
-        self._publish_sample()
-        if self.samples % 100 == 0:
-            self._update_diag()
-
-    def _resend_sample(self) -> None:
+    def resend_sample(self) -> None:
         """Publish the current sample's clock and measurement again, unchanged."""
         if self.pub_clock is not None:
             self.pub_clock.publish(self._clock_msg)
         self.pub_gaps.publish(self._w_gaps.msg)
-        self._waiting_since = time.monotonic()
 
-    def _publish_sample(self) -> None:
-        t = self.sim_time if self.node_cfg.lockstep else (
-            self.get_clock().now().nanoseconds * 1e-9)
+    def publish_sample(self, t: float) -> None:
+        """Clock, gap sensors (with currents) and modal ground truth of the sample."""
         if self.pub_clock is not None:
             sec_to_stamp(t, self._clock_msg.clock)
             self.pub_clock.publish(self._clock_msg)
         p = self.plant
         y = p.measure()                 # once per sample: the core engine's noise sequence
         m = N_UNITS
-        self.samples += 1
         self.pub_modal.publish(self._w_modal.fill(t, p.modal_displacement, p.x[m:2 * m]))
         self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
-        self._waiting_since = time.monotonic()
 
-    def _update_diag(self) -> None:
+    def update_diag(self) -> None:
+        """Time keeping, clamped commands and the touchdown."""
+        super().update_diag()
         v = self.diag.values
-        v['sim_time_s'] = self.sim_time
-        v['samples'] = self.samples
-        v['commands'] = self.commands
-        v['samples_with_command'] = self.on_time
-        v['missed_deadlines'] = self.missed
-        v['resent_samples'] = self.resent
-        v['rejected_commands'] = self.rejected
         v['clamped_commands'] = self.clamped
         td = self.plant.touchdown
         v['touchdowns'] = 0 if td is None else 1

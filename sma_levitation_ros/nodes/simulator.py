@@ -1,0 +1,192 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""Time keeping shared by the simulator nodes: lockstep with resends, or real time.
+
+Lockstep: publishes /clock and the sample, and advances one sample when the command
+for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed deadline
+and publishes the same sample again (``lockstep_resends`` times) before advancing with
+the last command. Real time: a wall-clock timer steps the plant at its rate, catching up
+after late ticks (at most 10 samples), and a command older than ``command_timeout`` is
+replaced by the plant's safe command. Both stop at ``stop_time``; ``~/start`` starts.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from ..sma.params import SimNodeParams
+from .common import ERROR, OK, WARN, Diagnostics
+
+__all__ = ['SimulatorNode']
+
+#: late real-time ticks catch up at most this many samples
+MAX_CATCH_UP = 10
+
+
+class SimulatorNode(Node):
+    """Base of the simulators. Subclasses implement the four plant hooks."""
+
+    def init_time_keeping(self, node_cfg: SimNodeParams, dt: float) -> None:
+        """Counters, diagnostics, ~/start, the lockstep watchdog; autostart if asked.
+
+        Call at the end of the subclass's __init__, when plant and publishers exist.
+        """
+        self.node_cfg = node_cfg
+        self.dt = dt
+        self.k = 0
+        self.command_wall = -math.inf
+        self.commands = 0
+        self.rejected = 0
+        self.missed = 0
+        self.resent = 0
+        self._resends = 0
+        self.on_time = 0
+        self.samples = 0
+        self._commands_since_tick = 0
+        self.running = False
+        self.finished = False
+        self._waiting_since = 0.0
+        self._t0_wall = 0.0
+        self.diag = Diagnostics(self, 'simulator')
+        self.create_service(Trigger, '~/start', self._on_start)
+        self._timer: Any = None
+        if node_cfg.lockstep:
+            self._timer = self.create_timer(min(0.05, node_cfg.lockstep_timeout / 4),
+                                            self._lockstep_watchdog)
+        if node_cfg.autostart:
+            self.start()
+
+    # ------------------------------------------------------------ plant hooks
+    def step_plant(self) -> bool:
+        """Advance the plant one sample with the held command; True ends the run."""
+        raise NotImplementedError
+
+    def publish_sample(self, t: float) -> None:
+        """Measure and publish the current sample stamped ``t`` (s)."""
+        raise NotImplementedError
+
+    def resend_sample(self) -> None:
+        """Publish the current sample's measurement again, unchanged."""
+        raise NotImplementedError
+
+    def hold_safe_command(self) -> bool:
+        """Replace the held command by the safe one; True if it was not safe already."""
+        raise NotImplementedError
+
+    def update_diag(self) -> None:
+        """Counters of the time keeping; subclasses add their own and call this."""
+        v = self.diag.values
+        v['sim_time_s'] = self.sim_time
+        v['samples'] = self.samples
+        v['commands'] = self.commands
+        v['samples_with_command'] = self.on_time
+        v['missed_deadlines'] = self.missed
+        v['resent_samples'] = self.resent
+        v['rejected_commands'] = self.rejected
+
+    # ------------------------------------------------------------------ control
+    def start(self) -> bool:
+        """Begin stepping (idempotent)."""
+        if self.running:
+            return False
+        self.running = True
+        self._t0_wall = time.monotonic()
+        if not self.node_cfg.lockstep:
+            self._timer = self.create_timer(self.dt, self._realtime_tick)
+        self._publish()
+        self.diag.report(OK, 'running')
+        return True
+
+    def _on_start(self, request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        response.success = self.start()
+        response.message = 'started' if response.success else 'already running'
+        return response
+
+    @property
+    def sim_time(self) -> float:
+        """Simulated time of the current sample (s)."""
+        return self.k * self.dt
+
+    def command_received(self) -> None:
+        """Book a valid command the subclass has just stored; in lockstep, advance."""
+        self.command_wall = time.monotonic()
+        self.commands += 1
+        self._commands_since_tick += 1
+        if self.node_cfg.lockstep and self.running and not self.finished:
+            self.on_time += 1
+            self._advance()
+
+    # -------------------------------------------------------------------- steps
+    def _at_stop(self) -> bool:
+        stop = self.node_cfg.stop_time
+        return stop > 0.0 and self.sim_time >= stop - 0.5 * self.dt
+
+    def _advance(self) -> None:
+        self._resends = 0
+        if self.step_plant():
+            self.finished = True
+            self.update_diag()
+            self.diag.publish()
+            return
+        self.k += 1
+        if self._at_stop():
+            self.finished = True
+            self._publish()
+            self.diag.report(OK, f'finished at {self.sim_time:.3f} s')
+            self.update_diag()
+            return
+        self._publish()
+
+    def _lockstep_watchdog(self) -> None:
+        if not self.running or self.finished:
+            return
+        if time.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
+            self.missed += 1
+            self.diag.report(WARN, f'missed deadline at t={self.sim_time:.3f} s')
+            if self._resends < self.node_cfg.lockstep_resends:
+                self._resends += 1
+                self.resent += 1
+                self.resend_sample()
+                self._waiting_since = time.monotonic()
+            else:
+                self._advance()
+        self.update_diag()
+
+    def _realtime_tick(self) -> None:
+        if self.finished:
+            return
+        if self._commands_since_tick:
+            self.on_time += 1
+        self._commands_since_tick = 0
+        now = time.monotonic()
+        if now - self.command_wall > self.node_cfg.command_timeout:
+            if self.hold_safe_command():
+                self.diag.report(ERROR, 'command stale: safe command')
+        else:
+            self.diag.report(OK, 'running')
+        behind = int((now - self._t0_wall) / self.dt) - self.k
+        for _ in range(max(1, min(behind, MAX_CATCH_UP))):
+            if self.step_plant():
+                self.finished = True
+                self.update_diag()
+                self.diag.publish()
+                return
+            self.k += 1
+        if self._at_stop():
+            self.finished = True
+        self._publish()
+        if self.samples % 100 == 0:
+            self.update_diag()
+
+    def _publish(self) -> None:
+        t = self.sim_time if self.node_cfg.lockstep else (
+            self.get_clock().now().nanoseconds * 1e-9)
+        self.samples += 1
+        self.publish_sample(t)
+        self._waiting_since = time.monotonic()

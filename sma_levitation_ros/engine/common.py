@@ -8,7 +8,8 @@ import os
 import random
 import time
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
 
 from rclpy.node import Node
 from std_srvs.srv import Trigger
@@ -16,7 +17,7 @@ from std_srvs.srv import Trigger
 from .processes import NodeProcess
 
 __all__ = ['RosRunError', 'RosRunStats', 'free_domain_id', 'history_args', 'call_start',
-           'check_alive', 'wait_for_graph']
+           'check_alive', 'wait_for_graph', 'run_loop', 'read_bag', 'fill_stats']
 
 
 class RosRunError(RuntimeError):
@@ -104,3 +105,150 @@ def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
             return
         if time.monotonic() > deadline:
             raise RosRunError(f'graph incomplete after {timeout:g} s: waiting for {missing}')
+
+
+#: the run is drained when no message has arrived for this long (s), or after the max
+QUIET_S = 0.5
+QUIET_MAX_S = 20.0
+
+
+def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
+             nodes: Sequence[str], publishes: Mapping[str, Sequence[str]],
+             topics: Sequence[tuple[str, Any]], need_sub: Mapping[str, int],
+             start: Sequence[str], sample_topic: str, n_samples: int, duration: float,
+             lockstep: bool, domain: int, stats: RosRunStats, start_timeout: float,
+             setup: Callable[[Node], Callable[[], bool] | None] | None = None) -> None:
+    """Start ``nodes`` as processes, record ``topics`` to ``out/bag``, run, stop.
+
+    Args:
+        sim: the simulator's node name (it keeps wall time; the others use sim time
+            in lockstep).
+        need_sub: subscribers per topic before the start (see :func:`wait_for_graph`).
+        start: nodes whose ``~/start`` service starts the run, in order.
+        sample_topic: a topic the simulator publishes exactly once per sample.
+        n_samples: samples of a complete lockstep run.
+        setup: called with the runner's node before the start; may return a callable
+            that ends the run early when it returns True (e.g. at a touchdown).
+
+    Fills ``stats.wall_time_s``, ``exit_codes`` and ``recorded``; every process is
+    ended, whatever happens.
+
+    Raises:
+        RosRunError: a node died, the graph did not form, or the run stalled.
+    """
+    from ..nodes.common import make_executor
+    from .processes import ros_env, stop_all
+    from .recorder import BagRecorder
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    logs = out / 'logs'
+    logs.mkdir(parents=True, exist_ok=True)
+    env = ros_env(domain)
+    common = ['-r', f'__ns:={namespace}', '--params-file', str(params_file)]
+    procs: list[NodeProcess] = []
+    prev = os.environ.get('ROS_DOMAIN_ID')
+    os.environ['ROS_DOMAIN_ID'] = str(domain)
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = None
+    recorder = None
+    t_wall = time.monotonic()
+    try:
+        for name in nodes:
+            extra = ['-p', 'use_sim_time:=true'] if lockstep and name != sim else []
+            extra += history_args(publishes[name], namespace, n_samples + 100)
+            procs.append(NodeProcess(name, common + extra, env, logs))
+        node = Node(f'{sim}_recorder', namespace=namespace, context=context,
+                    parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
+        recorder = BagRecorder(node, out / 'bag', topics, depth=n_samples + 100)
+        stop_early = setup(node) if setup is not None else None
+        executor = make_executor(context)
+        executor.add_node(node)
+        wait_for_graph(node, executor, procs, need_sub, start_timeout)
+        for target in start:
+            call_start(node, executor, target, start_timeout)
+        counted = node.resolve_topic_name(sample_topic)
+        t_started = time.monotonic()
+
+        def finished() -> bool:
+            if stop_early is not None and stop_early():
+                return True
+            if lockstep:       # one sample per period, counted
+                return recorder.counts[counted] >= n_samples
+            return time.monotonic() - t_started > duration + 0.3   # the sim stops itself
+        stall_limit = 15.0 + (0.0 if lockstep else duration)
+        last_count, last_progress = -1, time.monotonic()
+        next_check = 0.0
+        while not finished():
+            executor.spin_once(timeout_sec=0.1)
+            now = time.monotonic()
+            if now < next_check:          # keep the recorder's loop light
+                continue
+            next_check = now + 0.25
+            check_alive(procs)
+            count = recorder.counts[counted]
+            if count != last_count:
+                last_count, last_progress = count, now
+            elif now - last_progress > stall_limit:
+                raise RosRunError(f'run stalled: no sample for {stall_limit:g} s at '
+                                  f'{count} of {n_samples} samples')
+        # drain: until nothing new arrives for a while (a loaded recorder lags), at least
+        # one diagnostics period in lockstep, at most QUIET_MAX_S
+        t_end = time.monotonic()
+        total, t_last = -1, t_end
+        while True:
+            executor.spin_once(timeout_sec=0.05)
+            now = time.monotonic()
+            n = sum(recorder.counts.values())
+            if n != total:
+                total, t_last = n, now
+            if (now - t_last > QUIET_S and now - t_end > (1.2 if lockstep else 0.2)) \
+                    or now - t_end > QUIET_MAX_S:
+                break
+        stats.wall_time_s = time.monotonic() - t_wall
+    finally:
+        stats.exit_codes = stop_all(procs)
+        if recorder is not None:
+            stats.recorded = dict(recorder.counts)
+            recorder.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if prev is None:
+            os.environ.pop('ROS_DOMAIN_ID', None)
+        else:
+            os.environ['ROS_DOMAIN_ID'] = prev
+
+
+def read_bag(bag: Path, sim: str) -> tuple[dict[str, list[tuple[int, Any]]], dict[str, str]]:
+    """Messages per topic base name ``[(bag time ns, message)]`` and ``sim``'s last
+    diagnostics values (/clock and /diagnostics are not in the series)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    series: dict[str, list[tuple[int, Any]]] = {}
+    sim_diag: dict[str, str] = {}
+    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+        for conn, t_bag, raw in r.messages():
+            name = conn.topic.rsplit('/', 1)[-1]
+            if name == 'clock':
+                continue
+            msg = r.deserialize(raw, conn.msgtype)
+            if name == 'diagnostics':
+                for st in msg.status:
+                    if sim in st.name:
+                        sim_diag = {kv.key: kv.value for kv in st.values}
+                continue
+            series.setdefault(name, []).append((t_bag, msg))
+    return series, sim_diag
+
+
+def fill_stats(stats: RosRunStats, sim_diag: Mapping[str, str], rows: int) -> None:
+    """Copy the simulator's own counters (its last diagnostics) into ``stats``."""
+    stats.samples = int(sim_diag.get('samples', rows))
+    stats.commands = int(sim_diag.get('commands', 0))
+    stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
+    stats.resent_samples = int(sim_diag.get('resent_samples', 0))
+    stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))

@@ -14,17 +14,13 @@ The process, recorder, start-service and stats plumbing is the SMA runner's
 
 from __future__ import annotations
 
-import os
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -32,12 +28,8 @@ from std_msgs.msg import Float64MultiArray
 from ..levitation.closed_loop import COLUMNS, CONTROLLERS, with_tilt
 from ..levitation.config import PlateConfig
 from ..levitation.model import N_UNITS, PlateModel
-from ..nodes.common import make_executor
 from ..params import format_params_yaml, replace_flat
-from .processes import NodeProcess, ros_env, stop_all
-from .recorder import BagRecorder
-from .common import (RosRunError, RosRunStats, call_start, check_alive, free_domain_id,
-                     history_args, wait_for_graph)
+from .common import RosRunStats, fill_stats, free_domain_id, read_bag, run_loop
 
 __all__ = ['NAMESPACE', 'TOPICS', 'NODE_OF', 'PlateRosRunStats', 'run_plate_ros',
            'bag_to_table']
@@ -114,8 +106,7 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
     ctrl_node = NODE_OF[controller]
     lockstep = not realtime
     out = Path(out)
-    logs = out / 'logs'
-    logs.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     params_file = out / 'params.yaml'
     loop = {'loop.lockstep': lockstep}
     sections = {
@@ -127,27 +118,11 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
     }
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
-    env = ros_env(domain)
-    common = ['-r', f'__ns:={NAMESPACE}', '--params-file', str(params_file)]
-    procs: list[NodeProcess] = []
-    stats = PlateRosRunStats()
-    prev = os.environ.get('ROS_DOMAIN_ID')
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = None
-    recorder = None
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
-    t_wall = time.monotonic()
-    try:
-        for name in ('plate_sim', ctrl_node):
-            extra = ['-p', 'use_sim_time:=true'] if lockstep and name != 'plate_sim' else []
-            extra += history_args(PUBLISHES[name], NAMESPACE, n_samples + 100)
-            procs.append(NodeProcess(name, common + extra, env, logs))
-        node = Node('plate_recorder', namespace=NAMESPACE, context=context,
-                    parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
-        recorder = BagRecorder(node, out / 'bag', TOPICS)
+    stats = PlateRosRunStats()
+    names = ('plate_sim', ctrl_node)
+
+    def watch_touchdown(node: Node) -> Any:
         touchdown: list[bool] = []
 
         def on_diag(msg: DiagnosticArray) -> None:
@@ -156,60 +131,17 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
                         kv.key == 'touchdowns' and kv.value == '1' for kv in st.values):
                     touchdown.append(True)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 100)
-        executor = make_executor(context)
-        executor.add_node(node)
-        wait_for_graph(node, executor, procs, _graph_needs(lockstep, len(procs)), start_timeout)
-        call_start(node, executor, 'plate_sim', start_timeout)
-        # modal_state is published once per sample (gap_sensors again on a resend)
-        sample_topic = node.resolve_topic_name('modal_state')
-        t_started = time.monotonic()
-
-        def finished() -> bool:
-            if touchdown:
-                return True
-            if lockstep:       # one sample per period, counted
-                return recorder.counts[sample_topic] >= n_samples
-            return time.monotonic() - t_started > duration + 0.3   # the sim stops itself
-        stall_limit = 15.0 + (duration if realtime else 0.0)
-        last_count, last_progress = -1, time.monotonic()
-        next_check = 0.0
-        while not finished():
-            executor.spin_once(timeout_sec=0.1)
-            now = time.monotonic()
-            if now < next_check:          # keep the recorder's loop light
-                continue
-            next_check = now + 0.25
-            check_alive(procs)
-            count = recorder.counts[sample_topic]
-            if count != last_count:
-                last_count, last_progress = count, now
-            elif now - last_progress > stall_limit:
-                raise RosRunError(f'run stalled: no sample for {stall_limit:g} s at '
-                                  f'{count} of {n_samples} samples')
-        # let the last answers and one diagnostics period arrive
-        end = time.monotonic() + (1.2 if lockstep else 0.2)
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-        stats.wall_time_s = time.monotonic() - t_wall
-    finally:
-        stats.exit_codes = stop_all(procs)
-        if recorder is not None:
-            stats.recorded = dict(recorder.counts)
-            recorder.close()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        if prev is None:
-            os.environ.pop('ROS_DOMAIN_ID', None)
-        else:
-            os.environ['ROS_DOMAIN_ID'] = prev
+        return lambda: bool(touchdown)
+    # modal_state is published once per sample (gap_sensors again on a resend)
+    run_loop(out=out, params_file=params_file, namespace=NAMESPACE, sim='plate_sim',
+             nodes=names, publishes=PUBLISHES, topics=TOPICS,
+             need_sub=_graph_needs(lockstep, len(names)), start=('plate_sim',),
+             sample_topic='modal_state', n_samples=n_samples, duration=duration,
+             lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout,
+             setup=watch_touchdown)
     table, sim_diag = bag_to_table(out / 'bag', cfg, lockstep=lockstep,
                                    n_samples=n_samples if lockstep else None)
-    stats.samples = int(sim_diag.get('samples', len(table['t'])))
-    stats.commands = int(sim_diag.get('commands', 0))
-    stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
-    stats.resent_samples = int(sim_diag.get('resent_samples', 0))
-    stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))
+    fill_stats(stats, sim_diag, len(table['t']))
     if sim_diag.get('touchdowns') == '1':
         stats.touchdown = {'time': float(sim_diag['touchdown_time_s']),
                            'unit': int(sim_diag['touchdown_unit']),
@@ -231,23 +163,7 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
     Returns:
         (table, the simulator's last diagnostics values).
     """
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    series: dict[str, list[tuple[int, Any]]] = {}
-    sim_diag: dict[str, str] = {}
-    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-        for conn, t_bag, raw in r.messages():
-            name = conn.topic.rsplit('/', 1)[-1]
-            if name == 'clock':
-                continue
-            msg = r.deserialize(raw, conn.msgtype)
-            if name == 'diagnostics':
-                for st in msg.status:
-                    if 'plate_sim' in st.name:
-                        sim_diag = {kv.key: kv.value for kv in st.values}
-                continue
-            series.setdefault(name, []).append((t_bag, msg))
+    series, sim_diag = read_bag(bag, 'plate_sim')
 
     def stamp(m: Any) -> int:
         return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec

@@ -9,16 +9,11 @@ node uses sim time and pairs inputs by stamp, so a run is deterministic. Real ti
 
 from __future__ import annotations
 
-import os
-import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
@@ -26,11 +21,8 @@ from std_msgs.msg import Float64
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
-from ..nodes.common import make_executor
-from .common import (RosRunError, RosRunStats, call_start, check_alive, free_domain_id,
-                     history_args, wait_for_graph)
-from .processes import NodeProcess, ros_env, stop_all
-from .recorder import BagRecorder
+from .common import (RosRunError, RosRunStats, fill_stats, free_domain_id, read_bag,
+                     run_loop)
 
 __all__ = ['NAMESPACE', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros', 'bag_to_table']
 
@@ -95,91 +87,27 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     """
     lockstep = not realtime
     out = Path(out)
-    logs = out / 'logs'
-    logs.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     params_file = out / 'params.yaml'
     sections = _node_sections(cfg, spec, duration, lockstep)
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
-    env = ros_env(domain)
     names = ['sma_arm_sim', 'sma_setpoint']
     names += ['sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'] if controller == 'smc' \
         else ['sma_ekf', 'sma_position_pid']
-    common = ['-r', f'__ns:={NAMESPACE}', '--params-file', str(params_file)]
-    procs: list[NodeProcess] = []
+    n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = RosRunStats()
-    prev = os.environ.get('ROS_DOMAIN_ID')
-    os.environ['ROS_DOMAIN_ID'] = str(domain)
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=domain)
-    node = None
-    recorder = None
-    t_wall = time.monotonic()
-    try:
-        n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
-        for name in names:
-            extra = ['-p', 'use_sim_time:=true'] if lockstep and name != 'sma_arm_sim' else []
-            extra += history_args(PUBLISHES[name], NAMESPACE, n_samples + 100)
-            procs.append(NodeProcess(name, common + extra, env, logs))
-        node = Node('sma_recorder', namespace=NAMESPACE, context=context,
-                    parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
-        recorder = BagRecorder(node, out / 'bag', TOPICS)
-        executor = make_executor(context)
-        executor.add_node(node)
-        wait_for_graph(node, executor, procs, _graph_needs(controller, lockstep, len(procs)),
-                       start_timeout)
-        # real time: the trajectory's t = 0 is the simulator's start
-        for target in ('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)):
-            call_start(node, executor, target, start_timeout)
-        # true_state is published once per sample (joint_states again on a resend)
-        joint_topic = node.resolve_topic_name('true_state')
-        t_started = time.monotonic()
-
-        def finished() -> bool:
-            if lockstep:       # one sample per period, counted
-                return recorder.counts[joint_topic] >= n_samples
-            return time.monotonic() - t_started > duration + 0.3   # the sim stops itself
-        stall_limit = 15.0 + (duration if realtime else 0.0)
-        last_count, last_progress = -1, time.monotonic()
-        next_check = 0.0
-        while not finished():
-            executor.spin_once(timeout_sec=0.1)
-            now = time.monotonic()
-            if now < next_check:          # keep the recorder's loop light
-                continue
-            next_check = now + 0.25
-            check_alive(procs)
-            count = recorder.counts[joint_topic]
-            if count != last_count:
-                last_count, last_progress = count, now
-            elif now - last_progress > stall_limit:
-                raise RosRunError(f'run stalled: no sample for {stall_limit:g} s at '
-                                  f'{count} of {n_samples} samples')
-        # let the last answers and one diagnostics period arrive
-        end = time.monotonic() + (1.2 if lockstep else 0.2)
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.05)
-        stats.wall_time_s = time.monotonic() - t_wall
-    finally:
-        stats.exit_codes = stop_all(procs)
-        if recorder is not None:
-            stats.recorded = dict(recorder.counts)
-            recorder.close()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        if prev is None:
-            os.environ.pop('ROS_DOMAIN_ID', None)
-        else:
-            os.environ['ROS_DOMAIN_ID'] = prev
+    # real time: the trajectory's t = 0 is the simulator's start; true_state is published
+    # once per sample (joint_states again on a resend)
+    run_loop(out=out, params_file=params_file, namespace=NAMESPACE, sim='sma_arm_sim',
+             nodes=names, publishes=PUBLISHES, topics=TOPICS,
+             need_sub=_graph_needs(controller, lockstep, len(names)),
+             start=('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)),
+             sample_topic='true_state', n_samples=n_samples, duration=duration,
+             lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout)
     table, sim_diag = bag_to_table(out / 'bag', lockstep=lockstep,
                                    n_samples=n_samples if lockstep else None)
-    stats.samples = int(sim_diag.get('samples', len(table['t'])))
-    stats.commands = int(sim_diag.get('commands', 0))
-    stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
-    stats.resent_samples = int(sim_diag.get('resent_samples', 0))
-    stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))
+    fill_stats(stats, sim_diag, len(table['t']))
     return table, stats
 
 
@@ -206,23 +134,7 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     Returns:
         (table, the simulator's last diagnostics values).
     """
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    series: dict[str, list[tuple[int, Any]]] = {}
-    sim_diag: dict[str, str] = {}
-    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-        for conn, t_bag, raw in r.messages():
-            name = conn.topic.rsplit('/', 1)[-1]
-            if name == 'clock':
-                continue
-            msg = r.deserialize(raw, conn.msgtype)
-            if name == 'diagnostics':
-                for st in msg.status:
-                    if 'sma_arm_sim' in st.name:
-                        sim_diag = {kv.key: kv.value for kv in st.values}
-                continue
-            series.setdefault(name, []).append((t_bag, msg))
+    series, sim_diag = read_bag(bag, 'sma_arm_sim')
 
     def stamp(m: Any) -> int:
         return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec

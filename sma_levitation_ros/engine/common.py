@@ -17,7 +17,8 @@ from std_srvs.srv import Trigger
 from .processes import NodeProcess
 
 __all__ = ['RosRunError', 'RosRunStats', 'free_domain_id', 'history_args', 'call_start',
-           'check_alive', 'wait_for_graph', 'run_loop', 'read_bag', 'fill_stats']
+           'check_alive', 'wait_for_graph', 'run_loop', 'read_bag', 'fill_stats', 'stamp_ns',
+           'unique_samples']
 
 
 class RosRunError(RuntimeError):
@@ -243,6 +244,23 @@ def read_bag(bag: Path, sim: str) -> tuple[dict[str, list[tuple[int, Any]]], dic
                 continue
             series.setdefault(name, []).append((t_bag, msg))
     return series, sim_diag
+
+
+def stamp_ns(msg: Any) -> int:
+    """Header stamp of a message in nanoseconds."""
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+def unique_samples(series: Mapping[str, list[tuple[int, Any]]], topic: str,
+                   n_samples: int | None) -> list[tuple[int, Any]]:
+    """The simulator's samples on ``topic`` in order, a resent one once, at most n."""
+    samples, seen = [], set()
+    for item in series.get(topic, []):
+        key = stamp_ns(item[1])
+        if key not in seen:
+            seen.add(key)
+            samples.append(item)
+    return samples if n_samples is None else samples[:n_samples]
 
 
 def fill_stats(stats: RosRunStats, sim_diag: Mapping[str, str], rows: int) -> None:

@@ -29,7 +29,8 @@ from ..levitation.closed_loop import COLUMNS, CONTROLLERS, with_tilt
 from ..levitation.config import PlateConfig
 from ..levitation.model import N_UNITS, PlateModel
 from ..params import format_params_yaml, replace_flat
-from .common import RosRunStats, fill_stats, free_domain_id, read_bag, run_loop
+from .common import (RosRunStats, fill_stats, free_domain_id, read_bag, run_loop, stamp_ns,
+                     unique_samples)
 
 __all__ = ['NAMESPACE', 'TOPICS', 'NODE_OF', 'PlateRosRunStats', 'run_plate_ros',
            'bag_to_table']
@@ -165,16 +166,8 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
     """
     series, sim_diag = read_bag(bag, 'plate_sim')
 
-    def stamp(m: Any) -> int:
-        return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-
-    samples, seen = [], set()
-    for item in series.get('modal_state', []):
-        if stamp(item[1]) not in seen:
-            seen.add(stamp(item[1]))
-            samples.append(item)
-    if n_samples is not None:
-        samples = samples[:n_samples]
+    stamp = stamp_ns
+    samples = unique_samples(series, 'modal_state', n_samples)   # a resend appears twice
     stamps = np.array([stamp(m) for _, m in samples], dtype=np.int64)
     n = len(stamps)
     m = N_UNITS

@@ -21,8 +21,8 @@ from std_msgs.msg import Float64
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
-from .common import (RosRunError, RosRunStats, fill_stats, free_domain_id, read_bag,
-                     run_loop)
+from .common import (RosRunError, RosRunStats, fill_stats, free_domain_id, read_bag, run_loop,
+                     stamp_ns, unique_samples)
 
 __all__ = ['NAMESPACE', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros', 'bag_to_table']
 
@@ -136,16 +136,8 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     """
     series, sim_diag = read_bag(bag, 'sma_arm_sim')
 
-    def stamp(m: Any) -> int:
-        return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-
-    samples, seen = [], set()
-    for item in series.get('joint_states', []):     # a resent sample appears twice
-        if stamp(item[1]) not in seen:
-            seen.add(stamp(item[1]))
-            samples.append(item)
-    if n_samples is not None:
-        samples = samples[:n_samples]
+    stamp = stamp_ns
+    samples = unique_samples(series, 'joint_states', n_samples)   # a resend appears twice
     stamps = np.array([stamp(m) for _, m in samples], dtype=np.int64)
     n = len(stamps)
     index = {int(s): i for i, s in enumerate(stamps)}

@@ -130,10 +130,7 @@ class SimulatorNode(Node):
     def _advance(self) -> None:
         self._resends = 0
         if self.step_plant():
-            self.finished = True
-            self.update_diag()
-            self.diag.publish()
-            return
+            return self._end_run()
         self.k += 1
         if self._at_stop():
             self.finished = True
@@ -142,6 +139,12 @@ class SimulatorNode(Node):
             self.update_diag()
             return
         self._publish()
+
+    def _end_run(self) -> None:
+        """The plant ended the run (e.g. a touchdown): stop, report at once."""
+        self.finished = True
+        self.update_diag()
+        self.diag.publish()
 
     def _lockstep_watchdog(self) -> None:
         if not self.running or self.finished:
@@ -173,10 +176,7 @@ class SimulatorNode(Node):
         behind = int((now - self._t0_wall) / self.dt) - self.k
         for _ in range(max(1, min(behind, MAX_CATCH_UP))):
             if self.step_plant():
-                self.finished = True
-                self.update_diag()
-                self.diag.publish()
-                return
+                return self._end_run()
             self.k += 1
         if self._at_stop():
             self.finished = True

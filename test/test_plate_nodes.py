@@ -79,6 +79,9 @@ def test_lockstep_sim_advances_one_sample_per_command_like_the_core(ros):
         y = core.measure()
         assert np.array_equal(np.r_[meas[-1].position, meas[-1].effort], y)   # the core's
         assert np.array_equal(np.asarray(modal[-1].position), core.modal_displacement)
+        # effort: the true dynamic currents, not the measured (noisy) ones
+        assert np.array_equal(np.asarray(modal[-1].effort), core.dynamic_current)
+        assert not np.array_equal(np.asarray(modal[-1].effort), y[5:])
     ros.spin_for(0.2)
     assert len(meas) == 6 and len(modal) == 6            # no command, no new sample
     assert [round(stamp(m) * 1000) for m in meas] == [0, 1, 2, 3, 4, 5]

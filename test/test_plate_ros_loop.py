@@ -43,12 +43,13 @@ def test_lockstep_gaps_equal_the_core_engine(run):
     dz = max(np.abs(table[f'z{n}'] - core[f'z{n}']).max() for n in range(1, 6))
     dq = max(np.abs(table[f'q{n}'] - core[f'q{n}']).max() for n in range(1, 6))
     dv = max(np.abs(table[f'v{n}'] - core[f'v{n}']).max() for n in range(1, 6))
-    print(f'{name}: ros vs core max |dz| = {dz:.3g} m, |dq| = {dq:.3g} m, '
-          f'|dv| = {dv:.3g} V; wall {stats.wall_time_s:.2f} s')
-    assert dz < 1e-9 and dq < 1e-9 and dv < 1e-9
-    # i: the measured currents (sensor noise 1 mA) -- no topic carries the true ones
+    # i: the true currents (modal_state effort), as in the core table; far below the
+    # 1 mA current-sensor noise that separates them from the measured ones
     di = max(np.abs(table[f'i{n}'] - core[f'i{n}']).max() for n in range(1, 6))
-    assert di < 10 * PlateConfig().sim.sensor.current_noise_std
+    print(f'{name}: ros vs core max |dz| = {dz:.3g} m, |dq| = {dq:.3g} m, '
+          f'|dv| = {dv:.3g} V, |di| = {di:.3g} A; wall {stats.wall_time_s:.2f} s')
+    assert dz < 1e-9 and dq < 1e-9 and dv < 1e-9 and di < 1e-9
+    assert np.abs(core['i1']).max() > 1e-3          # the currents do move
     for c in COLUMNS:
         assert np.isfinite(table[c]).all(), c
 

@@ -92,9 +92,9 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
         start_timeout: seconds to wait for every node to appear in the graph.
 
     Returns:
-        ``{column: array}`` for :data:`..levitation.closed_loop.COLUMNS` (z and q are
-        the true gaps and modal coordinates, i the *measured* dynamic currents: no
-        contract topic carries the true ones) and the run's stats.
+        ``{column: array}`` for :data:`..levitation.closed_loop.COLUMNS` (z, i and q
+        are the true gaps, dynamic coil currents and modal coordinates, as in the core
+        engine's table) and the run's stats.
 
     Raises:
         ValueError: unknown controller.
@@ -157,7 +157,8 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
 
     Samples are the simulator's modal_state stamps. z (true gap displacements) follow
     from the modal coordinates through the plant model of ``cfg.sim`` (at its tilt);
-    i are the measured currents of gap_sensors, joined by stamp; v are the coil_voltage
+    i are the true dynamic coil currents of modal_state's effort (NaN in a bag whose
+    modal_state has no effort); v are the coil_voltage
     commands, by order (lockstep) or the one in force at each sample (real time).
     Time is relative to the first sample. Missing values are NaN.
 
@@ -181,12 +182,10 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
     for j in range(m):
         table[f'q{j + 1}'] = q[:, j].copy()
         table[f'z{j + 1}'] = z[:, j].copy()
-    index = {int(st): i for i, st in enumerate(stamps)}
-    for _, msg in series.get('gap_sensors', []):
-        i = index.get(stamp(msg))
-        if i is not None:
+    for k, (_, msg) in enumerate(samples):
+        if len(msg.effort) == m:
             for j in range(m):
-                table[f'i{j + 1}'][i] = msg.effort[j]
+                table[f'i{j + 1}'][k] = msg.effort[j]
     msgs = series.get('coil_voltage', [])
     values = np.array([list(msg.data) for _, msg in msgs]).reshape(len(msgs), m)
     if lockstep:

@@ -3,7 +3,9 @@
 """plate_sim: the simulated levitated plate, in real time or in lockstep.
 
 Publishes the measured gaps and dynamic coil currents (``gap_sensors``) and the ground
-truth modal coordinates (``modal_state``); takes the five dynamic coil voltages
+truth (``modal_state``: modal coordinates W_n and rates, and in ``effort`` the true
+dynamic coil current of unit n, so a recording holds what the core engine tabulates);
+takes the five dynamic coil voltages
 (``coil_voltage``, clamped to the amplifier limit here as on the rig). Real time: a
 wall-clock timer steps the plant at its sample rate with the last command (zero dynamic
 voltage, i.e. the bias currents only, once it is older than command_timeout). Lockstep:
@@ -118,7 +120,8 @@ class PlateSimNode(SimulatorNode):
         self.create_subscription(Float64MultiArray, 'coil_voltage', self._on_command,
                                  qos_reliable(), qos_overriding_options=opts)
         self._w_gaps = _JointArray(GAP_NAMES, velocity=False, effort=True)
-        self._w_modal = _JointArray(MODE_NAMES, velocity=True, effort=False)
+        # effort: the true dynamic coil currents of units 1..5 (not modal forces)
+        self._w_modal = _JointArray(MODE_NAMES, velocity=True, effort=True)
         self._clock_msg = Clock()
         self.command = np.zeros(N_UNITS)
         self.clamped = 0
@@ -162,14 +165,15 @@ class PlateSimNode(SimulatorNode):
         self.pub_gaps.publish(self._w_gaps.msg)
 
     def publish_sample(self, t: float) -> None:
-        """Clock, gap sensors (with currents) and modal ground truth of the sample."""
+        """Clock, gap sensors (with currents) and ground truth (modes, true currents)."""
         if self.pub_clock is not None:
             sec_to_stamp(t, self._clock_msg.clock)
             self.pub_clock.publish(self._clock_msg)
         p = self.plant
         y = p.measure()                 # once per sample: the core engine's noise sequence
         m = N_UNITS
-        self.pub_modal.publish(self._w_modal.fill(t, p.modal_displacement, p.x[m:2 * m]))
+        self.pub_modal.publish(self._w_modal.fill(t, p.modal_displacement, p.x[m:2 * m],
+                                                  p.dynamic_current))
         self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
 
     def update_diag(self) -> None:

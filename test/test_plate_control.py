@@ -148,6 +148,38 @@ def test_flat_plate_modal_lqr_is_better_too(runs):
     assert modal['std'][0] < base['std'][0]
 
 
+@pytest.mark.parametrize('controller', cl.CONTROLLERS)
+def test_linear_spectrum_integrates_to_the_stationary_variance(controller):
+    # Parseval: the expected Welch amplitude spectrum, turned back into a density and
+    # integrated to the Nyquist frequency, is the Lyapunov variance of the linear loop
+    cfg = cl.with_tilt(CFG, TILT7)
+    loop = cl.linear_closed_loop(cfg, controller)
+    bn = loop.b * loop.noise_std
+    var = loop.c_gaps[0] @ solve_discrete_lyapunov(loop.a, bn @ bn.T) @ loop.c_gaps[0]
+    ts, segment = loop.sample_period, 2.0
+    f = np.linspace(0.0, 0.5 / ts * (1 - 1e-9), 100001)
+    amp = cl.linear_amplitude_spectrum(cfg, controller, f, segment, loop=loop)
+    win = np.hanning(int(round(segment / ts)))
+    psd = amp ** 2 * win.sum() ** 2 / (4.0 * np.sum(win ** 2))
+    assert 2.0 * np.trapezoid(psd, f) * ts == pytest.approx(var, rel=1e-3)
+    with pytest.raises(ValueError, match='frequencies'):
+        cl.linear_amplitude_spectrum(cfg, controller, [600.0], segment)
+
+
+def test_measured_spectra_follow_the_linear_loop(runs):
+    # the nonlinear runs' Welch spectra scatter around the linear loop's expectation;
+    # over a few-hertz band the 18 s of data average to within about 15 %
+    for (tilt, ctrl), (res, _) in runs.items():
+        cfg = cl.with_tilt(CFG, tilt)
+        z = res['z1'][res['t'] >= 2.0]
+        f, amp = cl.amplitude_spectrum(z, res['sample_period'], 2.0)
+        for lo, hi in ((0.5, 2.5), (2.9, 5.4), (5.5, 10.0), (10.0, 20.0)):
+            sel = (f >= lo) & (f <= hi)
+            lin = cl.linear_amplitude_spectrum(cfg, ctrl, f[sel], 2.0)
+            ratio = np.sqrt(np.mean(amp[sel] ** 2) / np.mean(lin ** 2))
+            assert ratio == pytest.approx(1.0, abs=0.25), (tilt, ctrl, lo, hi)
+
+
 def test_amplitude_spectrum_scaling():
     ts = 1e-3
     t = np.arange(20000) * ts

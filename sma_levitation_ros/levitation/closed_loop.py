@@ -22,8 +22,9 @@ from .model import ModelError, N_UNITS, PlateModel, PlateSim
 from .params import ScoreParams
 from ..params import replace_flat
 
-__all__ = ['CONTROLLERS', 'COLUMNS', 'with_tilt', 'build', 'simulate', 'score',
-           'amplitude_spectrum', 'closed_loop_modes', 'elastic_mode_index']
+__all__ = ['CONTROLLERS', 'COLUMNS', 'LinearLoop', 'with_tilt', 'build', 'simulate', 'score',
+           'amplitude_spectrum', 'linear_closed_loop', 'linear_amplitude_spectrum',
+           'closed_loop_modes', 'elastic_mode_index', 'try_simulate']
 
 CONTROLLERS = ('modal-lqr', 'one-dof')
 #: recorded columns (SI: s, m, A, V, m): true gap displacements, dynamic currents,
@@ -194,37 +195,122 @@ def elastic_mode_index(model: PlateModel) -> int:
     return int(np.argmax(freq))
 
 
-def closed_loop_modes(cfg: PlateConfig, controller: str) -> dict[str, Any]:
+@dataclasses.dataclass(frozen=True)
+class LinearLoop:
+    """The linear closed loop (plant's 15-state model, ZOH, and the unsaturated controller).
+
+    ``x+ = a x + b w`` with the state ``[plant (15), controller (nc)]`` and the inputs
+    ``w = [disturbance point force (N), gap noise (5, m), current noise (5, A)]``, each a
+    new value per sample; ``noise_std`` (11,) are their standard deviations in the plant
+    configuration. ``c_gaps`` (5, 15 + nc) gives the true gap displacements (m);
+    ``model`` is the plant's.
+    """
+
+    model: PlateModel
+    a: np.ndarray
+    b: np.ndarray
+    c_gaps: np.ndarray
+    noise_std: np.ndarray
+    sample_period: float
+    plant_states: int
+
+
+def linear_closed_loop(cfg: PlateConfig, controller: str) -> LinearLoop:
+    """Close the plant's linear model (ZOH over Ts) with the controller's state space.
+
+    Raises:
+        ValueError: unknown controller. ModelError: no equilibrium at ``cfg``'s tilt.
+    """
+    sim, ctrl = build(cfg, controller)
+    lin = sim.model.linear()
+    ts = sim.sample_period
+    phi, g = c2d_zoh(lin.a, np.column_stack([lin.b, lin.e_point]), ts)
+    gamma, gd = g[:, :N_UNITS], g[:, N_UNITS]
+    ac, bc, cc, dc = ctrl.state_space()
+    cm = lin.c_measured
+    n, nc = phi.shape[0], ac.shape[0]
+    a = np.block([[phi + gamma @ dc @ cm, gamma @ cc], [bc @ cm, ac]])
+    b = np.zeros((n + nc, 1 + 2 * N_UNITS))
+    b[:n, 0] = gd
+    b[:n, 1:] = gamma @ dc            # sensor noise enters through the controller
+    b[n:, 1:] = bc
+    c_gaps = np.zeros((N_UNITS, n + nc))
+    c_gaps[:, :n] = lin.c
+    s = cfg.sim
+    noise = np.r_[s.disturbance.force_std, np.full(N_UNITS, s.sensor.gap_noise_std),
+                  np.full(N_UNITS, s.sensor.current_noise_std)]
+    return LinearLoop(sim.model, a, b, c_gaps, noise, ts, n)
+
+
+def linear_amplitude_spectrum(cfg: PlateConfig, controller: str, freqs: np.ndarray,
+                              segment: float, unit: int = 0,
+                              loop: LinearLoop | None = None) -> np.ndarray:
+    """Expected :func:`amplitude_spectrum` of gap ``unit`` (0-based) of the linear loop.
+
+    The stationary response of :func:`linear_closed_loop` to the configured white
+    disturbance force and sensor noise, scaled as :func:`amplitude_spectrum` scales a
+    Welch estimate with Hann segments of ``segment`` seconds (window leakage neglected):
+    ``2 sqrt(sum(w^2) S(f)) / sum(w)``, ``S(f) = sum_j |H_j(e^(j 2 pi f Ts))|^2 std_j^2``.
+
+    Args:
+        freqs: frequencies (Hz), shape (K,), below the Nyquist frequency.
+        segment: Welch segment length (s). unit: gap index 0..4.
+        loop: :func:`linear_closed_loop` of ``cfg`` and ``controller``, if already built.
+
+    Returns:
+        amplitudes (m), shape (K,).
+
+    Raises:
+        ValueError: an unstable loop (no stationary spectrum), a bad unit or frequency.
+    """
+    if not 0 <= unit < N_UNITS:
+        raise ValueError(f'unit={unit} is not in 0..{N_UNITS - 1}')
+    loop = linear_closed_loop(cfg, controller) if loop is None else loop
+    ts = loop.sample_period
+    freqs = np.asarray(freqs, dtype=float)
+    if freqs.size and not (np.all(np.isfinite(freqs)) and freqs.min() >= 0.0
+                           and freqs.max() < 0.5 / ts):
+        raise ValueError(f'frequencies must lie in [0, {0.5 / ts:g}) Hz')
+    evals, vecs = np.linalg.eig(loop.a)
+    if np.max(np.abs(evals)) >= 1.0:
+        raise ValueError(f'{controller} closed loop is unstable: no stationary spectrum')
+    # modal form: H(z) = c V diag(1/(z - lambda)) V^-1 b
+    cv = loop.c_gaps[unit] @ vecs
+    vb = np.linalg.solve(vecs, loop.b * loop.noise_std)
+    zk = np.exp(2j * math.pi * freqs * ts)
+    h = (cv[None, :] / (zk[:, None] - evals[None, :])) @ vb        # (K, inputs)
+    psd = np.sum(np.abs(h) ** 2, axis=1)
+    nseg = max(8, int(round(segment / ts)))
+    win = np.hanning(nseg)
+    return 2.0 * np.sqrt(np.sum(win ** 2) * psd) / win.sum()
+
+
+def closed_loop_modes(cfg: PlateConfig, controller: str,
+                      loop: LinearLoop | None = None) -> dict[str, Any]:
     """Eigen-analysis of the linear closed loop (true plant model, unsaturated).
 
     The plant's 15-state model is discretised (ZOH) and closed with the controller's
-    state-space form. The first elastic mode is the oscillatory closed-loop pole that
-    dominates the response of the bending coordinate to a bending-mode force: the pole
-    with the largest resonance contribution ``|residue| / |e^(j w Ts) - z_k|``.
+    state-space form (:func:`linear_closed_loop`). The first elastic mode is the
+    oscillatory closed-loop pole that dominates the response of the bending coordinate
+    to a bending-mode force: the pole with the largest resonance contribution
+    ``|residue| / |e^(j w Ts) - z_k|``. ``loop``: the :func:`linear_closed_loop` of
+    ``cfg`` and ``controller``, if already built.
 
     Returns:
         ``poles`` (continuous equivalents ln(z)/Ts, 1/s), ``elastic_frequency`` (Hz),
         ``elastic_damping`` (ratio), ``max_abs_z`` (spectral radius), ``stable``.
     """
-    sim, ctrl = build(cfg, controller)
-    model = sim.model
+    loop = linear_closed_loop(cfg, controller) if loop is None else loop
+    model = loop.model
     lin = model.linear()
-    ts = sim.sample_period
-    phi, gamma = c2d_zoh(lin.a, lin.b, ts)
+    ts = loop.sample_period
     j_el = elastic_mode_index(model)
     _, g_el = c2d_zoh(lin.a, lin.e_units @ np.linalg.pinv(model.phi.T)[:, [j_el]], ts)
-    ac, bc, cc, dc = ctrl.state_space()
-    cm = lin.c_measured
-    n, nc = phi.shape[0], ac.shape[0]
-    big = np.zeros((n + nc, n + nc))
-    big[:n, :n] = phi + gamma @ dc @ cm
-    big[:n, n:] = gamma @ cc
-    big[n:, :n] = bc @ cm
-    big[n:, n:] = ac
-    zeig, right = np.linalg.eig(big)
+    n = loop.plant_states
+    zeig, right = np.linalg.eig(loop.a)
     left = np.linalg.inv(right)              # rows: left eigenvectors, normalised
     s = np.log(zeig.astype(complex)) / ts
-    b_el = np.zeros(n + nc)
+    b_el = np.zeros(loop.a.shape[0])
     b_el[:n] = g_el[:, 0]
     residue = np.abs(right[j_el, :] * (left @ b_el))
     on_circle = np.exp(1j * np.abs(s.imag) * ts)

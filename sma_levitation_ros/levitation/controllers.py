@@ -26,7 +26,8 @@ from .lqrd import c2d_zoh, lqrd
 from .model import N_UNITS, PlateModel
 from .params import ObserverParams, PlateModalLqrConfig, PlateOneDofConfig
 
-__all__ = ['DiscreteLqg', 'kalman_gain', 'modal_lqr', 'one_dof', 'lumped_unit_model']
+__all__ = ['DiscreteLqg', 'kalman_gain', 'modal_lqr', 'one_dof', 'lumped_unit_model',
+           'unit_masses']
 
 
 class DiscreteLqg:
@@ -173,6 +174,23 @@ def lumped_unit_model(model: PlateModel, unit: int) -> tuple[np.ndarray, np.ndar
     b = np.array([[0.0], [0.0], [1.0 / le]])
     e = np.array([[0.0], [c / mass], [0.0]])
     return a, b, e, mass
+
+
+def unit_masses(model: PlateModel) -> tuple[np.ndarray, np.ndarray]:
+    """The mass each 1-DOF loop is designed for against the mass its unit really drives.
+
+    Design: the lumped mass of :func:`lumped_unit_model` (the unit's static share of the
+    weight, ``cos theta_n F0_n / g``). Dynamic: the driving-point mass of the modal plate
+    at the unit, ``1 / (Phi_c M^-1 Phi_c')_nn`` (the force along unit n's axis over the
+    acceleration it gives its own gap, the other units' forces held).
+
+    Returns:
+        (design masses (5,) kg, dynamic masses (5,) kg).
+    """
+    design = np.array([lumped_unit_model(model, n)[3] for n in range(N_UNITS)])
+    phic = model.op.cos_tilt[:, None] * model.phi
+    mobility = (phic / model.modes.mass[None, :]) @ phic.T
+    return design, 1.0 / np.diag(mobility)
 
 
 def one_dof(cfg: PlateOneDofConfig, model: PlateModel | None = None) -> DiscreteLqg:

@@ -20,6 +20,7 @@ functions has its own stiffness ``D (1 - nu)`` term, and bending gives eq. 14.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Sequence
 
@@ -36,6 +37,15 @@ SEED_MODES: tuple[tuple[int, int], ...] = ((1, 1), (2, 1), (1, 2), (2, 2), (1, 3
 
 #: Gauss-Legendre points per span for the energy integrals (exact far beyond need)
 _QUADRATURE_POINTS = 96
+
+
+@functools.lru_cache(maxsize=4)
+def _gauss_legendre(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre points and weights on [-1, 1] (cached: an eigenproblem each)."""
+    x, w = np.polynomial.legendre.leggauss(count)
+    x.flags.writeable = False
+    w.flags.writeable = False
+    return x, w
 
 
 class ModalError(ValueError):
@@ -136,7 +146,7 @@ class PlateModes:
         self.surface_density = plate.density * h
         self.plate_mass = self.surface_density * a * b
         n = len(self.modes)
-        gx, wx = np.polynomial.legendre.leggauss(_QUADRATURE_POINTS)
+        gx, wx = _gauss_legendre(_QUADRATURE_POINTS)
         xi = 0.5 * (gx + 1.0)
         w = 0.5 * wx
         # 1-D integrals over [0, 1] of products of derivatives, per axis

@@ -92,6 +92,12 @@ def _parser() -> _Parser:
     fsma.add_argument('--duration-scale', type=float, default=1.0,
                       help='shorten every run by this factor (default 1)')
     _common(fsma)
+    fplate = fig_sys.add_parser('plate', help="Figs. 5-9 of the plate paper and the "
+                                               "closed loops' elastic mode (core engine)")
+    fplate.add_argument('--out', required=True, type=Path, metavar='DIR')
+    fplate.add_argument('--duration', type=_duration, default=20.0, metavar='S',
+                        help='simulated seconds of every run (default 20; at least 4)')
+    _common(fplate, 'plate.yaml')
 
     demo = sub.add_parser('demo', help='the main job: closed loops, figures and a score')
     demo.add_argument('--out', type=Path, default=Path('out/demo'), metavar='DIR',
@@ -222,6 +228,34 @@ def _cmd_figures(args: argparse.Namespace, cfg: Any) -> int:
     return 0
 
 
+def _cmd_figures_plate(args: argparse.Namespace) -> int:
+    """Plate figures (core engine): PNGs, runs/ and figures.json in ``args.out``."""
+    from .levitation.config import load_plate_config
+    from .levitation.figures import FIGURES, make_plate_figures
+    from .levitation.params import ScoreParams
+
+    cfg = load_plate_config(args.params, args.set)
+    sp = ScoreParams()
+    if args.duration < sp.settle_time + sp.segment:
+        raise UsageError(f'--duration {args.duration:g} s is shorter than the settle time '
+                         f'plus one spectrum segment ({sp.settle_time + sp.segment:g} s)')
+    result = make_plate_figures(cfg, args.out, duration=args.duration)
+    for row in zip(*(result['fig09_std_vs_tilt']['curves'][c] for c in ('one-dof',
+                                                                         'modal-lqr'))):
+        cells = [f'{r["std_um"]:6.2f} um' if r['status'] == 'ok' else f'{r["status"]:>9s}'
+                 for r in row]
+        print(f'tilt {row[0]["tilt_deg"]:4.1f} deg  std z1  1-DOF {cells[0]}  '
+              f'modal LQR {cells[1]}')
+    for deg in ('0', '7'):
+        key = next(k for k in result if k.endswith(f'spectrum_tilt{deg}'))
+        r = result[key]
+        if r.get('peak_reduction_dB') is not None:
+            print(f'tilt {deg} deg  band peak {r["peak_reduction_dB"]:5.1f} dB lower with the '
+                  f'modal LQR (linear loop {r["linear_peak_reduction_dB"]:5.1f} dB)')
+    print(f'{len(FIGURES)} figures and figures.json in {args.out}')
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
     """The main job: the loop over DDS with a bag, the step table, and one score.
 
@@ -276,6 +310,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = _parser().parse_args(argv)
         if args.command == 'run' and args.system == 'plate':
             return _cmd_run_plate(args)
+        if args.command == 'figures' and args.system == 'plate':
+            return _cmd_figures_plate(args)
         from .sma.config import load_sma_config
         cfg = load_sma_config(args.params, args.set)
         handler = {'run': _cmd_run, 'figures': _cmd_figures, 'demo': _cmd_demo}

@@ -1,0 +1,466 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""The plate paper's Figs. 5-9 regenerated in simulation (core engine), with the evidence.
+
+:func:`make_plate_figures` runs the closed loop of both controllers (1-DOF baseline and
+modal LQR, same disturbance and noise seeds) at the tilts of the seed's Fig. 9, writes
+each run's ``timeseries.csv``, ``report.json`` and ``run.png``
+(:func:`..report.write_run`) under ``runs/``, and draws:
+
+- ``fig05_time_tilt0``, ``fig07_time_tilt7``: gap displacement at sensor 1 over time;
+- ``fig06_spectrum_tilt0``, ``fig08_spectrum_tilt7``: its amplitude spectrum (measured,
+  and the linear loop's expected spectrum, :func:`..closed_loop.linear_amplitude_spectrum`),
+  with the band around the first elastic mode;
+- ``fig09_std_vs_tilt``: std at sensor 1 against tilt; a tilt with no equilibrium or
+  with a touchdown is marked as such, never plotted as a number;
+- ``elastic_mode``: the linear closed loops' first elastic mode (damping and
+  frequency) against tilt and against the LQR weights, and the mass each 1-DOF loop
+  is designed for against the mass its unit drives (why the baseline resonates only
+  on the bent plate).
+
+``figures.json`` holds every plotted number. Matplotlib through its object-oriented
+API with the Agg canvas only. Core module: no rclpy.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import closed_loop as cl
+from .config import PlateConfig
+from .controllers import unit_masses
+from .model import ModelError, PlateModel
+from .params import ScoreParams
+from .report import write_run
+from ..control.metrics import json_safe
+from ..params import replace_flat
+
+__all__ = ['FIGURES', 'COMPARE_TILTS_DEG', 'STD_TILTS_DEG', 'make_plate_figures']
+
+#: tilts of the time-history and spectrum figures (seed Figs. 5-8)
+COMPARE_TILTS_DEG = (0.0, 7.0)
+#: tilts of the std figure (seed Fig. 9)
+STD_TILTS_DEG = (0.0, 5.0, 7.0, 10.0)
+#: displacement and velocity weights of the weight sweep (q_i and r stay as shipped)
+SWEEP_Q = (1e5, 1e6, 5e6, 1e7)
+SWEEP_Q_S = (1e2, 1e3, 1e4)
+SPECTRUM_MAX_HZ = 20.0
+LINEAR_STEP_HZ = 0.05
+FIGURES = ('fig05_time_tilt0', 'fig06_spectrum_tilt0', 'fig07_time_tilt7',
+           'fig08_spectrum_tilt7', 'fig09_std_vs_tilt', 'elastic_mode')
+LABELS = {'one-dof': '1-DOF model', 'modal-lqr': 'modal LQR (continuous model)'}
+_DPI = 110
+
+
+def _figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.6,
+            sharex: bool | str = True) -> tuple[Any, np.ndarray]:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, height * nrows + 0.6), dpi=_DPI, layout='constrained')
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+    return fig, axes
+
+
+def _save(fig: Any, path: Path, title: str) -> None:
+    fig.suptitle(title)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, format='png')
+
+
+def _db(a: float, b: float) -> float:
+    """20 log10(a / b), NaN when either is not a positive number."""
+    if not (a > 0.0 and b > 0.0):
+        return math.nan
+    return 20.0 * math.log10(a / b)
+
+
+def _tilt_key(deg: float) -> str:
+    return f'tilt{deg:g}'
+
+
+def _band_peak(f: np.ndarray, amp: np.ndarray, band: tuple[float, float]
+               ) -> tuple[float, float, bool]:
+    """Largest amplitude in ``band``: (value, frequency, is it an interior local maximum)."""
+    sel = np.flatnonzero((f >= band[0]) & (f <= band[1]))
+    j = int(sel[np.argmax(amp[sel])])
+    local = bool(sel[0] < j < sel[-1] and amp[j] > amp[j - 1] and amp[j] > amp[j + 1])
+    return float(amp[j]), float(f[j]), local
+
+
+class _Runs:
+    """Closed-loop runs by (controller, tilt in deg), each scored and written once."""
+
+    def __init__(self, cfg: PlateConfig, duration: float, out: Path,
+                 score_params: ScoreParams) -> None:
+        self.cfg, self.duration, self.out = cfg, duration, out
+        self.score_params = score_params
+        self._cache: dict[tuple[str, float], dict[str, Any]] = {}
+
+    def get(self, controller: str, deg: float) -> dict[str, Any]:
+        """Return ``{'status', 'result', 'scores', 'dir'}`` or ``{'status', 'reason'}``.
+
+        status: 'ok', 'touchdown' (the run ended early; its scores are not used) or
+        'no equilibrium' (the tilt is past the natural deflection angle).
+        """
+        key = (controller, float(deg))
+        if key not in self._cache:
+            self._cache[key] = self._run(controller, float(deg))
+        return self._cache[key]
+
+    def _run(self, controller: str, deg: float) -> dict[str, Any]:
+        res = cl.try_simulate(self.cfg, controller, math.radians(deg), self.duration)
+        if isinstance(res, str):
+            return {'status': 'no equilibrium', 'reason': res}
+        scores = cl.score(res, self.cfg, self.score_params)
+        run_dir = self.out / 'runs' / f'{controller}_{_tilt_key(deg)}'
+        write_run(run_dir, res, scores, {'engine': 'core', 'controller': controller})
+        status = 'ok' if res['touchdown'] is None else 'touchdown'
+        return {'status': status, 'result': res, 'scores': scores, 'dir': str(run_dir)}
+
+
+def _time_figure(runs: _Runs, deg: float, path: Path, number: int) -> dict[str, Any]:
+    """Gap displacement at sensor 1 over time, one panel per controller, shared axes."""
+    fig, axes = _figure(2, sharex='all')
+    axes[0, 0].sharey(axes[1, 0])
+    curves: dict[str, Any] = {}
+    for ax, ctrl in zip(axes[:, 0], ('one-dof', 'modal-lqr')):
+        run = runs.get(ctrl, deg)
+        if run['status'] == 'no equilibrium':
+            ax.text(0.5, 0.5, f'no equilibrium: {run["reason"]}', transform=ax.transAxes,
+                    ha='center', wrap=True)
+            curves[ctrl] = {'status': run['status'], 'reason': run['reason']}
+            continue
+        res, sc = run['result'], run['scores']
+        z1 = res['z1'] * 1e6
+        row: dict[str, Any] = {'status': run['status'], 'run': run['dir'],
+                               'max_abs_um': float(np.max(np.abs(z1))),
+                               'touchdown': res['touchdown']}
+        if run['status'] == 'ok':
+            row.update(std_um=float(sc['std'][0] * 1e6),
+                       score_from_s=runs.score_params.settle_time)
+            label = f'{LABELS[ctrl]}: std {row["std_um"]:.2f} µm'
+        else:       # a touchdown: the run ended early; no std is given for it
+            td = res['touchdown']
+            label = f'{LABELS[ctrl]}: touchdown ({td["kind"]}, unit {td["unit"]})'
+            ax.axvline(td['time'], color='r', ls='--')
+        ax.plot(res['t'], z1, lw=0.6, color='C1' if ctrl == 'one-dof' else 'C0',
+                label=label)
+        ax.set_ylabel('z1 (µm)')
+        ax.legend(loc='upper right', fontsize='small')
+        curves[ctrl] = row
+    axes[-1, 0].set_xlabel('time t (s)')
+    _save(fig, path, f'Fig. {number}: gap displacement at sensor 1, tilt {deg:g}°')
+    return {'tilt_deg': deg, 'curves': curves}
+
+
+def _spectrum_figure(runs: _Runs, deg: float, path: Path, number: int) -> dict[str, Any]:
+    """Amplitude spectra at sensor 1: measured (Welch) and the linear loop's expectation."""
+    cfg = cl.with_tilt(runs.cfg, math.radians(deg))
+    sp = runs.score_params
+    fig, axes = _figure(1, height=4.2)
+    ax = axes[0, 0]
+    f_lin = np.arange(0.0, SPECTRUM_MAX_HZ + 1e-9, LINEAR_STEP_HZ)
+    out: dict[str, Any] = {'tilt_deg': deg, 'linear_frequency_Hz': f_lin.tolist(),
+                           'curves': {}}
+    band = None
+    for ctrl, color in (('one-dof', 'C1'), ('modal-lqr', 'C0')):
+        run = runs.get(ctrl, deg)
+        if run['status'] != 'ok':       # no equilibrium, or a run cut short: no spectrum
+            out['curves'][ctrl] = {'status': run['status'],
+                                   'reason': run.get('reason', 'touchdown'),
+                                   'run': run.get('dir')}
+            continue
+        res, sc = run['result'], run['scores']
+        band = sc['band']
+        t = res['t']
+        f, amp = cl.amplitude_spectrum(res['z1'][t >= sp.settle_time], res['sample_period'],
+                                       sp.segment)
+        keep = f <= SPECTRUM_MAX_HZ
+        lin = cl.linear_amplitude_spectrum(cfg, ctrl, f_lin, sp.segment)
+        lin_peak, lin_f, lin_local = _band_peak(f_lin, lin, band)
+        ax.plot(f[keep], amp[keep] * 1e6, color=color, lw=1.2,
+                label=f'{LABELS[ctrl]}, measured')
+        ax.plot(f_lin, lin * 1e6, color=color, ls='--', lw=0.9,
+                label=f'{LABELS[ctrl]}, linear loop (expected)')
+        ax.plot(sc['peak_frequency'], sc['peak'] * 1e6, 'o', color=color)
+        out['curves'][ctrl] = {
+            'status': run['status'], 'run': run['dir'],
+            'frequency_Hz': f[keep].tolist(), 'amplitude_um': (amp[keep] * 1e6).tolist(),
+            'linear_amplitude_um': (lin * 1e6).tolist(),
+            'peak_um': sc['peak'] * 1e6, 'peak_frequency_Hz': sc['peak_frequency'],
+            'elastic_amplitude_um': sc['elastic_amplitude'] * 1e6,
+            'linear_peak_um': lin_peak * 1e6, 'linear_peak_frequency_Hz': lin_f,
+            'linear_peak_is_resonance': lin_local,
+            'closed_loop_elastic_frequency_Hz': sc['elastic_frequency'],
+            'closed_loop_elastic_damping': sc['elastic_damping'],
+            'std_um': float(sc['std'][0] * 1e6),
+        }
+    if band is not None:
+        ax.axvspan(*band, alpha=0.12, color='0.5', label='first elastic mode ±30 %')
+        out['band_Hz'] = list(band)
+    c = out['curves']
+    if all(c.get(k, {}).get('status') == 'ok' for k in ('one-dof', 'modal-lqr')):
+        b, m = c['one-dof'], c['modal-lqr']
+        out['peak_reduction_dB'] = _db(b['peak_um'], m['peak_um'])
+        out['elastic_amplitude_reduction_dB'] = _db(b['elastic_amplitude_um'],
+                                                    m['elastic_amplitude_um'])
+        out['linear_peak_reduction_dB'] = _db(b['linear_peak_um'], m['linear_peak_um'])
+        out['std_ratio'] = m['std_um'] / b['std_um']
+        kind = ('a resonance' if b['linear_peak_is_resonance']
+                else 'at the band edge: no resonance')
+        ax.text(0.98, 0.60, f'band peak {out["peak_reduction_dB"]:.1f} dB lower with the '
+                f'modal LQR (linear {out["linear_peak_reduction_dB"]:.1f} dB)\n'
+                f'1-DOF band maximum (linear) is {kind}',
+                transform=ax.transAxes, ha='right', va='top', fontsize='small',
+                bbox={'facecolor': 'white', 'alpha': 0.8, 'edgecolor': '0.8'})
+    ax.set_xlim(0.0, SPECTRUM_MAX_HZ)
+    ax.set_xlabel('frequency (Hz)')
+    ax.set_ylabel('amplitude at sensor 1 (µm)')
+    ax.legend(fontsize='small', loc='upper right')
+    _save(fig, path, f'Fig. {number}: amplitude spectrum at sensor 1, tilt {deg:g}° '
+          f'(Welch, {sp.segment:g} s Hann segments)')
+    return out
+
+
+def _std_figure(runs: _Runs, tilts: tuple[float, ...], path: Path) -> dict[str, Any]:
+    """Std at sensor 1 against tilt; no equilibrium and touchdowns marked, not plotted."""
+    s = runs.cfg.sim
+    natural = math.degrees(PlateModel(s.plate, s.units, s.magnet).natural_deflection_angle())
+    fig, axes = _figure(1, height=4.0)
+    ax = axes[0, 0]
+    curves: dict[str, list[dict[str, Any]]] = {}
+    for ctrl, color, marker in (('one-dof', 'C1', 's'), ('modal-lqr', 'C0', 'o')):
+        rows = []
+        for deg in tilts:
+            run = runs.get(ctrl, deg)
+            row: dict[str, Any] = {'tilt_deg': deg, 'status': run['status']}
+            if run['status'] == 'ok':
+                row['std_um'] = float(run['scores']['std'][0] * 1e6)
+                row['run'] = run['dir']
+            elif run['status'] == 'touchdown':
+                row['touchdown'] = run['result']['touchdown']
+                row['run'] = run['dir']
+            else:
+                row['reason'] = run['reason']
+            rows.append(row)
+        ok = [r for r in rows if r['status'] == 'ok']
+        ax.plot([r['tilt_deg'] for r in ok], [r['std_um'] for r in ok], marker=marker,
+                color=color, label=LABELS[ctrl])
+        for r in rows:
+            if r['status'] == 'touchdown':
+                ax.plot(r['tilt_deg'], 0.0, 'x', color=color, ms=10, mew=2,
+                        label=f'{LABELS[ctrl]}: touchdown at {r["tilt_deg"]:g}°')
+        curves[ctrl] = rows
+    none = sorted({r['tilt_deg'] for rows in curves.values() for r in rows
+                   if r['status'] == 'no equilibrium'})
+    for i, deg in enumerate(none):
+        ax.axvspan(deg - 0.25, deg + 0.25, color='0.8', hatch='//',
+                   label='no equilibrium' if i == 0 else None)
+        ax.text(deg, 0.5, 'no\nequilibrium', transform=ax.get_xaxis_transform(),
+                ha='center', fontsize='small')
+    ax.axvline(natural, color='k', ls=':', lw=1.0,
+               label=f'natural deflection angle {natural:.2f}°')
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel('magnet tilt θ (deg)')
+    ax.set_ylabel('std of z1 (µm)')
+    ax.legend(fontsize='small', loc='upper left')
+    _save(fig, path, 'Fig. 9: displacement std at sensor 1 against tilt')
+    return {'tilts_deg': list(tilts), 'natural_deflection_angle_deg': natural,
+            'score_from_s': runs.score_params.settle_time, 'curves': curves}
+
+
+def _with_weights(cfg: PlateConfig, q: float, q_s: float) -> PlateConfig:
+    change = {'lqr.q': q, 'lqr.q_s': q_s}
+    return PlateConfig(sim=cfg.sim, modal_lqr=replace_flat(cfg.modal_lqr, change),
+                       one_dof=replace_flat(cfg.one_dof, change))
+
+
+def _linear_case(cfg: PlateConfig, band: tuple[float, float], segment: float
+                 ) -> dict[str, Any]:
+    """Both loops' elastic mode and linear spectrum peak in ``band`` at ``cfg``'s tilt."""
+    f = np.arange(band[0], band[1] + 1e-9, LINEAR_STEP_HZ)
+    out: dict[str, Any] = {}
+    for ctrl in cl.CONTROLLERS:
+        loop = cl.linear_closed_loop(cfg, ctrl)
+        modes = cl.closed_loop_modes(cfg, ctrl, loop)
+        row = {'elastic_frequency_Hz': modes['elastic_frequency'],
+               'elastic_damping': modes['elastic_damping'], 'stable': modes['stable']}
+        if modes['stable']:
+            amp = cl.linear_amplitude_spectrum(cfg, ctrl, f, segment, loop=loop)
+            peak, fp, local = _band_peak(f, amp, band)
+            row.update(linear_peak_um=peak * 1e6, linear_peak_frequency_Hz=fp,
+                       linear_peak_is_resonance=local)
+        out[ctrl] = row
+    if all(out[c]['stable'] for c in cl.CONTROLLERS):
+        out['linear_peak_reduction_dB'] = _db(out['one-dof']['linear_peak_um'],
+                                              out['modal-lqr']['linear_peak_um'])
+    return out
+
+
+def _elastic_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
+                    sweep_q: tuple[float, ...], sweep_q_s: tuple[float, ...]
+                    ) -> dict[str, Any]:
+    """Closed-loop elastic mode against tilt and weights; design against dynamic masses."""
+    cfg0 = runs.cfg
+    s = cfg0.sim
+    model0 = PlateModel(s.plate, s.units, s.magnet)
+    f_el = float(model0.modes.modal_frequencies[cl.elastic_mode_index(model0)])
+    sp = runs.score_params
+    band = (f_el * (1.0 - sp.band), f_el * (1.0 + sp.band))
+    fig, axes = _figure(1, 3, width=14.0, height=4.2, sharex=False)
+    ax_t, ax_w, ax_m = axes[0]
+    by_tilt = []
+    for deg in tilts:
+        cfg = cl.with_tilt(cfg0, math.radians(deg))
+        try:
+            model = PlateModel(cfg.sim.plate, cfg.sim.units, cfg.sim.magnet)
+        except ModelError as exc:
+            by_tilt.append({'tilt_deg': deg, 'status': 'no equilibrium', 'reason': str(exc)})
+            continue
+        design, dynamic = unit_masses(model)
+        row = {'tilt_deg': deg, 'status': 'ok', **_linear_case(cfg, band, sp.segment),
+               'design_mass_kg': design.tolist(), 'dynamic_mass_kg': dynamic.tolist()}
+        by_tilt.append(row)
+    ok = [r for r in by_tilt if r['status'] == 'ok']
+    for ctrl, color, marker in (('one-dof', 'C1', 's'), ('modal-lqr', 'C0', 'o')):
+        x = [r['tilt_deg'] for r in ok]
+        zeta = [r[ctrl]['elastic_damping'] for r in ok]
+        ax_t.plot(x, zeta, marker=marker, color=color, label=LABELS[ctrl])
+        for r in ok:
+            ax_t.annotate(f'{r[ctrl]["elastic_frequency_Hz"]:.1f} Hz',
+                          (r['tilt_deg'], r[ctrl]['elastic_damping']), fontsize='x-small',
+                          textcoords='offset points', xytext=(4, 4), color=color)
+    for r in by_tilt:
+        if r['status'] != 'ok':
+            ax_t.axvspan(r['tilt_deg'] - 0.25, r['tilt_deg'] + 0.25, color='0.8',
+                         hatch='//', label='no equilibrium')
+    ax_t.set_xlabel('magnet tilt θ (deg)')
+    ax_t.set_ylabel('damping ratio of the first elastic mode')
+    ax_t.set_ylim(0.0, 1.0)
+    ax_t.set_title('closed-loop elastic mode (shipped weights)', fontsize='medium')
+    ax_t.legend(fontsize='small')
+    # weight sweep at the compare tilts: 1-DOF elastic damping against q
+    sweep = []
+    sweep_tilts = [d for d in COMPARE_TILTS_DEG
+                   if any(r['tilt_deg'] == d and r['status'] == 'ok' for r in by_tilt)]
+    for deg, q_s, q in itertools.product(sweep_tilts, sweep_q_s, sweep_q):
+        cfg = _with_weights(cl.with_tilt(cfg0, math.radians(deg)), q, q_s)
+        sweep.append({'tilt_deg': deg, 'q': q, 'q_s': q_s,
+                      **_linear_case(cfg, band, sp.segment)})
+    for (deg, q_s), ls in zip(itertools.product(sweep_tilts, sweep_q_s),
+                              itertools.cycle(('-', '--', ':'))):
+        rows = [r for r in sweep if r['tilt_deg'] == deg and r['q_s'] == q_s]
+        ax_w.semilogx([r['q'] for r in rows], [r['one-dof']['elastic_damping'] for r in rows],
+                      ls=ls, marker='s', color='C1' if deg == 0.0 else 'C3',
+                      label=f'1-DOF, tilt {deg:g}°, q_s = {q_s:g}')
+    ax_w.axvline(cfg0.one_dof.lqr.q, color='k', ls=':', lw=1.0, label='shipped q')
+    ax_w.set_xlabel('displacement weight q (1/m²)')
+    ax_w.set_ylabel('1-DOF damping ratio of the first elastic mode')
+    ax_w.set_ylim(0.0, 1.35)
+    ax_w.set_title('weights (same for both loops)', fontsize='medium')
+    ax_w.legend(fontsize='x-small', ncol=2, loc='upper center')
+    # design against dynamic mass per unit
+    width = 0.8 / max(len(ok), 1)
+    units = np.arange(1, 6)
+    for i, r in enumerate(ok):
+        x = units - 0.4 + width * (i + 0.5)
+        ax_m.bar(x, r['design_mass_kg'], width * 0.9, color=f'C{i + 4}', alpha=0.8,
+                 label=f'1-DOF design mass, tilt {r["tilt_deg"]:g}°')
+        ax_m.plot(x, r['dynamic_mass_kg'], 'k_', ms=12, mew=2,
+                  label='driving-point mass of the plate' if i == 0 else None)
+    ax_m.set_xticks(units)
+    ax_m.set_xlabel('unit (5 = centre)')
+    ax_m.set_ylabel('mass (kg)')
+    ax_m.set_title('what each 1-DOF loop assumes vs drives', fontsize='medium')
+    ax_m.legend(fontsize='x-small')
+    _save(fig, path, 'First elastic mode of the linear closed loops')
+    return {'band_Hz': list(band), 'free_elastic_frequency_Hz': f_el, 'by_tilt': by_tilt,
+            'weights': {'q': list(sweep_q), 'q_s': list(sweep_q_s),
+                        'q_i': cfg0.one_dof.lqr.q_i, 'r': cfg0.one_dof.lqr.r,
+                        'cases': sweep}}
+
+
+def make_plate_figures(cfg: PlateConfig, out_dir: Path, *, duration: float = 20.0,
+                       score_params: ScoreParams | None = None,
+                       sweep_q: tuple[float, ...] | None = None,
+                       sweep_q_s: tuple[float, ...] | None = None) -> dict[str, dict]:
+    """Regenerate the plate paper's Figs. 5-9 (core engine) and the elastic-mode evidence.
+
+    Writes ``out_dir/<name>.png`` for every name in :data:`FIGURES`,
+    ``out_dir/runs/<controller>_tilt<deg>/`` (timeseries.csv, report.json, run.png) for
+    every run, and ``out_dir/figures.json`` (the returned dict, strict JSON).
+
+    Args:
+        cfg: parameters of every node (tilts and weights are changed on copies).
+        out_dir: output folder (created).
+        duration: simulated seconds of each run; the scores skip the first
+            ``score_params.settle_time`` seconds.
+        score_params: how runs are scored (default :class:`ScoreParams`).
+        sweep_q, sweep_q_s: the weight grid of the elastic-mode figure (default
+            :data:`SWEEP_Q`, :data:`SWEEP_Q_S`; both loops get the same weights, q_i
+            and r stay those of ``cfg``).
+
+    Returns:
+        ``{'settings': {...}, name: {'path': str, ...}}``: displacements and amplitudes
+        in µm, frequencies in Hz, tilts in deg; a run is ``status`` 'ok', 'touchdown' or 'no equilibrium'
+        (with ``reason``), and only 'ok' runs carry a std.
+
+    Raises:
+        ValueError: ``duration`` is not finite, or leaves less than one spectrum
+            segment after the settle time.
+    """
+    sp = score_params if score_params is not None else ScoreParams()
+    if not (math.isfinite(duration) and duration >= sp.settle_time + sp.segment
+            and duration <= 3600.0):
+        raise ValueError(f'duration={duration!r} s must be finite, at most 3600 s and at '
+                         f'least settle_time + segment = {sp.settle_time + sp.segment:g} s')
+    sweep_q = SWEEP_Q if sweep_q is None else tuple(sweep_q)
+    sweep_q_s = SWEEP_Q_S if sweep_q_s is None else tuple(sweep_q_s)
+    for name, grid in (('sweep_q', sweep_q), ('sweep_q_s', sweep_q_s)):
+        if not grid or not all(math.isfinite(v) and v > 0.0 for v in grid):
+            raise ValueError(f'{name}={grid!r} must be a non-empty list of positive weights')
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runs = _Runs(cfg, duration, out_dir, sp)
+    tilts = tuple(sorted(set(STD_TILTS_DEG) | set(COMPARE_TILTS_DEG)))
+    result: dict[str, dict] = {}
+    numbers = iter((5, 6, 7, 8))
+    for deg in COMPARE_TILTS_DEG:
+        t_num, s_num = next(numbers), next(numbers)
+        key = f'{deg:g}'
+        name = f'fig{t_num:02d}_time_tilt{key}'
+        result[name] = {'path': str(out_dir / f'{name}.png'),
+                        **_time_figure(runs, deg, out_dir / f'{name}.png', t_num)}
+        name = f'fig{s_num:02d}_spectrum_tilt{key}'
+        result[name] = {'path': str(out_dir / f'{name}.png'),
+                        **_spectrum_figure(runs, deg, out_dir / f'{name}.png', s_num)}
+    name = 'fig09_std_vs_tilt'
+    result[name] = {'path': str(out_dir / f'{name}.png'),
+                    **_std_figure(runs, STD_TILTS_DEG, out_dir / f'{name}.png')}
+    name = 'elastic_mode'
+    result[name] = {'path': str(out_dir / f'{name}.png'),
+                    **_elastic_figure(runs, tilts, out_dir / f'{name}.png', tuple(sweep_q),
+                                      tuple(sweep_q_s))}
+    s = cfg.sim
+    result = {'settings': {
+        'engine': 'core', 'duration_s': duration, 'settle_time_s': sp.settle_time,
+        'segment_s': sp.segment, 'band_fraction': sp.band,
+        'disturbance_force_std_N': s.disturbance.force_std,
+        'disturbance_point_m': [s.disturbance.x, s.disturbance.y],
+        'disturbance_seed': s.disturbance.seed, 'sensor_seed': s.sensor.seed,
+        'lqr': {'q': cfg.modal_lqr.lqr.q, 'q_s': cfg.modal_lqr.lqr.q_s,
+                'q_i': cfg.modal_lqr.lqr.q_i, 'r': cfg.modal_lqr.lqr.r}},
+        **result}
+    result = json_safe(result)
+    (out_dir / 'figures.json').write_text(json.dumps(result, indent=2, allow_nan=False)
+                                          + '\n')
+    return result

@@ -20,13 +20,21 @@
 # - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
 #   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
 #   the hold exactly, and a 20 s run costs about 3 s of core-engine time.
-# - lqr.q = 5e6 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the bandwidth).
-#   Linear analysis, centre force to sensor 1, largest response in 2.9..5.4 Hz, 1-DOF
-#   above modal LQR: q = 1e6: 7.3 dB flat / 5.8 dB at 7 deg; 3e6: 7.0 / 9.0;
-#   5e6: 6.8 / 10.4; 1e7: 5.3 / 14.6 (flat / 7 deg). 5e6 is the largest q that keeps
-#   >= 6 dB on the flat plate.
+# - lqr.q = 5e6, q_s = 1e3 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the
+#   bandwidth), the same for both controllers. `sma-levitation figures plate` sweeps
+#   q = 1e5..1e7, q_s = 1e2..1e4 (elastic_mode in figures.json). Linear loops with this
+#   disturbance and noise, largest sensor-1 amplitude in 2.9..5.4 Hz, 1-DOF above modal
+#   LQR (flat / 7 deg, q_s = 1e3): q = 1e5: 6.2 / 2.3 dB; 1e6: 6.3 / 4.2; 5e6: 5.5 / 8.4;
+#   1e7: 3.6 / 11.2. No weight of the grid gives >= 6 dB at both tilts, and none gives
+#   the 1-DOF loop a resonance on the flat plate (its elastic mode stays at 9.7..24.6 Hz,
+#   zeta >= 0.59): flat, each unit's static share of the weight (0.162 / 0.371 kg) is
+#   within 10 % of the mass it drives (0.173 / 0.411 kg), so the lumped models are nearly
+#   right; bent 7 deg, the centre unit is designed for 0.067 kg and drives 0.411 kg, and
+#   the 1-DOF elastic mode falls to 5.7 Hz, zeta 0.25. 5e6 keeps that effect >= 8 dB.
 # - disturbance: 0.2 N white force at the plate centre, held per sample (1.6 % of the
-#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre).
+#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre). A
+#   coloured force would not make a flat-plate resonance: the pole is the loop's, and
+#   for one force input the 1-DOF / modal LQR ratio at each frequency is the same.
 
 /**/plate_sim:
   ros__parameters:

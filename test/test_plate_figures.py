@@ -104,6 +104,11 @@ def test_elastic_mode_and_the_1dof_design_masses(figures):
     for d, m in zip(flat['design_mass_kg'], flat['dynamic_mass_kg']):
         assert d == pytest.approx(m, rel=0.15)               # flat: the lumped model fits
     assert bent['design_mass_kg'][4] < 0.5 * bent['dynamic_mass_kg'][4]
+    # the magnets' negative stiffness exceeds the plate's on the bending coordinate: the
+    # loops, not the plate, place that mode
+    for r in ok:
+        assert r['bending_magnet_stiffness_N_per_m'] > r['bending_plate_stiffness_N_per_m']
+    assert bent['static_force_N'][4] < flat['static_force_N'][4]
     cases = em['weights']['cases']
     assert {(c['tilt_deg'], c['q'], c['q_s']) for c in cases} == {
         (t, q, 1e3) for t in (0.0, 7.0) for q in (1e5, 1e7)}

@@ -94,7 +94,7 @@ HEADER = """\
 #   LQR (flat / 7 deg, q_s = 1e3): q = 1e5: 6.2 / 2.3 dB; 1e6: 6.3 / 4.2; 5e6: 5.5 / 8.4;
 #   1e7: 3.6 / 11.2. No weight of the grid gives >= 6 dB at both tilts, and none gives
 #   the 1-DOF loop a resonance on the flat plate (its elastic mode stays at 9.7..24.6 Hz,
-#   zeta >= 0.59): flat, each unit's static share of the weight (0.162 / 0.371 kg) is
+#   zeta >= 0.58): flat, each unit's static share of the weight (0.162 / 0.371 kg) is
 #   within 10 % of the mass it drives (0.173 / 0.411 kg), so the lumped models are nearly
 #   right; bent 7 deg, the centre unit is designed for 0.067 kg and drives 0.411 kg, and
 #   the 1-DOF elastic mode falls to 5.7 Hz, zeta 0.25. 5e6 keeps that effect >= 8 dB.

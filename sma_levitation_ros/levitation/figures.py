@@ -327,8 +327,16 @@ def _elastic_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
             by_tilt.append({'tilt_deg': deg, 'status': 'no equilibrium', 'reason': str(exc)})
             continue
         design, dynamic = unit_masses(model)
+        op = model.op
+        phic = op.cos_tilt[:, None] * model.phi
+        j = cl.elastic_mode_index(model)
         row = {'tilt_deg': deg, 'status': 'ok', **_linear_case(cfg, band, sp.segment),
-               'design_mass_kg': design.tolist(), 'dynamic_mass_kg': dynamic.tolist()}
+               'design_mass_kg': design.tolist(), 'dynamic_mass_kg': dynamic.tolist(),
+               'static_force_N': op.force.tolist(),
+               # the bending coordinate's own stiffness against the magnets' negative one
+               'bending_plate_stiffness_N_per_m': float(model.modes.stiffness[j, j]),
+               'bending_magnet_stiffness_N_per_m': float(
+                   (phic.T @ (op.k_z[:, None] * phic))[j, j])}
         by_tilt.append(row)
     ok = [r for r in by_tilt if r['status'] == 'ok']
     for ctrl, color, marker in (('one-dof', 'C1', 's'), ('modal-lqr', 'C0', 'o')):

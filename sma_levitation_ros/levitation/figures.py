@@ -91,6 +91,8 @@ def _band_peak(f: np.ndarray, amp: np.ndarray, band: tuple[float, float]
                ) -> tuple[float, float, bool]:
     """Largest amplitude in ``band``: (value, frequency, is it an interior local maximum)."""
     sel = np.flatnonzero((f >= band[0]) & (f <= band[1]))
+    if sel.size == 0:
+        return math.nan, math.nan, False
     j = int(sel[np.argmax(amp[sel])])
     local = bool(sel[0] < j < sel[-1] and amp[j] > amp[j - 1] and amp[j] > amp[j + 1])
     return float(amp[j]), float(f[j]), local

@@ -13,3 +13,9 @@ os.environ['ROS_DOMAIN_ID'] = str(random.SystemRandom().randint(120, 230))
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
 os.environ.setdefault('MPLBACKEND', 'Agg')
+
+# Compile (or load) the core's kernels once, before any test starts node processes:
+# a first compilation takes about 20 s, and node processes then load the cache.
+from sma_levitation_ros.sma import kernels  # noqa: E402
+
+kernels.warm_up()

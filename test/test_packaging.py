@@ -33,6 +33,7 @@ IMPORT_MODULE = {
     'rosgraph_msgs': 'rosgraph_msgs.msg',
     'python3-numpy': 'numpy',
     'python3-scipy': 'scipy',
+    'python3-numba': 'numba',
     'python3-yaml': 'yaml',
     'python3-matplotlib': 'matplotlib',
 }

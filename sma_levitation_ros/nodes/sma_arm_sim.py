@@ -102,7 +102,7 @@ class SmaArmSim(SimulatorNode):
         self.pub_true.publish(self._w_true.fill(t, th, om))
         self.pub_stress.publish(self._w_stress.fill(t, sg))
         self.pub_temp.publish(self._w_temp.fill(t, tp))
-        self._xi_msg.data = self.plant.model.xi(sg, tp, self.plant.mem)[0]
+        self._xi_msg.data = self.plant.xi
         self.pub_xi.publish(self._xi_msg)
         if self.plant.cut_off:
             self.update_diag()

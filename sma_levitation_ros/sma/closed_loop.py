@@ -71,8 +71,7 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     plant = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
     ekf = SmaEkf(cfg.ekf.model, cfg.ekf.ekf)
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
-    out = {c: np.empty(n) for c in COLUMNS}
-    cols = [out[c] for c in COLUMNS]
+    rows = np.empty((n, len(COLUMNS)))
     voltage = 0.0
     for k in range(n):
         t = k * dt
@@ -84,10 +83,7 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
         ref = reference.sample(t)
         voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt))
         th, om, sg, tp = plant.x
-        xi = plant.model.xi(sg, tp, plant.mem)[0]
-        row = (t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], xi, voltage,
-               est[0], est[1])
-        for col, v in zip(cols, row):
-            col[k] = v
+        rows[k] = (t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
+                   voltage, est[0], est[1])
         plant.step(voltage, dt)
-    return out
+    return {c: rows[:, i].copy() for i, c in enumerate(COLUMNS)}

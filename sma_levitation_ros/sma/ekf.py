@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernels as K
 from .model import PhaseMemory, SmaModel
 from .params import EkfParams, SmaModelParams
 
@@ -34,35 +35,11 @@ REACQUIRE_TIME_S = 0.05
 
 def rk4_step_xi(model: SmaModel, x: tuple[float, ...], voltage: float, mem: PhaseMemory,
                 h: float) -> tuple[float, float, float, float, float]:
-    """RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits."""
-    f = model.derivatives_xi
-    th, om, sg, tp, xi = x
-    k1 = f(th, om, sg, tp, xi, voltage, mem)
-    h2 = 0.5 * h
-    k2 = f(th + h2 * k1[0], om + h2 * k1[1], sg + h2 * k1[2], tp + h2 * k1[3],
-           xi + h2 * k1[4], voltage, mem)
-    k3 = f(th + h2 * k2[0], om + h2 * k2[1], sg + h2 * k2[2], tp + h2 * k2[3],
-           xi + h2 * k2[4], voltage, mem)
-    k4 = f(th + h * k3[0], om + h * k3[1], sg + h * k3[2], tp + h * k3[3],
-           xi + h * k3[4], voltage, mem)
-    h6 = h / 6.0
-    th += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-    om += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-    sg += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-    tp += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-    xi += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
-    if th <= 0.0:
-        th = 0.0
-        om = max(om, 0.0)
-    sg = max(sg, 0.0)
-    xi = min(max(xi, 0.0), 1.0)
-    d = f(th, om, sg, tp, xi, voltage, mem)
-    # The branch memory follows the kinetics' curve at (sigma, T), not the state xi: it
-    # decides where the model transforms, the state absorbs what the model misses
-    # (measured: building it from the state freezes the rate and biases steady states
-    # by -0.4 deg).
-    model.update_memory(mem, sg, tp, d[2], d[3])
-    return th, om, sg, tp, xi
+    """RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
+
+    The branch memory follows the kinetics' curve at (sigma, T), not the state xi.
+    """
+    return K.rk4_step_xi(model.c, mem.array, *x, voltage, h)
 
 
 @dataclass
@@ -96,6 +73,7 @@ class SmaEkf:
                           p.initial_std_temperature ** 2, p.initial_std_fraction ** 2])
         self.mem = PhaseMemory(heating=False, xi_m=1.0, xi_a=0.0)
         self._q = np.array([p.q_angle, p.q_velocity, p.q_stress, p.q_temperature, 0.0])
+        self._work = np.zeros((5, N, N))
         self._r = p.angle_noise_std ** 2
         self.last_innovation = 0.0
         self.last_nis = 0.0
@@ -113,46 +91,32 @@ class SmaEkf:
         transformation the kinetics did not predict shows in the stress, which the arm
         motion observes.
         """
-        m = self.model
-        omega = -m.eps_l * (m.d_a + xi * (m.d_m - m.d_a))
-        g = np.array([0.0, 0.0, omega, 0.0, 1.0])
-        return np.diag(self._q) + self.params.q_fraction * np.outer(g, g)
+        out = np.zeros((N, N))
+        K.process_noise(self.model.c, self._q, self.params.q_fraction, xi, out)
+        return out
 
     def predict(self, voltage: float, dt: float) -> bool:
         """Propagate over dt (s) with the applied voltage (V); False if refused."""
         if not (math.isfinite(voltage) and math.isfinite(dt)) or dt <= 0.0:
             self.health.rejected_inputs += 1
             return False
-        m = self.model
-        x0 = tuple(float(v) for v in self.x)
-        a = np.array(m.jacobian_xi(*x0, voltage, self.mem))
-        mem_before = self.mem.copy()
-        x = x0
-        h = dt / self.substeps
-        for _ in range(self.substeps):
-            x = rk4_step_xi(m, x, voltage, self.mem, h)
-        ad = a * dt
-        f = np.eye(N) + ad + 0.5 * (ad @ ad)
-        p = f @ self.P @ f.T + self._process_noise(x0[4]) * dt
-        if not (all(math.isfinite(v) for v in x) and np.isfinite(p).all()):
-            self.mem = mem_before
-            self.P = self.P + self._process_noise(float(self.x[4])) * dt
-            self.health.resets += 1
-            return False
-        self.x = np.array(x)
-        self.P = 0.5 * (p + p.T)
-        return True
+        if K.ekf_predict(self.model.c, self.mem.array, self.x, self.P, self._q,
+                         self.params.q_fraction, voltage, dt, self.substeps, self._work):
+            return True
+        self.health.resets += 1
+        return False
 
     def update(self, theta_measured: float) -> bool:
         """Fuse one angle measurement (rad); False if refused or gated."""
         if not math.isfinite(theta_measured):
             self.health.rejected_inputs += 1
             return False
-        s = self.P[0, 0] + self._r
-        nu = theta_measured - self.x[0]
-        self.last_innovation = float(nu)
-        self.last_nis = float(nu * nu / s)
-        prior = self.P
+        p00 = float(self.P[0, 0])
+        s = p00 + self._r
+        nu = theta_measured - float(self.x[0])
+        self.last_innovation = nu
+        self.last_nis = nu * nu / s
+        add_angle = add_velocity = 0.0
         reacquire = False
         if self.last_nis > self.params.gate_sigma ** 2:
             self.health.gated += 1
@@ -161,28 +125,14 @@ class SmaEkf:
                 return False
             # Persistent: the filter, not the sensor, is off. Re-acquire: widen the
             # angle and velocity uncertainty by the innovation, then fuse.
-            prior = self.P.copy()
-            prior[0, 0] += nu * nu
-            prior[1, 1] += (nu / REACQUIRE_TIME_S) ** 2
-            s = prior[0, 0] + self._r
+            add_angle = nu * nu
+            add_velocity = (nu / REACQUIRE_TIME_S) ** 2
             reacquire = True
-        k = prior[:, 0] / s
-        x = self.x + k * nu
-        ikh = np.eye(N)
-        ikh[:, 0] -= k
-        p = ikh @ prior @ ikh.T + self._r * np.outer(k, k)
-        if not (np.isfinite(x).all() and np.isfinite(p).all()):
+        if not K.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity):
             self.health.resets += 1
             return False
         self._gated_run = 0
         self.health.reacquired += reacquire
-        if x[0] < 0.0:            # the stop: the arm is never below theta = 0
-            x[0] = 0.0
-        if x[2] < 0.0:
-            x[2] = 0.0
-        x[4] = min(max(x[4], 0.0), 1.0)
-        self.x = x
-        self.P = 0.5 * (p + p.T)
         self.health.updates += 1
         return True
 

@@ -10,14 +10,16 @@ reversal so that xi stays continuous, with return-point memory for minor loops. 
 EKF uses the estimator form (:meth:`SmaModel.derivatives_xi`), where xi is a state of
 its own. The simulator and the EKF share this module.
 
-Scalar ``math`` throughout: it runs at every step of a kHz loop.
+The per-sample arithmetic is in :mod:`.kernels` (compiled); this module is its\ninterface: constants from the parameters, the memory, and the statics.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
+import numpy as np
+
+from . import kernels as K
 from .params import SmaModelParams
 
 __all__ = ['PhaseMemory', 'SmaModel']
@@ -25,9 +27,8 @@ __all__ = ['PhaseMemory', 'SmaModel']
 _PI = math.pi
 
 
-@dataclass
 class PhaseMemory:
-    """Hysteresis memory of the phase kinetics.
+    """Hysteresis memory of the phase kinetics (a view of a float array for the kernels).
 
     Attributes:
         heating: True on the heating (M -> A) branch, False on cooling (A -> M).
@@ -36,20 +37,57 @@ class PhaseMemory:
         cap: heating branch: xi never exceeds the fraction at the last reversal.
         floor: cooling branch: xi never falls below the fraction at the last reversal.
         left_heating, left_cooling: xi when each branch was last left (-1: never).
+        array: the values in the kernels' order (:mod:`.kernels`, ``M_*``).
     """
 
-    heating: bool = False
-    xi_m: float = 1.0
-    xi_a: float = 0.0
-    cap: float = 1.0
-    floor: float = 0.0
-    left_heating: float = -1.0
-    left_cooling: float = -1.0
+    __slots__ = ('array',)
+
+    def __init__(self, heating: bool = False, xi_m: float = 1.0, xi_a: float = 0.0,
+                 cap: float = 1.0, floor: float = 0.0, left_heating: float = -1.0,
+                 left_cooling: float = -1.0) -> None:
+        """Memory with the given branch and curve parameters."""
+        self.array = np.array([1.0 if heating else 0.0, xi_m, xi_a, cap, floor,
+                               left_heating, left_cooling], dtype=float)
 
     def copy(self) -> PhaseMemory:
         """Independent copy."""
-        return PhaseMemory(self.heating, self.xi_m, self.xi_a, self.cap, self.floor,
-                           self.left_heating, self.left_cooling)
+        new = PhaseMemory.__new__(PhaseMemory)
+        new.array = self.array.copy()
+        return new
+
+    def __eq__(self, other: object) -> bool:
+        """Equal branch and curve parameters."""
+        if not isinstance(other, PhaseMemory):
+            return NotImplemented
+        return bool(np.array_equal(self.array, other.array))
+
+    def __repr__(self) -> str:
+        """Field by field."""
+        fields = ', '.join(f'{name}={getattr(self, name)!r}' for name in _MEM_FIELDS)
+        return f'PhaseMemory({fields})'
+
+    @property
+    def heating(self) -> bool:
+        """True on the heating branch."""
+        return bool(self.array[K.M_HEATING] != 0.0)
+
+    @heating.setter
+    def heating(self, value: bool) -> None:
+        self.array[K.M_HEATING] = 1.0 if value else 0.0
+
+
+def _mem_field(index: int, doc: str) -> property:
+    def get(self: PhaseMemory) -> float:
+        return float(self.array[index])
+
+    def put(self: PhaseMemory, value: float) -> None:
+        self.array[index] = value
+    return property(get, put, doc=doc)
+
+
+_MEM_FIELDS = ('heating', 'xi_m', 'xi_a', 'cap', 'floor', 'left_heating', 'left_cooling')
+for _i, _name in enumerate(_MEM_FIELDS[1:], start=1):
+    setattr(PhaseMemory, _name, _mem_field(_i, _name))
 
 
 class SmaModel:
@@ -83,6 +121,25 @@ class SmaModel:
         self.am = _PI / (self.m_s - self.m_f)
         self.bm = -self.am / self.c_m
         self.return_point = w.minor_loops == 'return_point'
+        c = np.zeros(K.N_CONSTANTS)
+        for index, value in ((K.C_INERTIA, self.inertia), (K.C_DAMPING, self.damping),
+                             (K.C_G_TORQUE, self.g_torque), (K.C_K_SPRING, self.k_spring),
+                             (K.C_TAU_S0, self.tau_s0), (K.C_K_SIGMA, self.k_sigma),
+                             (K.C_STRAIN_PER_RAD, self.strain_per_rad),
+                             (K.C_RESISTANCE, self.resistance),
+                             (K.C_HEAT_CAPACITY, self.heat_capacity),
+                             (K.C_LATERAL_AREA, self.lateral_area), (K.C_H0, self.h0),
+                             (K.C_H2, self.h2), (K.C_T_AMB, self.t_amb), (K.C_D_A, self.d_a),
+                             (K.C_D_M, self.d_m), (K.C_THETA_COEF, self.theta_coef),
+                             (K.C_EPS_L, self.eps_l), (K.C_A_S, self.a_s),
+                             (K.C_M_F, self.m_f), (K.C_C_A, self.c_a), (K.C_C_M, self.c_m),
+                             (K.C_AA, self.aa), (K.C_BA, self.ba), (K.C_AM, self.am),
+                             (K.C_BM, self.bm),
+                             (K.C_RETURN_POINT, 1.0 if self.return_point else 0.0)):
+            c[index] = value
+        #: the constants in the kernels' order (:mod:`.kernels`, ``C_*``)
+        self.c = c
+        K.warm_up()
 
     # ----------------------------------------------------------------- statics
     def load_torque(self, theta: float) -> float:
@@ -120,46 +177,12 @@ class SmaModel:
     # ---------------------------------------------------------- phase kinetics
     def xi(self, sigma: float, temp: float, mem: PhaseMemory) -> tuple[float, float, float]:
         """Martensite fraction and its partials (xi, dxi/dT, dxi/dsigma) on the branch."""
-        if mem.heating:
-            phi = self.aa * (temp - self.a_s) + self.ba * sigma
-            if phi <= 0.0:
-                return min(mem.xi_m, mem.cap, 1.0), 0.0, 0.0
-            if phi >= _PI:
-                return 0.0, 0.0, 0.0
-            half = 0.5 * mem.xi_m
-            value = half * (math.cos(phi) + 1.0)
-            if value >= mem.cap:
-                return mem.cap, 0.0, 0.0
-            s = half * math.sin(phi)
-            return value, -s * self.aa, -s * self.ba
-        phi = self.am * (temp - self.m_f) + self.bm * sigma
-        if phi <= 0.0:
-            return 1.0, 0.0, 0.0
-        if phi >= _PI:
-            return max(mem.xi_a, mem.floor), 0.0, 0.0
-        amp = 0.5 * (1.0 - mem.xi_a)
-        value = amp * math.cos(phi) + 0.5 * (1.0 + mem.xi_a)
-        if value <= mem.floor:
-            return mem.floor, 0.0, 0.0
-        s = amp * math.sin(phi)
-        return value, -s * self.am, -s * self.bm
+        return K.xi_branch(self.c, mem.array, sigma, temp)
 
     def _xi2(self, sigma: float, temp: float,
              mem: PhaseMemory) -> tuple[float, float, float]:
         """Second partials (xi_TT, xi_Ts, xi_ss) on the active branch."""
-        _, xi_t, xi_s = self.xi(sigma, temp, mem)
-        if xi_t == 0.0 and xi_s == 0.0:     # flat: outside the band, capped or floored
-            return 0.0, 0.0, 0.0
-        if mem.heating:
-            phi = self.aa * (temp - self.a_s) + self.ba * sigma
-            a, b, amp = self.aa, self.ba, 0.5 * mem.xi_m
-        else:
-            phi = self.am * (temp - self.m_f) + self.bm * sigma
-            a, b, amp = self.am, self.bm, 0.5 * (1.0 - mem.xi_a)
-        if phi <= 0.0 or phi >= _PI:
-            return 0.0, 0.0, 0.0
-        c = -amp * math.cos(phi)
-        return c * a * a, c * a * b, c * b * b
+        return K.xi_second(self.c, mem.array, sigma, temp)
 
     def update_memory(self, mem: PhaseMemory, sigma: float, temp: float,
                       dsigma: float, dtemp: float) -> bool:
@@ -172,30 +195,7 @@ class SmaModel:
         ratchet xi. Otherwise the new curve passes through the current point.
         Returns True when the branch switched.
         """
-        if mem.heating:
-            if dtemp - dsigma / self.c_a >= 0.0:
-                return False
-            xi_now = self.xi(sigma, temp, mem)[0]
-            mem.heating = False
-            mem.left_heating = xi_now
-            if not self.return_point or abs(xi_now - mem.left_cooling) > 1e-12:
-                phi = self.am * (temp - self.m_f) + self.bm * sigma
-                c = math.cos(min(max(phi, 0.0), _PI))
-                xi_a = 0.0 if 1.0 - c < 1e-12 else (2.0 * xi_now - 1.0 - c) / (1.0 - c)
-                mem.xi_a = min(max(xi_a, 0.0), 1.0)
-            mem.floor = xi_now
-            return True
-        if dtemp - dsigma / self.c_m <= 0.0:
-            return False
-        xi_now = self.xi(sigma, temp, mem)[0]
-        mem.heating = True
-        mem.left_cooling = xi_now
-        if not self.return_point or abs(xi_now - mem.left_heating) > 1e-12:
-            phi = self.aa * (temp - self.a_s) + self.ba * sigma
-            c = math.cos(min(max(phi, 0.0), _PI))
-            mem.xi_m = 2.0 * xi_now / (1.0 + c) if 1.0 + c > 1e-9 else 1.0
-        mem.cap = xi_now
-        return True
+        return K.update_memory(self.c, mem.array, sigma, temp, dsigma, dtemp)
 
     # ---------------------------------------------------------------- dynamics
     def derivatives(self, theta: float, omega: float, sigma: float, temp: float,
@@ -205,8 +205,7 @@ class SmaModel:
         The stop at theta = 0 holds the arm while the wire cannot lift it; a slack
         wire (sigma <= 0) cannot be compressed.
         """
-        xi, k_t, k_s = self.xi(sigma, temp, mem)
-        return self._rates(theta, omega, sigma, temp, xi, k_t, k_s, voltage)[:4]
+        return K.derivatives(self.c, mem.array, theta, omega, sigma, temp, voltage)
 
     # ------------------------------------------------- estimator form (xi a state)
     def derivatives_xi(self, theta: float, omega: float, sigma: float, temp: float,
@@ -219,74 +218,11 @@ class SmaModel:
         the curve, this is :meth:`derivatives` plus xi'. The EKF uses this form so that
         it can correct xi from the measured motion.
         """
-        _, k_t, k_s = self.xi(sigma, temp, mem)
-        return self._rates(theta, omega, sigma, temp, xi, k_t, k_s, voltage)
-
-    def _rates(self, theta: float, omega: float, sigma: float, temp: float, xi: float,
-               k_t: float, k_s: float,
-               voltage: float) -> tuple[float, float, float, float, float]:
-        """Eqs. 1-6 with xi (moduli) and the kinetics' partials k_t, k_s given."""
-        torque = self.k_sigma * sigma - self.load_torque(theta) - self.damping * omega
-        if theta <= 0.0 and omega <= 0.0 and torque <= 0.0:
-            dtheta = domega = omega = 0.0
-        else:
-            dtheta = omega
-            domega = torque / self.inertia
-        h = self.h0 + self.h2 * temp * temp
-        dtemp = (voltage * voltage / self.resistance
-                 - h * self.lateral_area * (temp - self.t_amb)) / self.heat_capacity
-        mod = self.d_a + xi * (self.d_m - self.d_a)
-        big_omega = -self.eps_l * mod
-        deps = -self.strain_per_rad * omega
-        dsigma = ((mod * deps + (self.theta_coef + big_omega * k_t) * dtemp)
-                  / (1.0 - big_omega * k_s))
-        if sigma <= 0.0 and dsigma < 0.0:
-            dsigma = 0.0
-        return dtheta, domega, dsigma, dtemp, k_t * dtemp + k_s * dsigma
+        return K.derivatives_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage)
 
     def jacobian_xi(self, theta: float, omega: float, sigma: float, temp: float, xi: float,
-                    voltage: float, mem: PhaseMemory) -> list[list[float]]:
+                    voltage: float, mem: PhaseMemory) -> np.ndarray:
         """Analytic 5x5 Jacobian of :meth:`derivatives_xi` w.r.t. (theta, omega, sigma, T, xi)."""
-        jac = [[0.0] * 5 for _ in range(5)]
-        torque = self.k_sigma * sigma - self.load_torque(theta) - self.damping * omega
-        on_stop = theta <= 0.0 and omega <= 0.0 and torque <= 0.0
-        if on_stop:
-            omega = 0.0
-        else:
-            jac[0][1] = 1.0
-            jac[1][0] = (self.g_torque * math.sin(theta) - self.k_spring) / self.inertia
-            jac[1][1] = -self.damping / self.inertia
-            jac[1][2] = self.k_sigma / self.inertia
-        h = self.h0 + self.h2 * temp * temp
-        dtemp = (voltage * voltage / self.resistance
-                 - h * self.lateral_area * (temp - self.t_amb)) / self.heat_capacity
-        dtemp_t = -(2.0 * self.h2 * temp * (temp - self.t_amb) + h) \
-            * self.lateral_area / self.heat_capacity
-        jac[3][3] = dtemp_t
-        _, k_t, k_s = self.xi(sigma, temp, mem)
-        k_tt, k_ts, k_ss = self._xi2(sigma, temp, mem)
-        dmod = self.d_m - self.d_a
-        mod = self.d_a + xi * dmod
-        big = -self.eps_l * mod
-        dbig = -self.eps_l * dmod
-        deps = -self.strain_per_rad * omega
-        num = mod * deps + (self.theta_coef + big * k_t) * dtemp
-        den = 1.0 - big * k_s
-        dsigma = num / den
-        slack = sigma <= 0.0 and dsigma < 0.0
-        if slack:
-            dsigma = 0.0
-        else:
-            den2 = den * den
-            if not on_stop:
-                jac[2][1] = -mod * self.strain_per_rad / den
-            jac[2][2] = (big * k_ts * dtemp * den + num * big * k_ss) / den2
-            jac[2][3] = ((big * k_tt * dtemp + (self.theta_coef + big * k_t) * dtemp_t) * den
-                         + num * big * k_ts) / den2
-            jac[2][4] = ((dmod * deps + dbig * k_t * dtemp) * den + num * dbig * k_s) / den2
-        # xi' = k_t T' + k_s sigma'
-        jac[4][1] = k_s * jac[2][1]
-        jac[4][2] = k_ts * dtemp + k_ss * dsigma + k_s * jac[2][2]
-        jac[4][3] = k_tt * dtemp + k_t * dtemp_t + k_ts * dsigma + k_s * jac[2][3]
-        jac[4][4] = k_s * jac[2][4]
+        jac = np.zeros((5, 5))
+        K.jacobian_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage, jac)
         return jac

@@ -8,6 +8,7 @@ import math
 import random
 from dataclasses import dataclass
 
+from . import kernels as K
 from .model import PhaseMemory, SmaModel
 from .params import SensorParams, SmaModelParams
 
@@ -32,26 +33,7 @@ def rk4_step(model: SmaModel, x: tuple[float, float, float, float], voltage: flo
     The hysteresis memory is updated after the step from the end-point rates, so the
     branch is constant within a step (xi continuous across the switch).
     """
-    f = model.derivatives
-    th, om, sg, tp = x
-    k1 = f(th, om, sg, tp, voltage, mem)
-    h2 = 0.5 * h
-    k2 = f(th + h2 * k1[0], om + h2 * k1[1], sg + h2 * k1[2], tp + h2 * k1[3], voltage, mem)
-    k3 = f(th + h2 * k2[0], om + h2 * k2[1], sg + h2 * k2[2], tp + h2 * k2[3], voltage, mem)
-    k4 = f(th + h * k3[0], om + h * k3[1], sg + h * k3[2], tp + h * k3[3], voltage, mem)
-    h6 = h / 6.0
-    th += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-    om += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-    sg += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-    tp += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-    if th <= 0.0:          # inelastic stop
-        th = 0.0
-        om = max(om, 0.0)
-    if sg < 0.0:           # slack wire
-        sg = 0.0
-    d = f(th, om, sg, tp, voltage, mem)
-    model.update_memory(mem, sg, tp, d[2], d[3])
-    return th, om, sg, tp
+    return K.rk4_step(model.c, mem.array, *x, voltage, h)
 
 
 class SmaArmPlant:
@@ -73,6 +55,7 @@ class SmaArmPlant:
         m = self.model
         self.mem = PhaseMemory(heating=False, xi_m=1.0, xi_a=0.0)
         self.x = (0.0, 0.0, m.static_stress(0.0), m.t_amb)
+        self._xi: tuple[tuple[float, ...] | None, float] = (None, 1.0)
         self.time = 0.0
         self.voltage = 0.0
         self.cut_off = False
@@ -81,8 +64,17 @@ class SmaArmPlant:
     @property
     def state(self) -> ArmState:
         """Current true state, with xi."""
-        th, om, sg, tp = self.x
-        return ArmState(th, om, sg, tp, self.model.xi(sg, tp, self.mem)[0])
+        return ArmState(*self.x, self.xi)
+
+    @property
+    def xi(self) -> float:
+        """Martensite fraction of the current state (kept from the step that made it)."""
+        x, xi = self._xi
+        if x is not self.x:
+            sg, tp = self.x[2], self.x[3]
+            xi = self.model.xi(sg, tp, self.mem)[0]
+            self._xi = (self.x, xi)
+        return xi
 
     def clamp_voltage(self, voltage: float) -> float:
         """Amplifier: [0, max_voltage]; a non-finite command gives 0 V."""
@@ -102,11 +94,10 @@ class SmaArmPlant:
         v = 0.0 if self.cut_off else self.clamp_voltage(voltage)
         self.voltage = v
         n = self.sensor.substeps
-        h = dt / n
-        x = self.x
-        for _ in range(n):
-            x = rk4_step(self.model, x, v, self.mem, h)
-        self.x = x
+        th, om, sg, tp, xi = K.plant_steps(self.model.c, self.mem.array, *self.x, v,
+                                           dt / n, n)
+        self.x = (th, om, sg, tp)
+        self._xi = (self.x, xi)
         self.time += dt
 
     def measure(self) -> float:

@@ -101,7 +101,8 @@ class SmaEkf:
             self.health.rejected_inputs += 1
             return False
         if K.ekf_predict(self.model.c, self.mem.array, self.x, self.P, self._q,
-                         self.params.q_fraction, voltage, dt, self.substeps, self._work):
+                         self.params.q_fraction, float(voltage), float(dt), self.substeps,
+                         self._work):
             return True
         self.health.resets += 1
         return False
@@ -113,7 +114,7 @@ class SmaEkf:
             return False
         p00 = float(self.P[0, 0])
         s = p00 + self._r
-        nu = theta_measured - float(self.x[0])
+        nu = float(theta_measured) - float(self.x[0])
         self.last_innovation = nu
         self.last_nis = nu * nu / s
         add_angle = add_velocity = 0.0

@@ -428,6 +428,7 @@ def warm_up() -> None:
     process_noise(c, np.zeros(5), 0.0, 1.0, np.zeros((5, 5)))
     derivatives(c, m, 0.1, 0.0, 1e8, 30.0, 1.0)
     derivatives_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0)
+    xi_branch(c, m, 1e8, 30.0)
     xi_second(c, m, 1e8, 30.0)
     update_memory(c, m, 1e8, 30.0, 0.0, 0.0)
     rk4_step(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1e-3)

@@ -94,7 +94,7 @@ class SmaArmPlant:
         v = 0.0 if self.cut_off else self.clamp_voltage(voltage)
         self.voltage = v
         n = self.sensor.substeps
-        th, om, sg, tp, xi = K.plant_steps(self.model.c, self.mem.array, *self.x, v,
+        th, om, sg, tp, xi = K.plant_steps(self.model.c, self.mem.array, *self.x, float(v),
                                            dt / n, n)
         self.x = (th, om, sg, tp)
         self._xi = (self.x, xi)

@@ -34,6 +34,9 @@ class RosRunStats:
     missed_deadlines: int = 0
     resent_samples: int = 0
     samples_with_command: int = 0
+    samples_answered_within_period: int = 0
+    command_latency_p50_ms: float | None = None
+    command_latency_p99_ms: float | None = None
     wall_time_s: float = 0.0
     recorded: dict[str, int] = field(default_factory=dict)
     exit_codes: dict[str, int] = field(default_factory=dict)
@@ -43,6 +46,9 @@ class RosRunStats:
         return {'samples': self.samples, 'commands': self.commands,
                 'commands_per_sample': self.commands / max(self.samples, 1),
                 'samples_with_command': self.samples_with_command,
+                'samples_answered_within_period': self.samples_answered_within_period,
+                'command_latency_p50_ms': self.command_latency_p50_ms,
+                'command_latency_p99_ms': self.command_latency_p99_ms,
                 'missed_deadlines': self.missed_deadlines,
                 'resent_samples': self.resent_samples, 'wall_time_s': self.wall_time_s,
                 'real_time_factor': (self.samples / 1000.0) / max(self.wall_time_s, 1e-9),
@@ -111,6 +117,27 @@ def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
 #: the run is drained when no message has arrived for this long (s), or after the max
 QUIET_S = 0.5
 QUIET_MAX_S = 20.0
+#: real time: the recorder runs this much nicer than the nodes (it may lag, the
+#: publishers keep the whole run for it; the loop may not)
+RECORDER_NICENESS = 10
+
+
+def _lower_priority(increment: int) -> int | None:
+    """Make this thread (and the DDS threads it creates next) nicer; the old value."""
+    try:
+        old = os.getpriority(os.PRIO_PROCESS, 0)
+        os.nice(increment)
+        return old
+    except OSError:  # pragma: no cover - not permitted or not POSIX
+        return None
+
+
+def _restore_priority(old: int | None) -> None:
+    if old is not None:
+        try:
+            os.setpriority(os.PRIO_PROCESS, 0, old)
+        except OSError:          # raising priority needs privileges: keep the nicer one
+            pass
 
 
 def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
@@ -155,12 +182,15 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     rclpy.init(context=context, domain_id=domain)
     node = None
     recorder = None
+    old_priority = None
     t_wall = time.monotonic()
     try:
         for name in nodes:
             extra = ['-p', 'use_sim_time:=true'] if lockstep and name != sim else []
             extra += history_args(publishes[name], namespace, n_samples + 100)
             procs.append(NodeProcess(name, common + extra, env, logs))
+        if not lockstep:      # after the nodes started: they keep the normal priority
+            old_priority = _lower_priority(RECORDER_NICENESS)
         node = Node(f'{sim}_recorder', namespace=namespace, context=context,
                     parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
         recorder = BagRecorder(node, out / 'bag', topics, depth=n_samples + 100)
@@ -217,6 +247,7 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        _restore_priority(old_priority)
         if prev is None:
             os.environ.pop('ROS_DOMAIN_ID', None)
         else:
@@ -270,3 +301,8 @@ def fill_stats(stats: RosRunStats, sim_diag: Mapping[str, str], rows: int) -> No
     stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
     stats.resent_samples = int(sim_diag.get('resent_samples', 0))
     stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))
+    stats.samples_answered_within_period = int(sim_diag.get('samples_answered_within_period',
+                                                            0))
+    for key in ('command_latency_p50_ms', 'command_latency_p99_ms'):
+        if key in sim_diag:
+            setattr(stats, key, float(sim_diag[key]))

@@ -16,6 +16,7 @@ import math
 import time
 from typing import Any
 
+import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
@@ -26,6 +27,8 @@ __all__ = ['SimulatorNode']
 
 #: late real-time ticks catch up at most this many samples
 MAX_CATCH_UP = 10
+#: command latency percentiles are over this many most recent samples
+LATENCY_WINDOW = 16384
 
 
 class SimulatorNode(Node):
@@ -48,6 +51,10 @@ class SimulatorNode(Node):
         self.on_time = 0
         self.samples = 0
         self._commands_since_tick = 0
+        self.answered = 0
+        self.answered_within_period = 0
+        self._answered_this = True
+        self._latency = np.zeros(LATENCY_WINDOW)
         self.running = False
         self.finished = False
         self._waiting_since = 0.0
@@ -88,6 +95,13 @@ class SimulatorNode(Node):
         v['missed_deadlines'] = self.missed
         v['resent_samples'] = self.resent
         v['rejected_commands'] = self.rejected
+        v['samples_answered'] = self.answered
+        v['samples_answered_within_period'] = self.answered_within_period
+        n = min(self.answered, LATENCY_WINDOW)
+        if n:
+            p50, p99 = np.percentile(self._latency[:n], (50.0, 99.0))
+            v['command_latency_p50_ms'] = 1e3 * float(p50)
+            v['command_latency_p99_ms'] = 1e3 * float(p99)
 
     # ------------------------------------------------------------------ control
     def start(self) -> bool:
@@ -114,9 +128,19 @@ class SimulatorNode(Node):
         return self.k * self.dt
 
     def command_received(self) -> None:
-        """Book a valid command the subclass has just stored; in lockstep, advance."""
-        self.command_wall = time.monotonic()
+        """Book a valid command the subclass has just stored; in lockstep, advance.
+
+        The first command after a sample answers it: its latency is the wall time
+        since the sample was published.
+        """
+        now = self.command_wall = time.monotonic()
         self.commands += 1
+        if not self._answered_this:
+            self._answered_this = True
+            latency = now - self._waiting_since
+            self._latency[self.answered % LATENCY_WINDOW] = latency
+            self.answered += 1
+            self.answered_within_period += latency <= self.dt
         self._commands_since_tick += 1
         if self.node_cfg.lockstep and self.running and not self.finished:
             self.on_time += 1
@@ -163,6 +187,7 @@ class SimulatorNode(Node):
 
     def _realtime_tick(self) -> None:
         if self.finished:
+            self._timer.cancel()
             return
         if self._commands_since_tick:
             self.on_time += 1
@@ -180,8 +205,9 @@ class SimulatorNode(Node):
             self.k += 1
         if self._at_stop():
             self.finished = True
+            self.diag.report(OK, f'finished at {self.sim_time:.3f} s')
         self._publish()
-        if self.samples % 100 == 0:
+        if self.finished or self.samples % 100 == 0:
             self.update_diag()
 
     def _publish(self) -> None:
@@ -190,3 +216,4 @@ class SimulatorNode(Node):
         self.samples += 1
         self.publish_sample(t)
         self._waiting_since = time.monotonic()
+        self._answered_this = False

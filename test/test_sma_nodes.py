@@ -78,6 +78,12 @@ def test_lockstep_sim_advances_one_sample_per_command(ros):
     cmd.publish(Float64(data=1e6))              # clamped to the amplifier limit
     assert ros.spin_until(lambda: len(meas) == 7)
     assert sim.plant.voltage == 20.0
+    # each valid command answered the sample before it: six latencies, none negative
+    sim.update_diag()
+    v = sim.diag.values
+    assert v['samples_answered'] == 6 and v['samples'] == 7
+    assert 0.0 <= v['command_latency_p50_ms'] <= v['command_latency_p99_ms'] < 60_000.0
+    assert 0 <= v['samples_answered_within_period'] <= 6
 
 
 def test_sim_start_service_and_realtime_command_timeout(ros):

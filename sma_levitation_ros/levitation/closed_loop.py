@@ -4,6 +4,8 @@
 
 Per sample k (t = k Ts), in the order the ROS nodes run it: measure the gaps and
 dynamic coil currents -> controller -> dynamic voltages held over the next period.
+The sample loop is compiled (:func:`.kernels.closed_loop`) over the same kernels that
+:class:`~.model.PlateSim` and :class:`~.controllers.DiscreteLqg` call one sample at a time.
 The run ends early at a touchdown (a gap limit reached), reported, never a NaN.
 """
 
@@ -15,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from . import kernels as K
 from .config import PlateConfig
 from .controllers import DiscreteLqg, modal_lqr, one_dof
 from .lqrd import c2d_zoh
@@ -81,21 +84,21 @@ def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | 
     ts = sim.sample_period
     n = int(round(duration / ts)) + 1
     data = np.empty((n, len(COLUMNS)))
-    m = N_UNITS
     saturated = 0
-    count = n
-    for k in range(n):
-        row = data[k]
-        row[0] = sim.time
-        row[1:1 + m] = sim.gap_displacement
-        row[1 + m:1 + 2 * m] = sim.dynamic_current
-        row[1 + 3 * m:] = sim.modal_displacement
-        y = sim.measure()
-        v = ctrl.update(y)
-        saturated += ctrl.saturated
-        sim.step(v)
-        row[1 + 2 * m:1 + 3 * m] = sim.dynamic_voltage
-        if sim.touchdown is not None:
+    count = k = 0
+    meas = np.empty(2 * N_UNITS)
+    # the samples run in the compiled loop, in blocks between refills of the draws
+    while k < n:
+        noise, noise_pos, dist, dist_pos = sim.draws()
+        k, substep, time, noise_pos, dist_pos, sat, last, force = K.closed_loop(
+            sim.c, sim.x, sim.voltage, sim.work, sim.substep_period, sim.sensor.substeps,
+            ctrl.lc, ctrl.x_pred, ctrl.x_est, ctrl.v, meas, noise, noise_pos, dist, dist_pos,
+            sim.time, ts, data, k, n)
+        sim.consume(noise_pos, dist_pos)
+        saturated += sat
+        ctrl.saturated = bool(last)
+        count = k
+        if sim.after_steps(time, substep, force) is not None:
             count = k + 1
             break
     out: dict[str, Any] = {c: data[:count, j].copy() for j, c in enumerate(COLUMNS)}

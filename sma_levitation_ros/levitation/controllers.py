@@ -22,6 +22,7 @@ import numpy as np
 
 from scipy.linalg import solve_discrete_are
 
+from . import kernels as K
 from .lqrd import c2d_zoh, lqrd
 from .model import N_UNITS, PlateModel
 from .params import ObserverParams, PlateModalLqrConfig, PlateOneDofConfig
@@ -40,25 +41,38 @@ class DiscreteLqg:
         v_min, v_max: limits of the dynamic voltage per unit (V), shape (5,).
         sample_period: Ts (s) the design assumes.
         name: 'modal-lqr' or 'one-dof'.
+
+    The matrix attributes are views of the packed array ``lc`` that the compiled step
+    (:func:`.kernels.lqg_update`) reads: change them in place, not by assignment.
     """
 
     def __init__(self, phi: np.ndarray, gamma: np.ndarray, c: np.ndarray,
                  gain: np.ndarray, observer_gain: np.ndarray, v_min: np.ndarray,
                  v_max: np.ndarray, sample_period: float, name: str) -> None:
         """Store the matrices and preallocate the per-sample work arrays."""
-        self.phi, self.gamma, self.c = phi, gamma, c
-        self.gain, self.observer_gain = gain, observer_gain
-        self.v_min, self.v_max = np.asarray(v_min, float), np.asarray(v_max, float)
+        n = phi.shape[0]
+        a_corr = np.eye(n) - observer_gain @ c      # x|k = A_corr x|k-1 + L y
+        #: the matrices in the kernel's order (:func:`.kernels.lqg_constants`)
+        self.lc = K.lqg_constants(a_corr, observer_gain, gain, phi, gamma,
+                                  np.asarray(v_min, float), np.asarray(v_max, float))
+        # the attributes are views of ``lc``: what the kernel reads
+        views = []
+        pos = 0
+        for shape in (a_corr.shape, observer_gain.shape, gain.shape, phi.shape,
+                      gamma.shape, (gain.shape[0],), (gain.shape[0],)):
+            size = int(np.prod(shape))
+            views.append(self.lc[pos:pos + size].reshape(shape))
+            pos += size
+        (self._a_corr, self.observer_gain, self.gain, self.phi, self.gamma, self.v_min,
+         self.v_max) = views
+        self.c = c
         self.sample_period = float(sample_period)
         self.name = name
-        n = phi.shape[0]
-        self._a_corr = np.eye(n) - observer_gain @ c   # x|k = A_corr x|k-1 + L y
         self.x_pred = np.zeros(n)
         self.x_est = np.zeros(n)
         self.v = np.zeros(gain.shape[0])
-        self._tmp = np.zeros(n)
-        self._tmp2 = np.zeros(n)
         self.saturated = False
+        K.warm_up()
 
     def reset(self) -> None:
         """Estimate back to the equilibrium, output to zero."""
@@ -72,16 +86,8 @@ class DiscreteLqg:
 
         The returned array is reused by the next call; copy it to keep it.
         """
-        np.dot(self._a_corr, self.x_pred, out=self.x_est)
-        np.dot(self.observer_gain, y, out=self._tmp)
-        self.x_est += self._tmp
-        np.dot(self.gain, self.x_est, out=self.v)
-        np.negative(self.v, out=self.v)
-        self.saturated = bool(np.any(self.v < self.v_min) or np.any(self.v > self.v_max))
-        np.clip(self.v, self.v_min, self.v_max, out=self.v)
-        np.dot(self.phi, self.x_est, out=self.x_pred)
-        np.dot(self.gamma, self.v, out=self._tmp2)
-        self.x_pred += self._tmp2
+        self.saturated = bool(K.lqg_update(self.lc, self.x_pred, self.x_est,
+                                           np.ascontiguousarray(y, dtype=float), self.v))
         return self.v
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

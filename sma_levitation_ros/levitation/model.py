@@ -40,6 +40,7 @@ import numpy as np
 
 from scipy.optimize import brentq
 
+from . import kernels as K
 from .modal import PlateModes
 from .params import (AmplifierParams, DisturbanceParams, GapLimitsParams, MagnetParams,
                      PlateParams, PlateSensorParams, UnitsParams)
@@ -262,6 +263,10 @@ class PlateSim:
 
     A gap at or below ``min_gap`` or at or above ``max_gap`` after a substep is a
     :class:`Touchdown`; the state is frozen there and later steps do nothing.
+
+    The arithmetic of a sample is in :mod:`.kernels` (compiled: :func:`.kernels.rates`,
+    :func:`.kernels.step`, :func:`.kernels.measure`); this class holds the constants,
+    the state, the random draws and the touchdown record.
     """
 
     def __init__(self, model: PlateModel, amplifier: AmplifierParams,
@@ -279,40 +284,39 @@ class PlateSim:
         op = model.op
         m = N_UNITS
         mg = model.magnet
-        self._k = op.magnet_constant
-        self._two_k = 2.0 * op.magnet_constant
-        self._r = mg.resistance
-        self._l_leak = mg.leakage_inductance
         self._z0 = mg.nominal_gap
         self._min_gap = limits.min_gap
         self._max_gap = limits.max_gap
         minv = 1.0 / model.modes.mass
         phic = op.cos_tilt[:, None] * model.phi
-        self._gap_map = np.zeros((2 * m, 2 * m))   # [Z - offset; dZ] = map @ [W; dW]
-        self._gap_map[:m, :m] = phic
-        self._gap_map[m:, m:] = phic
-        self._gap_offset = self._z0 - phic @ op.bend
-        self._mech = np.hstack([-minv[:, None] * model.modes.stiffness,
-                                -minv[:, None] * model.damping])
-        self._force_map = -minv[:, None] * phic.T          # vertical components
-        self._gravity = minv * model.gravity_load
-        self._dist_map = minv * model.phi_disturbance
         self._bias = op.bias_voltage.copy()
         self._x_eq = np.concatenate([op.bend, np.zeros(m), op.current])
+        #: the constants in the kernels' order (:mod:`.kernels`, ``C_*`` and ``O_*``)
+        self.c = K.sim_constants(
+            k=op.magnet_constant, r=mg.resistance, l_leak=mg.leakage_inductance,
+            z0=self._z0, min_gap=limits.min_gap, max_gap=limits.max_gap,
+            max_voltage=amplifier.max_voltage, phic=phic,
+            mech=np.hstack([-minv[:, None] * model.modes.stiffness,
+                            -minv[:, None] * model.damping]),
+            force_map=-minv[:, None] * phic.T,             # vertical components
+            gap_offset=self._z0 - phic @ op.bend, gravity=minv * model.gravity_load,
+            dist_map=minv * model.phi_disturbance, bias=self._bias, x_eq=self._x_eq)
         # preallocated work arrays of the step
         self.x = self._x_eq.copy()
-        self._k1, self._k2, self._k3, self._k4 = (np.empty(3 * m) for _ in range(4))
-        self._xt = np.empty(3 * m)
-        self._zz = np.empty(2 * m)
-        self._inv = np.empty(m)
-        self._tmp = np.empty(m)
-        self._tmp2 = np.empty(m)
-        self._tmp3 = np.empty(m)
-        self._xprev = np.empty(3 * m)
-        self._gap = np.empty(m)
-        self._acc_const = np.empty(m)
+        self.voltage = self._bias.copy()
+        #: the kernels' work array (:data:`.kernels.WORK_SHAPE`)
+        self.work = np.zeros(K.WORK_SHAPE)
+        aux = self.work[K.W_AUX]
+        self._acc = aux[K.A_ACC:K.A_ACC + m]
+        self._gap = aux[K.A_GAP:K.A_GAP + m]
+        self._frc = aux[K.A_FORCE:K.A_FORCE + m]
+        self._truth = np.empty(3 * m)
         self._volt = np.empty(m)
         self._meas = np.empty(2 * m)
+        self._no_noise = np.zeros(2 * m)
+        #: RK4 step (s): the sample period over sensor.substeps
+        self.substep_period = self.sample_period / sensor.substeps
+        K.warm_up()
         self.reset()
 
     # ---------------------------------------------------------------- state
@@ -322,7 +326,7 @@ class PlateSim:
         self.x[:] = self._x_eq
         self.time = 0.0
         self.touchdown: Touchdown | None = None
-        self.voltage = self._bias.copy()
+        self.voltage[:] = self._bias
         self.force = 0.0
         self._noise_rng = np.random.default_rng(self.sensor.seed)
         self._dist_rng = np.random.default_rng(self.disturbance.seed)
@@ -339,22 +343,29 @@ class PlateSim:
     @property
     def gaps(self) -> np.ndarray:
         """True gaps Z_n (m), shape (5,)."""
-        return self._gap_map[:N_UNITS, :N_UNITS] @ self.x[:N_UNITS] + self._gap_offset
+        out = np.empty(N_UNITS)
+        K.gaps(self.c, self.x, out)
+        return out
+
+    def _truth_now(self) -> np.ndarray:
+        """[z (5), i (5), W - W_s (5)] of the current state (:func:`.kernels.truth`)."""
+        K.truth(self.c, self.x, self._truth)
+        return self._truth
 
     @property
     def gap_displacement(self) -> np.ndarray:
         """True z_n = Z_n - Z0 (m), shape (5,)."""
-        return self.gaps - self._z0
+        return self._truth_now()[:N_UNITS].copy()
 
     @property
     def dynamic_current(self) -> np.ndarray:
         """True i_n = I_n - I0_n (A), shape (5,)."""
-        return self.x[2 * N_UNITS:] - self._x_eq[2 * N_UNITS:]
+        return self._truth_now()[N_UNITS:2 * N_UNITS].copy()
 
     @property
     def modal_displacement(self) -> np.ndarray:
         """W - W_s (m), shape (M,)."""
-        return self.x[:N_UNITS] - self._x_eq[:N_UNITS]
+        return self._truth_now()[2 * N_UNITS:].copy()
 
     @property
     def dynamic_voltage(self) -> np.ndarray:
@@ -362,37 +373,6 @@ class PlateSim:
         return self.voltage - self._bias
 
     # ---------------------------------------------------------------- dynamics
-
-    def _rates(self, x: np.ndarray, out: np.ndarray) -> None:
-        """Write dx/dt into ``out``; uses self._volt and self._acc_const."""
-        m = N_UNITS
-        zz, inv, tmp, tmp2 = self._zz, self._inv, self._tmp, self._tmp2
-        np.dot(self._gap_map, x[:2 * m], out=zz)
-        gap = zz[:m]
-        gap += self._gap_offset
-        np.maximum(gap, self._min_gap, out=inv)
-        np.divide(1.0, inv, out=inv)                      # 1/Z
-        cur = x[2 * m:]
-        np.multiply(cur, inv, out=tmp)                    # I/Z
-        np.multiply(tmp, tmp, out=tmp2)
-        tmp2 *= self._k                                   # F = k (I/Z)^2
-        acc = out[m:2 * m]
-        np.dot(self._mech, x[:2 * m], out=acc)
-        acc += self._acc_const
-        np.dot(self._force_map, tmp2, out=self._tmp3)
-        acc += self._tmp3
-        out[:m] = x[m:2 * m]
-        # coil: (V - R I + 2k (I/Z) (dZ/Z)) / (2k/Z + L_leak)
-        di = out[2 * m:]
-        np.multiply(zz[m:], inv, out=tmp2)                # dZ/Z
-        tmp2 *= tmp
-        tmp2 *= self._two_k
-        np.multiply(cur, -self._r, out=di)
-        di += self._volt
-        di += tmp2
-        inv *= self._two_k
-        inv += self._l_leak
-        di /= inv
 
     def rates(self, state: np.ndarray, dynamic_voltage: np.ndarray,
               force: float = 0.0) -> np.ndarray:
@@ -402,9 +382,10 @@ class PlateSim:
         the bias voltages; ``force`` (N, downward) acts at the disturbance point.
         """
         self._volt[:] = self._bias + np.asarray(dynamic_voltage, dtype=float)
-        self._acc_const[:] = self._gravity + self._dist_map * force
+        K.hold_accelerations(self.c, float(force), self._acc)
         out = np.empty(3 * N_UNITS)
-        self._rates(np.asarray(state, dtype=float), out)
+        K.rates(self.c, np.ascontiguousarray(state, dtype=float), self._volt, self._acc,
+                out, self._frc)
         return out
 
     def clamp_voltage(self, dynamic_voltage: np.ndarray) -> np.ndarray:
@@ -412,21 +393,43 @@ class PlateSim:
 
         A non-finite command gives the bias voltage (v = 0) on that channel.
         """
-        v = np.asarray(dynamic_voltage, dtype=float)
-        total = self._bias + np.where(np.isfinite(v), v, 0.0)
-        lim = self.amplifier.max_voltage
-        return np.clip(total, -lim, lim)
+        out = np.empty(N_UNITS)
+        K.clamp_voltage(self.c, np.ascontiguousarray(dynamic_voltage, dtype=float), out)
+        return out
 
-    def _next_force(self) -> float:
+    def draws(self) -> tuple[np.ndarray, int, np.ndarray, int]:
+        """The random draws for the coming samples, refilled when used up.
+
+        Returns:
+            (sensor noise block (rows, 10) (m, A), next row, disturbance forces (N) (N,),
+            next entry); a source with zero std has an empty buffer (no draws).
+            Advance with :meth:`consume`. The streams are the same whether the
+            samples are taken one by one or in blocks (:func:`.closed_loop.simulate`).
+        """
+        m = N_UNITS
+        sg, si = self.sensor.gap_noise_std, self.sensor.current_noise_std
+        if (sg > 0.0 or si > 0.0) and self._noise_pos >= self._noise.shape[0]:
+            self._noise = self._noise_rng.standard_normal((_NOISE_BLOCK, 2 * m))
+            self._noise[:, :m] *= sg
+            self._noise[:, m:] *= si
+            self._noise_pos = 0
         std = self.disturbance.force_std
-        if std == 0.0:
-            return 0.0
-        if self._dist_pos >= self._dist.size:
+        if std != 0.0 and self._dist_pos >= self._dist.size:
             self._dist = self._dist_rng.standard_normal(_NOISE_BLOCK) * std
             self._dist_pos = 0
-        f = float(self._dist[self._dist_pos])
-        self._dist_pos += 1
-        return f
+        return self._noise, self._noise_pos, self._dist, self._dist_pos
+
+    def consume(self, noise_pos: int, dist_pos: int) -> None:
+        """Set the next unused noise row and disturbance entry (after :meth:`draws`)."""
+        self._noise_pos = int(noise_pos)
+        self._dist_pos = int(dist_pos)
+
+    def _next_force(self) -> float:
+        _, _, dist, pos = self.draws()
+        if dist.size == 0:
+            return 0.0
+        self._dist_pos = pos + 1
+        return float(dist[pos])
 
     def step(self, dynamic_voltage: np.ndarray) -> Touchdown | None:
         """Hold the voltages (V, (5,), clamped) for one sample period.
@@ -436,54 +439,31 @@ class PlateSim:
         """
         if self.touchdown is not None:
             return None
-        volt = self._volt
-        np.copyto(volt, dynamic_voltage)
-        if not math.isfinite(float(volt.sum())):
-            volt[~np.isfinite(volt)] = 0.0
-        volt += self._bias
-        lim = self.amplifier.max_voltage
-        np.clip(volt, -lim, lim, out=volt)
-        np.copyto(self.voltage, volt)
         self.force = self._next_force()
-        np.multiply(self._dist_map, self.force, out=self._acc_const)
-        self._acc_const += self._gravity
-        n = self.sensor.substeps
-        h = self.sample_period / n
-        x, xt = self.x, self._xt
-        k1, k2, k3, k4 = self._k1, self._k2, self._k3, self._k4
-        m = N_UNITS
-        for s in range(n):
-            np.copyto(self._xprev, x)
-            self._rates(x, k1)
-            np.multiply(k1, 0.5 * h, out=xt)
-            xt += x
-            self._rates(xt, k2)
-            np.multiply(k2, 0.5 * h, out=xt)
-            xt += x
-            self._rates(xt, k3)
-            np.multiply(k3, h, out=xt)
-            xt += x
-            self._rates(xt, k4)
-            k2 += k3
-            k2 *= 2.0
-            k1 += k2
-            k1 += k4
-            k1 *= h / 6.0
-            x += k1
-            gap = self._gap
-            np.dot(self._gap_map[:m, :m], x[:m], out=gap)
-            gap += self._gap_offset
-            # a NaN fails both comparisons, so it takes the slow path too
-            if not (gap.min() > self._min_gap and gap.max() < self._max_gap
-                    and math.isfinite(float(x.sum()))):
-                return self._touchdown(self.time + (s + 1) * h)
+        s = K.step(self.c, self.x, self.voltage, self.work,
+                   np.ascontiguousarray(dynamic_voltage, dtype=float), self.force,
+                   self.substep_period, self.sensor.substeps)
+        if s >= 0:
+            return self._touchdown(self.time + (s + 1) * self.substep_period)
         self.time += self.sample_period
+        return None
+
+    def after_steps(self, time: float, substep: int, force: float) -> Touchdown | None:
+        """Take over the outcome of kernel steps (:func:`.kernels.closed_loop`).
+
+        ``time`` (s) is the time before the last step if ``substep`` >= 0 (the touchdown
+        after that substep), else after it; ``force`` (N) the last disturbance force.
+        """
+        self.time = float(time)
+        self.force = float(force)
+        if substep >= 0:
+            return self._touchdown(self.time + (substep + 1) * self.substep_period)
         return None
 
     def _touchdown(self, t: float) -> Touchdown:
         """Record the touchdown after a substep ending at ``t``; never keep a NaN."""
         if not np.all(np.isfinite(self.x)):
-            self.x[:] = self._xprev
+            self.x[:] = self.work[K.W_XPREV]
             self._gap[:] = self.gaps
         gap = self._gap
         lo, hi = int(np.argmin(gap)), int(np.argmax(gap))
@@ -501,18 +481,10 @@ class PlateSim:
 
         The returned array is reused by the next call; copy it to keep it.
         """
-        m = N_UNITS
-        meas = self._meas
-        np.dot(self._gap_map[:m, :m], self.x[:m], out=meas[:m])
-        meas[:m] += self._gap_offset - self._z0
-        np.subtract(self.x[2 * m:], self._x_eq[2 * m:], out=meas[m:])
-        sg, si = self.sensor.gap_noise_std, self.sensor.current_noise_std
-        if sg > 0.0 or si > 0.0:
-            if self._noise_pos >= self._noise.shape[0]:
-                self._noise = self._noise_rng.standard_normal((_NOISE_BLOCK, 2 * m))
-                self._noise[:, :m] *= sg
-                self._noise[:, m:] *= si
-                self._noise_pos = 0
-            meas += self._noise[self._noise_pos]
-            self._noise_pos += 1
-        return meas
+        noise, pos, _, _ = self.draws()
+        if noise.shape[0]:
+            K.measure(self.c, self.x, noise[pos], self._meas)
+            self._noise_pos = pos + 1
+        else:
+            K.measure(self.c, self.x, self._no_noise, self._meas)
+        return self._meas

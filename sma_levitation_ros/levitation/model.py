@@ -347,25 +347,29 @@ class PlateSim:
         K.gaps(self.c, self.x, out)
         return out
 
-    def _truth_now(self) -> np.ndarray:
-        """[z (5), i (5), W - W_s (5)] of the current state (:func:`.kernels.truth`)."""
+    def truth(self) -> np.ndarray:
+        """Ground truth [z (5, m), i (5, A), W - W_s (5, m)] now, shape (15,).
+
+        The three properties below in one call (:func:`.kernels.truth`); the returned
+        array is reused by the next call, copy it to keep it.
+        """
         K.truth(self.c, self.x, self._truth)
         return self._truth
 
     @property
     def gap_displacement(self) -> np.ndarray:
         """True z_n = Z_n - Z0 (m), shape (5,)."""
-        return self._truth_now()[:N_UNITS].copy()
+        return self.truth()[:N_UNITS].copy()
 
     @property
     def dynamic_current(self) -> np.ndarray:
         """True i_n = I_n - I0_n (A), shape (5,)."""
-        return self._truth_now()[N_UNITS:2 * N_UNITS].copy()
+        return self.truth()[N_UNITS:2 * N_UNITS].copy()
 
     @property
     def modal_displacement(self) -> np.ndarray:
         """W - W_s (m), shape (M,)."""
-        return self._truth_now()[2 * N_UNITS:].copy()
+        return self.truth()[2 * N_UNITS:].copy()
 
     @property
     def dynamic_voltage(self) -> np.ndarray:

@@ -172,8 +172,9 @@ class PlateSimNode(SimulatorNode):
         p = self.plant
         y = p.measure()                 # once per sample: the core engine's noise sequence
         m = N_UNITS
-        self.pub_modal.publish(self._w_modal.fill(t, p.modal_displacement, p.x[m:2 * m],
-                                                  p.dynamic_current))
+        truth = p.truth()               # [z, i, W - W_s]
+        self.pub_modal.publish(self._w_modal.fill(t, truth[2 * m:], p.x[m:2 * m],
+                                                  truth[m:2 * m]))
         self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
 
     def update_diag(self) -> None:

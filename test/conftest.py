@@ -16,6 +16,8 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 
 # Compile (or load) the core's kernels once, before any test starts node processes:
 # a first compilation takes about 20 s, and node processes then load the cache.
+from sma_levitation_ros.levitation import kernels as plate_kernels  # noqa: E402
 from sma_levitation_ros.sma import kernels  # noqa: E402
 
 kernels.warm_up()
+plate_kernels.warm_up()

@@ -86,7 +86,8 @@ HEADER = """\
 # Choices for the assumed values:
 # - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
 #   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
-#   the hold exactly, and a 20 s run costs about 3 s of core-engine time.
+#   the hold exactly. The core engine runs a 20 s loop in about 0.06 s (10 kHz: 0.4 s;
+#   compiled kernels, levitation/kernels.py), so the rate is not chosen for speed.
 # - lqr.q = 5e6, q_s = 1e3 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the
 #   bandwidth), the same for both controllers. `sma-levitation figures plate` sweeps
 #   q = 1e5..1e7, q_s = 1e2..1e4 (elastic_mode in figures.json). Linear loops with this

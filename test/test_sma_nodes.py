@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import time
 
+import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
@@ -97,6 +98,13 @@ def test_sim_start_service_and_realtime_command_timeout(ros):
     assert ros.spin_until(lambda: sim.commands == 1 and sim.command == 9.0)
     assert ros.spin_until(lambda: sim.command == 0.0, timeout=2.0)   # stale -> 0 V
     assert all(math.isfinite(m.position[0]) for m in meas)
+    # each sample is stamped with the time it represents: start + k periods, so the
+    # stamp differences are whole periods even when a tick was late (float seconds
+    # near 1.7e9 s resolve 0.24 us)
+    t = np.array([stamp(m) for m in meas])
+    periods = np.diff(t) / sim.dt
+    assert (np.round(periods) >= 1).all()
+    assert np.abs(periods - np.round(periods)).max() < 1e-3
 
 
 def test_ekf_estimates_from_measurements_and_refuses_bad_input(ros):

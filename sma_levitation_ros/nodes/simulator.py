@@ -6,8 +6,11 @@ Lockstep: publishes /clock and the sample, and advances one sample when the comm
 for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed deadline
 and publishes the same sample again (``lockstep_resends`` times) before advancing with
 the last command. Real time: a wall-clock timer steps the plant at its rate, catching up
-after late ticks (at most 10 samples), and a command older than ``command_timeout`` is
-replaced by the plant's safe command. Both stop at ``stop_time``; ``~/start`` starts.
+after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall is skipped and
+counted as an overrun), and a command older than ``command_timeout`` is replaced by the
+plant's safe command. A real-time sample is stamped with the time it represents, the
+start time plus k periods (ROS clock), not the time it happened to be published: an
+estimator integrating over stamp differences then integrates exactly the plant's time. Both stop at ``stop_time``; ``~/start`` starts.
 """
 
 from __future__ import annotations
@@ -25,8 +28,8 @@ from .common import ERROR, OK, WARN, Diagnostics
 
 __all__ = ['SimulatorNode']
 
-#: late real-time ticks catch up at most this many samples
-MAX_CATCH_UP = 10
+#: late real-time ticks catch up at most this many samples (0.1 s at 1 kHz)
+MAX_CATCH_UP = 100
 #: command latency percentiles are over this many most recent samples
 LATENCY_WINDOW = 16384
 
@@ -59,6 +62,8 @@ class SimulatorNode(Node):
         self.finished = False
         self._waiting_since = 0.0
         self._t0_wall = 0.0
+        self._t0_ros = 0.0
+        self.overruns = 0
         self.diag = Diagnostics(self, 'simulator')
         self.create_service(Trigger, '~/start', self._on_start)
         self._timer: Any = None
@@ -95,6 +100,7 @@ class SimulatorNode(Node):
         v['missed_deadlines'] = self.missed
         v['resent_samples'] = self.resent
         v['rejected_commands'] = self.rejected
+        v['overrun_samples'] = self.overruns
         v['samples_answered'] = self.answered
         v['samples_answered_within_period'] = self.answered_within_period
         n = min(self.answered, LATENCY_WINDOW)
@@ -110,6 +116,7 @@ class SimulatorNode(Node):
             return False
         self.running = True
         self._t0_wall = time.monotonic()
+        self._t0_ros = self.get_clock().now().nanoseconds * 1e-9
         if not self.node_cfg.lockstep:
             self._timer = self.create_timer(self.dt, self._realtime_tick)
         self._publish()
@@ -199,7 +206,15 @@ class SimulatorNode(Node):
         else:
             self.diag.report(OK, 'running')
         behind = int((now - self._t0_wall) / self.dt) - self.k
-        for _ in range(max(1, min(behind, MAX_CATCH_UP))):
+        if behind > MAX_CATCH_UP:       # a stall longer than the catch-up: skip it
+            skipped = behind - MAX_CATCH_UP
+            self.overruns += skipped
+            self._t0_wall += skipped * self.dt
+            self._t0_ros += skipped * self.dt
+            behind = MAX_CATCH_UP
+        if behind < 1:                  # an early tick: the plant is not behind
+            return
+        for _ in range(behind):
             if self.step_plant():
                 return self._end_run()
             self.k += 1
@@ -211,8 +226,7 @@ class SimulatorNode(Node):
             self.update_diag()
 
     def _publish(self) -> None:
-        t = self.sim_time if self.node_cfg.lockstep else (
-            self.get_clock().now().nanoseconds * 1e-9)
+        t = self.sim_time if self.node_cfg.lockstep else self._t0_ros + self.sim_time
         self.samples += 1
         self.publish_sample(t)
         self._waiting_since = time.monotonic()

@@ -4,14 +4,17 @@
 
 dt comes from the measurement stamps. In lockstep a measurement is fused only once the
 command that answered the previous estimate has arrived, so the prediction uses the
-voltage that was really applied over the interval.
+voltage that was really applied over the interval. In real time the node keeps the
+commands with their arrival times (node clock) and predicts piecewise, each stretch of
+the interval with the command then in force: a measurement that arrives late or after a
+lost one is not predicted with a command that came after it.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import math
+from collections import deque
+from typing import Any
 
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
@@ -30,6 +33,8 @@ __all__ = ['SmaEkfNode', 'main']
 MAX_GAP_S = 1.0
 #: prediction sub-step for long gaps (s)
 MAX_STEP_S = 1e-3
+#: real time: commands kept for piecewise prediction
+HISTORY = 256
 
 
 class SmaEkfNode(Node):
@@ -59,6 +64,9 @@ class SmaEkfNode(Node):
         self._w_stress = ScalarWriter(FluidPressure)
         self._w_temp = ScalarWriter(Temperature)
         self.voltage = 0.0
+        #: real time: (arrival time s, voltage) of recent commands, oldest first
+        self._history: deque[tuple[float, float]] = deque(maxlen=HISTORY)
+        self._v_at_last = 0.0          # the command in force at t_last
         self.t_last: float | None = None
         self._pending: tuple[float, float] | None = None
         self._voltages_since_estimate = 0
@@ -72,6 +80,8 @@ class SmaEkfNode(Node):
             self._reject('non-finite voltage')
             return
         self.voltage = max(v, 0.0)
+        if not self.loop.lockstep:
+            self._history.append((self.get_clock().now().nanoseconds * 1e-9, self.voltage))
         self._voltages_since_estimate += 1
         if self._pending is not None:
             t, y = self._pending
@@ -102,10 +112,10 @@ class SmaEkfNode(Node):
             if dt > MAX_GAP_S:
                 ekf.reset()
                 self.diag.report(WARN, f'gap of {dt:.3g} s: filter reset')
+            elif self.loop.lockstep:
+                self._predict(self.voltage, dt)
             else:
-                n = max(1, math.ceil(dt / MAX_STEP_S - 1e-6))
-                for _ in range(n):
-                    ekf.predict(self.voltage, dt / n)
+                self._predict_piecewise(self.t_last, t)
         ekf.update(y)
         self.t_last = t
         self._voltages_since_estimate = 0
@@ -113,6 +123,27 @@ class SmaEkfNode(Node):
         self.pub_state.publish(self._w_state.fill(t, float(x[0]), float(x[1])))
         self.pub_stress.publish(self._w_stress.fill(t, float(x[2]), float(p[2, 2])))
         self.pub_temp.publish(self._w_temp.fill(t, float(x[3]), float(p[3, 3])))
+
+    def _predict(self, voltage: float, dt: float) -> None:
+        n = max(1, math.ceil(dt / MAX_STEP_S - 1e-6))
+        for _ in range(n):
+            self.ekf.predict(voltage, dt / n)
+
+    def _predict_piecewise(self, t0: float, t1: float) -> None:
+        """Predict from t0 to t1 with the commands in force (arrival times), then forget
+        the commands that are no longer needed."""
+        hist = self._history
+        v, start = self._v_at_last, t0
+        while hist and hist[0][0] <= t0:      # arrived before the interval: in force
+            v = hist.popleft()[1]
+        while hist and hist[0][0] < t1:
+            t_cmd, v_next = hist.popleft()
+            if t_cmd > start:
+                self._predict(v, t_cmd - start)
+                start = t_cmd
+            v = v_next
+        self._predict(v, t1 - start)
+        self._v_at_last = v
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1

@@ -20,7 +20,7 @@ from sma_levitation_ros.levitation import kernels as K
 from sma_levitation_ros.levitation.config import load_plate_config
 from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
 from sma_levitation_ros.nodes.plate_one_dof import PlateOneDofNode
-from sma_levitation_ros.nodes.plate_sim import GAP_NAMES, PlateSimNode, coil_voltage_msg
+from sma_levitation_ros.nodes.plate_sim import coil_voltage_msg, GAP_NAMES, PlateSimNode
 
 CFG = load_plate_config(None, [])
 

@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 N = 5           #: units (and modes)
 NX = 3 * N      #: plant states [W, dW, I]
@@ -49,7 +49,7 @@ WORK_SHAPE = (7, NX)
 #: columns of row W_AUX: held accelerations, gaps (m), magnet forces (N)
 A_ACC, A_GAP, A_FORCE = 0, N, 2 * N
 
-_JIT = dict(cache=True, nogil=True, error_model='numpy')
+_JIT = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
 
 def sim_constants(k: float, r: float, l_leak: float, z0: float, min_gap: float,
@@ -72,7 +72,7 @@ def sim_constants(k: float, r: float, l_leak: float, z0: float, min_gap: float,
 
 @njit(**_JIT)
 def gaps(c, x, out):
-    """True gaps Z_n = (Phi_c W)_n + offset_n (m) into ``out`` (5,)."""
+    """Write the true gaps Z_n = (Phi_c W)_n + offset_n (m) into ``out`` (5,)."""
     for i in range(N):
         s = 0.0
         for j in range(N):
@@ -82,8 +82,11 @@ def gaps(c, x, out):
 
 @njit(**_JIT)
 def truth(c, x, out):
-    """Ground truth into ``out`` (15,): gap displacements Z - Z0 (m), dynamic currents
-    I - I0 (A), modal displacements W - W_s (m)."""
+    """Write the ground truth into ``out`` (15,).
+
+    Gap displacements Z - Z0 (m), dynamic currents I - I0 (A), modal displacements
+    W - W_s (m).
+    """
     gaps(c, x, out)
     z0 = c[C_Z0]
     for i in range(N):
@@ -94,17 +97,20 @@ def truth(c, x, out):
 
 @njit(**_JIT)
 def hold_accelerations(c, force, acc):
-    """Modal accelerations held over a sample into ``acc`` (5,): gravity and the
-    disturbance point force ``force`` (N, downward)."""
+    """Write the modal accelerations held over a sample into ``acc`` (5,).
+
+    Gravity and the disturbance point force ``force`` (N, downward).
+    """
     for i in range(N):
         acc[i] = c[O_DIST + i] * force + c[O_GRAVITY + i]
 
 
 @njit(**_JIT)
 def clamp_voltage(c, command, out):
-    """Total coil voltages R I0 + v clamped to +-max_voltage into ``out`` (5,) (V).
+    """Write the total coil voltages R I0 + v, clamped to +-max_voltage, into ``out``.
 
-    A non-finite command ``v`` gives the bias voltage on that channel."""
+    ``out`` (5,) in V. A non-finite command ``v`` gives the bias voltage on that channel.
+    """
     lim = c[C_MAX_V]
     for i in range(N):
         v = command[i]
@@ -161,8 +167,10 @@ def _all_finite(a):
 
 @njit(**_JIT)
 def step(c, x, volt, work, command, force, h, substeps):
-    """One sample: clamp ``command`` (dynamic V) into ``volt``, hold it and ``force``,
-    ``substeps`` RK4 steps of ``h`` seconds on ``x`` (in place).
+    """Advance ``x`` (in place) by one sample.
+
+    Clamp ``command`` (dynamic V) into ``volt``, hold it and ``force``, and take
+    ``substeps`` RK4 steps of ``h`` seconds.
 
     Returns -1, or the index of the substep after which a gap left
     (min_gap, max_gap) or the state stopped being finite (a touchdown: ``x`` is the
@@ -206,8 +214,10 @@ def step(c, x, volt, work, command, force, h, substeps):
 
 @njit(**_JIT)
 def measure(c, x, noise, out):
-    """Measured [z (m), i (A)] into ``out`` (10,): true gap displacements and dynamic
-    currents plus ``noise`` (10,)."""
+    """Write the measurement [z (m), i (A)] into ``out`` (10,).
+
+    True gap displacements and dynamic currents plus ``noise`` (10,).
+    """
     gaps(c, x, out)
     z0 = c[C_Z0]
     for i in range(N):
@@ -230,7 +240,7 @@ def lqg_constants(a_corr: np.ndarray, observer_gain: np.ndarray, gain: np.ndarra
 
 @njit(**_JIT)
 def lqg_update(lc, x_pred, x_est, y, v):
-    """One observer + LQR sample (see :class:`~.controllers.DiscreteLqg`).
+    """Run one observer + LQR sample (see :class:`~.controllers.DiscreteLqg`).
 
     ``x_est = A_corr x_pred + L y``, ``v = clamp(-K x_est)``,
     ``x_pred = Phi x_est + Gamma v``, all in place. Returns True if ``-K x_est`` was
@@ -279,7 +289,7 @@ def lqg_update(lc, x_pred, x_est, y, v):
 @njit(**_JIT)
 def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise,
                 noise_pos, dist, dist_pos, time, ts, data, k, k_end):
-    """The core engine's samples ``k .. k_end - 1`` (see :func:`~.closed_loop.simulate`).
+    """Run the core engine's samples ``k .. k_end - 1`` (:func:`~.closed_loop.simulate`).
 
     Per sample: record t and the truth in ``data[k]``, measure (noise row
     ``noise[noise_pos]``, if ``noise`` has rows), controller, step with the disturbance
@@ -337,7 +347,7 @@ _warm = False
 
 
 def kernels() -> tuple:
-    """Every compiled kernel of this module (for checks of their ``signatures``)."""
+    """Return every compiled kernel of this module (to check their ``signatures``)."""
     return (gaps, truth, hold_accelerations, clamp_voltage, rates, _all_finite, step,
             measure, lqg_update, closed_loop)
 

@@ -402,7 +402,7 @@ class PlateSim:
         return out
 
     def draws(self) -> tuple[np.ndarray, int, np.ndarray, int]:
-        """The random draws for the coming samples, refilled when used up.
+        """Return the random draws for the coming samples, refilled when used up.
 
         Returns:
             (sensor noise block (rows, 10) (m, A), next row, disturbance forces (N) (N,),

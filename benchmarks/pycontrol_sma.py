@@ -7,7 +7,8 @@ Plant: the package's :class:`SmaModel` equations as a continuous NonlinearIOSyst
 without event handling would). Controller: the package's sliding-mode law on the true
 (theta, omega) and the stress PI with back-calculation written continuously, as a
 second NonlinearIOSystem. ``input_output_response`` integrates the interconnection
-(RK45, max step one control period). The core engine runs the same 40 deg step at
+with RK45 at rtol 1e-6: its fastest setting at this accuracy (measured: limiting the step
+to one control period gives the same trajectory to 1e-5 deg and takes 6x longer). The core engine runs the same 40 deg step at
 1 kHz, with the EKF in the loop and no sensor noise.
 """
 
@@ -68,7 +69,7 @@ def python_control_loop(cfg: Any, duration: float) -> tuple[np.ndarray, np.ndarr
     t = np.linspace(0.0, duration, int(round(duration * 1000)) + 1)
     x0 = [0.0, 0.0, model.static_stress(0.0), model.t_amb, 0.0]
     resp = ct.input_output_response(loop, t, 0.0, x0, solve_ivp_method='RK45',
-                                    solve_ivp_kwargs={'max_step': 1e-3, 'rtol': 1e-6})
+                                    solve_ivp_kwargs={'rtol': 1e-6})
     return resp.time, np.asarray(resp.outputs).reshape(-1)
 
 

@@ -273,6 +273,7 @@ def core_sma(duration: float) -> dict[str, Any]:
     from sma_levitation_ros.sma.config import load_sma_config
 
     cfg = load_sma_config()
+    simulate(cfg, parse_reference('step:40'), 'smc', 0.01)      # kernels loaded
     t0 = time.perf_counter()
     out = simulate(cfg, parse_reference('step:40'), 'smc', duration)
     wall = time.perf_counter() - t0
@@ -286,6 +287,7 @@ def core_plate(duration: float, rate: float = 10000.0) -> dict[str, Any]:
     from sma_levitation_ros.levitation.config import load_plate_config
 
     cfg = load_plate_config(None, [f'sample_rate={rate:g}'])
+    simulate(cfg, 'modal-lqr', duration=0.01)                     # kernels loaded
     t0 = time.perf_counter()
     out = simulate(cfg, 'modal-lqr', duration=duration)
     wall = time.perf_counter() - t0
@@ -332,7 +334,8 @@ def run(duration: float, only: Sequence[str]) -> dict[str, Any]:
         step('plate_lockstep', plate_loop, min(duration, 2.0), 1000.0, True)
     if 'core' in only:
         step('core_sma_1kHz', core_sma, 5.0)
-        step('core_plate_10kHz', core_plate, 1.0)
+        step('core_plate_10kHz', core_plate, 2.0)
+        step('core_plate_1kHz', core_plate, 20.0, 1000.0)
         step('python_control_sma', python_control_sma, 2.0)
     return res
 

@@ -38,6 +38,8 @@ class RosRunStats:
     command_latency_p50_ms: float | None = None
     command_latency_p99_ms: float | None = None
     wall_time_s: float = 0.0
+    run_wall_s: float = 0.0
+    simulated_s: float = 0.0
     recorded: dict[str, int] = field(default_factory=dict)
     exit_codes: dict[str, int] = field(default_factory=dict)
 
@@ -51,7 +53,8 @@ class RosRunStats:
                 'command_latency_p99_ms': self.command_latency_p99_ms,
                 'missed_deadlines': self.missed_deadlines,
                 'resent_samples': self.resent_samples, 'wall_time_s': self.wall_time_s,
-                'real_time_factor': (self.samples / 1000.0) / max(self.wall_time_s, 1e-9),
+                'run_wall_s': self.run_wall_s, 'simulated_s': self.simulated_s,
+                'real_time_factor': self.simulated_s / max(self.run_wall_s, 1e-9),
                 'recorded_messages': self.recorded, 'exit_codes': self.exit_codes}
 
 
@@ -158,7 +161,8 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         setup: called with the runner's node before the start; may return a callable
             that ends the run early when it returns True (e.g. at a touchdown).
 
-    Fills ``stats.wall_time_s``, ``exit_codes`` and ``recorded``; every process is
+    Fills ``stats.wall_time_s`` (all of it), ``run_wall_s`` (start service to the last
+    sample), ``exit_codes`` and ``recorded``; every process is
     ended, whatever happens.
 
     Raises:
@@ -228,6 +232,7 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         # drain: until nothing new arrives for a while (a loaded recorder lags), at least
         # one diagnostics period in lockstep, at most QUIET_MAX_S
         t_end = time.monotonic()
+        stats.run_wall_s = t_end - t_started
         total, t_last = -1, t_end
         while True:
             executor.spin_once(timeout_sec=0.05)
@@ -301,6 +306,7 @@ def fill_stats(stats: RosRunStats, sim_diag: Mapping[str, str], rows: int) -> No
     stats.missed_deadlines = int(sim_diag.get('missed_deadlines', 0))
     stats.resent_samples = int(sim_diag.get('resent_samples', 0))
     stats.samples_with_command = int(sim_diag.get('samples_with_command', 0))
+    stats.simulated_s = float(sim_diag.get('sim_time_s', 0.0))
     stats.samples_answered_within_period = int(sim_diag.get('samples_answered_within_period',
                                                             0))
     for key in ('command_latency_p50_ms', 'command_latency_p99_ms'):

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Setuptools script for the ``sma_levitation_ros`` ament_python package.
+"""
+Setuptools script for the ``sma_levitation_ros`` ament_python package.
 
 The version is read from ``package.xml``, the single place it is written.
 """

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""``sma-levitation``: run a closed loop, regenerate the paper figures, run the demo.
+"""
+``sma-levitation``: run a closed loop, regenerate the paper figures, run the demo.
 
 Usage errors (bad reference, unknown ``--set`` key, value out of range) print one line
 naming the problem and exit with status 2 before anything is written.
@@ -11,12 +12,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 from typing import Any, Sequence
 
 from .control.metrics import json_safe
-from .control.setpoints import SpecError, parse_reference
+from .control.setpoints import parse_reference, SpecError
 from .params import ParamError
 
 __all__ = ['main']
@@ -92,8 +93,8 @@ def _parser() -> _Parser:
     fsma.add_argument('--duration-scale', type=float, default=1.0,
                       help='shorten every run by this factor (default 1)')
     _common(fsma)
-    fplate = fig_sys.add_parser('plate', help="Figs. 5-9 of the plate paper and the "
-                                               "closed loops' elastic mode (core engine)")
+    fplate = fig_sys.add_parser('plate', help='Figs. 5-9 of the plate paper and the '
+                                "closed loops' elastic mode (core engine)")
     fplate.add_argument('--out', required=True, type=Path, metavar='DIR')
     fplate.add_argument('--duration', type=_duration, default=20.0, metavar='S',
                         help='simulated seconds of every run (default 20; at least 4)')
@@ -127,7 +128,8 @@ def _common(p: argparse.ArgumentParser, config: str = 'sma_arm.yaml') -> None:
 def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
              meta: dict[str, Any], engine: str = 'core', realtime: bool = False
              ) -> dict[str, Any]:
-    """Run, then write timeseries.csv, report.json and run.png into ``out``.
+    """
+    Run, then write timeseries.csv, report.json and run.png into ``out``.
 
     The ros engine also leaves ``out/bag``, ``out/params.yaml`` and ``out/logs``.
     """
@@ -240,8 +242,8 @@ def _cmd_figures_plate(args: argparse.Namespace) -> int:
         raise UsageError(f'--duration {args.duration:g} s is shorter than the settle time '
                          f'plus one spectrum segment ({sp.settle_time + sp.segment:g} s)')
     result = make_plate_figures(cfg, args.out, duration=args.duration)
-    for row in zip(*(result['fig09_std_vs_tilt']['curves'][c] for c in ('one-dof',
-                                                                         'modal-lqr'))):
+    curves = result['fig09_std_vs_tilt']['curves']
+    for row in zip(*(curves[c] for c in ('one-dof', 'modal-lqr'))):
         cells = [f'{r["std_um"]:6.2f} um' if r['status'] == 'ok' else f'{r["status"]:>9s}'
                  for r in row]
         print(f'tilt {row[0]["tilt_deg"]:4.1f} deg  std z1  1-DOF {cells[0]}  '
@@ -257,7 +259,8 @@ def _cmd_figures_plate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
-    """The main job: the loop over DDS with a bag, the step table, and one score.
+    """
+    Run the main job: the loop over DDS with a bag, the step table, and one score.
 
     1. ros engine, lockstep: sma_arm_sim, sma_setpoint, sma_ekf, sma_sliding_mode and
        sma_stress_pid as processes, step to 40 deg, recorded to ros_smc_step40/bag;

@@ -1,4 +1,7 @@
-"""Parameter dataclasses: the single source of names, units, defaults and ranges.
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+Parameter dataclasses: the single source of names, units, defaults and ranges.
 
 A parameter group is a frozen dataclass derived from :class:`Params` whose fields are
 made with :func:`param` (a leaf value) or :func:`group` (a nested group). Names are
@@ -11,9 +14,9 @@ No rclpy here: the node layer reads :func:`specs` to declare ROS parameters.
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 import functools
 import math
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Mapping, Sequence, TypeVar
 
@@ -37,7 +40,7 @@ class ParamSpec:
     """Description of one leaf parameter (flattened name)."""
 
     name: str
-    type: type
+    type: type  # noqa: A003 - the public field name, read as spec.type by every user
     default: Any
     unit: str
     description: str
@@ -69,8 +72,10 @@ class ParamSpec:
             if not math.isfinite(value):
                 raise ParamError(f'{self.name}={value!r} is not finite')
             bad = (
-                (self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)))
-                or (self.hi is not None and (value > self.hi or (self.hi_open and value == self.hi)))
+                (self.lo is not None
+                 and (value < self.lo or (self.lo_open and value == self.lo)))
+                or (self.hi is not None
+                    and (value > self.hi or (self.hi_open and value == self.hi)))
             )
             if bad:
                 unit = f' {self.unit}' if self.unit else ''
@@ -80,10 +85,10 @@ class ParamSpec:
 
 
 def coerce(name: str, typ: type, value: Any) -> Any:
-    """Coerce ``value`` (YAML scalar or command-line string) to ``typ``.
+    """
+    Coerce ``value`` (YAML scalar or command-line string) to ``typ``.
 
-    Raises:
-        ParamError: the value cannot be read as ``typ``.
+    :raises ParamError: the value cannot be read as ``typ``.
     """
     if isinstance(value, str) and typ is not str:
         text = value.strip()
@@ -111,28 +116,33 @@ def coerce(name: str, typ: type, value: Any) -> Any:
 def param(default: Any, *, unit: str, description: str, lo: float | None = None,
           hi: float | None = None, lo_open: bool = False, hi_open: bool = False,
           read_only: bool = False, choices: tuple[str, ...] | None = None) -> Any:
-    """Declare a leaf parameter field.
-
-    Args:
-        default: default value; its type (bool, int, float, str) is the parameter type.
-        unit: SI unit text ('' for dimensionless).
-        description: one line for docs and ROS descriptors.
-        lo, hi: inclusive bounds unless ``lo_open``/``hi_open``.
-        read_only: a hardware limit: ROS nodes declare it read_only.
-        choices: allowed values for a string parameter.
     """
-    meta = dict(unit=unit, description=description, lo=lo, hi=hi, lo_open=lo_open,
-                hi_open=hi_open, read_only=read_only, choices=choices)
+    Declare a leaf parameter field.
+
+    :param default: default value; its type (bool, int, float, str) is the parameter type.
+    :param unit: SI unit text ('' for dimensionless).
+    :param description: one line for docs and ROS descriptors.
+    :param lo: lower bound, inclusive unless ``lo_open``.
+    :param hi: upper bound, inclusive unless ``hi_open``.
+    :param lo_open: ``lo`` itself is out of range.
+    :param hi_open: ``hi`` itself is out of range.
+    :param read_only: a hardware limit: ROS nodes declare it read_only.
+    :param choices: allowed values for a string parameter.
+    """
+    meta = {'unit': unit, 'description': description, 'lo': lo, 'hi': hi,
+            'lo_open': lo_open, 'hi_open': hi_open, 'read_only': read_only,
+            'choices': choices}
     return dataclasses.field(default=default, metadata={'param': meta})
 
 
 def group(cls: type[Params], description: str = '', **defaults: Any) -> Any:
-    """Declare a nested parameter group field.
+    """
+    Declare a nested parameter group field.
 
-    Args:
-        cls: the group's Params subclass.
-        description: one line for docs.
-        **defaults: this use's own defaults, e.g. ``group(PidParams, kp=2e-6)``.
+    :param cls: the group's Params subclass.
+    :param description: one line for docs.
+    :param defaults: keyword arguments, this use's own defaults, e.g.
+        ``group(PidParams, kp=2e-6)``.
     """
     factory = functools.partial(cls, **defaults) if defaults else cls
     return dataclasses.field(default_factory=factory,
@@ -171,7 +181,8 @@ def _walk(obj: Params, prefix: str = '') -> Iterator[tuple[str, dataclasses.Fiel
 
 
 def specs(cls: type[Params]) -> list[ParamSpec]:
-    """All leaf parameters of ``cls`` with flattened names, in declaration order.
+    """
+    All leaf parameters of ``cls`` with flattened names, in declaration order.
 
     Defaults are those of ``cls()``, so a group's per-use defaults are honoured.
     """
@@ -192,13 +203,13 @@ def flatten(obj: Params, prefix: str = '') -> dict[str, Any]:
 
 def from_flat(cls: type[P], values: Mapping[str, Any], *, strict: bool = True,
               where: str = '') -> P:
-    """Build ``cls`` from flattened values; missing keys take the defaults.
+    """
+    Build ``cls`` from flattened values; missing keys take the defaults.
 
-    Args:
-        cls: a Params subclass.
-        values: ``{flattened name: value}``.
-        strict: unknown keys raise ParamError (misspellings are never ignored).
-        where: context for messages, e.g. ``'config/sma_arm.yaml: sma_ekf'``.
+    :param cls: a Params subclass.
+    :param values: ``{flattened name: value}``.
+    :param strict: unknown keys raise ParamError (misspellings are never ignored).
+    :param where: context for messages, e.g. ``'config/sma_arm.yaml: sma_ekf'``.
     """
     known = {name for name, _, _ in _walk(cls())}
     unknown = sorted(set(values) - known)
@@ -251,14 +262,13 @@ def _flatten_yaml(tree: Mapping[str, Any], prefix: str, out: dict[str, Any]) -> 
 
 
 def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Read a ROS 2 parameters YAML file.
+    """
+    Read a ROS 2 parameters YAML file.
 
-    Returns:
-        ``{node name: {flattened parameter name: value}}``; a node name keeps its
+    :return: ``{node name: {flattened parameter name: value}}``; a node name keeps its
         namespace as written (``/sma_arm/sma_ekf`` stays, ``sma_ekf`` stays).
 
-    Raises:
-        ParamError: unreadable file or a section without ``ros__parameters``.
+    :raises ParamError: unreadable file or a section without ``ros__parameters``.
     """
     path = Path(path)
     try:
@@ -279,16 +289,15 @@ def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
 
 def parse_overrides(items: Sequence[str], schema: Mapping[str, type[Params]]
                     ) -> dict[str, dict[str, Any]]:
-    """Resolve ``KEY=VALUE`` overrides against node sections.
+    """
+    Resolve ``KEY=VALUE`` overrides against node sections.
 
     ``KEY`` is ``SECTION.NAME`` (that node only) or a bare ``NAME``, which applies to
     every section that has it (``arm.inertia`` changes the plant and every model copy).
 
-    Returns:
-        ``{section: {name: value as text}}``.
+    :return: ``{section: {name: value as text}}``.
 
-    Raises:
-        ParamError: malformed item or a key no section knows.
+    :raises ParamError: malformed item or a key no section knows.
     """
     names = {sec: {s.name for s in specs(cls)} for sec, cls in schema.items()}
     out: dict[str, dict[str, Any]] = {}
@@ -314,7 +323,8 @@ def parse_overrides(items: Sequence[str], schema: Mapping[str, type[Params]]
 
 def load_sections(path: str | Path | None, schema: Mapping[str, type[Params]],
                   overrides: Sequence[str] = ()) -> dict[str, Params]:
-    """Parameter objects of every section of a params file, with overrides applied.
+    """
+    Parameter objects of every section of a params file, with overrides applied.
 
     A section missing from the file takes its defaults; a section or key the schema
     does not know is an error (named), never ignored.
@@ -338,7 +348,7 @@ def load_sections(path: str | Path | None, schema: Mapping[str, type[Params]],
 
 
 def _yaml_scalar(v: Any) -> str:
-    """A YAML scalar that rcl and PyYAML both read back with the same type."""
+    """Return a YAML scalar that rcl and PyYAML both read back with the same type."""
     if isinstance(v, bool):
         return 'true' if v else 'false'
     if isinstance(v, float):
@@ -355,12 +365,12 @@ def _yaml_scalar(v: Any) -> str:
 
 def format_params_yaml(sections: Mapping[str, Params], *, comments: bool = True,
                        key: str = '/**/{}') -> str:
-    """ROS 2 params-file text for ``{node name: Params}``.
+    """
+    ROS 2 params-file text for ``{node name: Params}``.
 
-    Args:
-        sections: node name -> parameter object (its values are written).
-        comments: precede each value with its description, unit and range.
-        key: section key pattern; the default matches the node in any namespace.
+    :param sections: node name -> parameter object (its values are written).
+    :param comments: precede each value with its description, unit and range.
+    :param key: section key pattern; the default matches the node in any namespace.
     """
     lines: list[str] = []
     for node, obj in sections.items():

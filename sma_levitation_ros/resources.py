@@ -4,8 +4,8 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
+import sys
 
 __all__ = ['PACKAGE', 'config_file']
 
@@ -13,10 +13,10 @@ PACKAGE = 'sma_levitation_ros'
 
 
 def config_file(name: str) -> Path:
-    """Path of ``config/<name>`` shipped with the package.
+    """
+    Path of ``config/<name>`` shipped with the package.
 
-    Raises:
-        FileNotFoundError: the file is in none of the known places (named).
+    :raises FileNotFoundError: the file is in none of the known places (named).
     """
     here = Path(__file__).resolve().parent
     candidates = [here.parent / 'config' / name,

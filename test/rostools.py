@@ -37,11 +37,11 @@ class RosHarness:
         return node
 
     def publisher(self, msg_type: Any, topic: str) -> Any:
-        """Probe publisher (reliable, depth 10)."""
+        """Create a probe publisher: reliable, depth 10."""
         return self.probe.create_publisher(msg_type, topic, qos_reliable(10))
 
     def listen(self, msg_type: Any, topic: str) -> list[Any]:
-        """Every message received on ``topic`` from now on."""
+        """Collect every message received on ``topic`` from now on."""
         got: list[Any] = []
         self.probe.create_subscription(msg_type, topic, got.append, qos_reliable(100))
         return got

@@ -49,8 +49,8 @@ def test_run_writes_timeseries_report_and_figure(tmp_path):
     (['--reference', 'step:40', '--set', 'arm.inertai=1'], 'unknown parameter'),
     (['--reference', 'step:40', '--set', 'sma_arm_sim.sensor.angle_noise_std=1'],
      'sensor.angle_noise_std=1 is outside [0, 0.1] rad'),
-    (['--reference', 'step:40', '--duration', '-1'], "argument --duration: -1 s is outside"),
-    (['--reference', 'step:40', '--controller', 'lqr'], "argument --controller: invalid"),
+    (['--reference', 'step:40', '--duration', '-1'], 'argument --duration: -1 s is outside'),
+    (['--reference', 'step:40', '--controller', 'lqr'], 'argument --controller: invalid'),
     (['--reference', 'step:40', '--params', 'missing.yaml'], 'missing.yaml'),
 ])
 def test_usage_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args, message):

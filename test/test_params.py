@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from sma_levitation_ros.params import (ParamError, Params, flatten, from_flat, group,
-                                       load_params_file, load_sections, param, specs)
-from sma_levitation_ros.sma.config import SECTIONS, SmaConfig, load_sma_config
+from sma_levitation_ros.params import (flatten, from_flat, group, load_params_file,
+                                       load_sections, param, ParamError, Params, specs)
+from sma_levitation_ros.sma.config import load_sma_config, SECTIONS, SmaConfig
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'sma_arm.yaml'
 
@@ -54,7 +54,7 @@ def test_bad_values_are_refused_with_the_name(values, message):
 
 
 def _sections():
-    """The shipped file's sections by node name (keys are written /**/NODE)."""
+    """Return the shipped file's sections by node name (keys are written /**/NODE)."""
     tree = load_params_file(CONFIG)
     assert all(key.startswith('/**/') for key in tree)
     return {key.split('/')[-1]: value for key, value in tree.items()}
@@ -71,7 +71,11 @@ def test_shipped_yaml_holds_every_parameter_at_its_default():
 
 
 def test_yaml_floats_are_written_as_floats():
-    """rcl types a YAML scalar by its text: a float parameter written '5' is an int."""
+    """
+    Write floats so that rcl, which types a scalar by its text, reads a float.
+
+    A float parameter written '5' would be an int.
+    """
     tree = _sections()
     for section, cls in SECTIONS.items():
         for s in specs(cls):
@@ -89,7 +93,7 @@ def test_overrides_select_one_section_or_all():
 
 
 @pytest.mark.parametrize('item, message', [
-    ('arm.inertai=1', "--set arm.inertai: unknown parameter"),
+    ('arm.inertai=1', '--set arm.inertai: unknown parameter'),
     ('sma_ekf.ekf.q_nope=1', "unknown parameter 'ekf.q_nope' of sma_ekf"),
     ('noequals', 'expected KEY=VALUE'),
     ('sma_stress_pid.pid.out_max=50', 'must lie within the amplifier range [0, 20] V'),

@@ -17,10 +17,10 @@ DT = 1e-3
 
 
 def first_order_loop(step, setpoint: float, duration: float, dt: float = DT):
-    """Close ``step(setpoint, x, dt) -> u`` around x' = -x + u (exact ZOH), x(0) = 0.
+    """
+    Close ``step(setpoint, x, dt) -> u`` around x' = -x + u (exact ZOH), x(0) = 0.
 
-    Returns:
-        (final x, peak x, list of u).
+    :return: (final x, peak x, list of u).
     """
     a = math.exp(-dt)
     x = 0.0

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Tests of the SMA arm controllers: the sliding-mode law and the closed loop.
+"""
+Tests of the SMA arm controllers: the sliding-mode law and the closed loop.
 
 The sliding-mode law is checked against the arm's equation of motion (eq. 1) written
 out here; the closed loop runs the shipped configuration (EKF in the loop, angle

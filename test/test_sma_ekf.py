@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Tests of the SMA arm EKF on simulated data: consistency, recovery, input safety.
+"""
+Tests of the SMA arm EKF on simulated data: consistency, recovery, input safety.
 
 The truth is the simulated plant with the shipped parameters and angle noise on
 (fixed seed); the filter sees only the applied voltage and the noisy angle. The filter
@@ -185,7 +186,8 @@ def test_outlier_measurement_is_gated():
 
 
 def test_persistent_offset_is_reacquired_and_tracked():
-    """A lasting 50-sigma shift of the angle is re-acquired, not rejected forever.
+    """
+    A lasting 50-sigma shift of the angle is re-acquired, not rejected forever.
 
     A shift that persists (sensor re-zeroed, arm knocked) is not an outlier: after
     gate_max_consecutive gated samples the filter re-acquires and follows the shifted

@@ -4,8 +4,8 @@
 
 from __future__ import annotations
 
-import numpy as np
 from numba.core.registry import CPUDispatcher
+import numpy as np
 
 from sma_levitation_ros.control.setpoints import parse_reference
 from sma_levitation_ros.sma import kernels
@@ -24,7 +24,8 @@ def test_warm_up_covers_every_call_of_the_loops():
     """A signature first seen mid-run would compile for seconds inside a node's callback."""
     kernels.warm_up()
     before = _signatures()
-    called_from_python = set(before) - {'load_torque', 'rates'} - {n for n in before if n[0] == '_'}
+    private = {n for n in before if n[0] == '_'}
+    called_from_python = set(before) - {'load_torque', 'rates'} - private
     assert called_from_python and all(before[n] == 1 for n in called_from_python), before
     cfg = SmaConfig()
     for controller in ('smc', 'pid'):

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Physics tests of the SMA arm model and its simulated plant (REFERENCE.md §1).
+"""
+Physics tests of the SMA arm model and its simulated plant (REFERENCE.md §1).
 
 Every expected value is computed here from the parameters and the physics (heat
 balance, energy conservation, linearised vibration, analytic extrema, finite
@@ -222,7 +223,8 @@ def test_arm_stays_on_stop_without_voltage():
 # --------------------------------------------------------- elastic vibration
 
 def test_elastic_oscillation_frequency_and_damping():
-    """Small vibration of the arm on the martensitic wire: sigma' = D_M eps'.
+    """
+    Small vibration of the arm on the martensitic wire: sigma' = D_M eps'.
 
     With V = 0 at ambient temperature, T' = 0 and xi = 1, so the wire is a linear
     spring: sigma = sigma_0 - D_M (n r_p / l0)(theta - theta_0). Linearising eq. 1
@@ -280,7 +282,8 @@ def test_elastic_oscillation_frequency_and_damping():
 # ------------------------------------------------------------------ hysteresis
 
 def _xi_step_bound(x0, x1) -> float:
-    """Largest |delta xi| the cosine kinetics allow between two states.
+    """
+    Largest |delta xi| the cosine kinetics allow between two states.
 
     On either branch xi = amp cos(a (T - sigma / C) + const) + const with amp <= 1/2,
     so |delta xi| <= a / 2 |delta (T - sigma / C)|; a jump beyond that is a
@@ -317,7 +320,8 @@ def test_hysteresis_is_continuous_through_reversals():
 
 
 def _heat_until_reversal(plant: SmaArmPlant) -> tuple[float, float]:
-    """Heat at 10 V for 1.2 s (into the A band), then V = 0 until the branch flips.
+    """
+    Heat at 10 V for 1.2 s (into the A band), then V = 0 until the branch flips.
 
     Returns xi and the stress-shifted temperature T - sigma / C_A at the reversal.
     """
@@ -414,7 +418,8 @@ def test_rk4_order_on_smooth_dynamics():
 
 
 def _transformation_run(substeps: int) -> np.ndarray:
-    """7.2 V step on a wire preheated to 2 degC below the stress-shifted A_s.
+    """
+    7.2 V step on a wire preheated to 2 degC below the stress-shifted A_s.
 
     From ambient, 7.2 V needs about 10 s to reach the band; preheating puts the
     transformation (and the lift-off from the stop) inside the 3 s window.
@@ -539,7 +544,8 @@ def test_jacobian_xi_matches_finite_differences(name, x, volts, mem, in_band):
 @pytest.mark.parametrize('name,x,volts,mem,in_band', _jacobian_cases(),
                          ids=[c[0] for c in _jacobian_cases()])
 def test_estimator_form_reduces_to_the_plant_on_the_curve(name, x, volts, mem, in_band):
-    """With xi = xi(sigma, T) on the branch, derivatives_xi is derivatives plus xi'.
+    """
+    With xi = xi(sigma, T) on the branch, derivatives_xi is derivatives plus xi'.
 
     xi' is computed here by the chain rule along the motion: a central difference of
     the branch's curve along (sigma', T'), (xi(sigma + sigma' h, T + T' h) -

@@ -7,14 +7,12 @@ from __future__ import annotations
 import math
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import FluidPressure, JointState, Temperature
-from std_msgs.msg import Float64
-
 from rostools import RosHarness, set_param
+from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from sma_levitation_ros.nodes.common import StartupError
 from sma_levitation_ros.nodes.sma_arm_sim import SmaArmSim
 from sma_levitation_ros.nodes.sma_ekf import SmaEkfNode
@@ -23,6 +21,7 @@ from sma_levitation_ros.nodes.sma_sliding_mode import SmaSlidingModeNode
 from sma_levitation_ros.nodes.sma_stress_pid import SmaStressPidNode
 from sma_levitation_ros.sma.params import SmaSlidingModeConfig
 from sma_levitation_ros.sma.sliding_mode import SlidingModeController
+from std_msgs.msg import Float64
 
 
 @pytest.fixture

@@ -10,9 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from rosbags.highlevel import AnyReader
-
 from sma_levitation_ros.cli import main
 from sma_levitation_ros.control.metrics import step_metrics
 from sma_levitation_ros.control.setpoints import parse_reference
@@ -20,6 +18,7 @@ from sma_levitation_ros.engine.sma_ros import run_sma_ros
 from sma_levitation_ros.sma.closed_loop import simulate
 from sma_levitation_ros.sma.config import SmaConfig
 from sma_levitation_ros.sma.report import read_csv
+import yaml
 
 CONTRACT = {
     'joint_states': 'sensor_msgs/msg/JointState', 'wire_voltage': 'std_msgs/msg/Float64',

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Control core (no rclpy): PID, reference trajectories and response metrics.
+"""
+Control core (no rclpy): PID, reference trajectories and response metrics.
 
 :mod:`.metrics` (post-processing, uses numpy) is not imported here; import it directly.
 """

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Post-processing metrics of logged responses: step metrics, RMS, JSON-safe reports.
+"""
+Post-processing metrics of logged responses: step metrics, RMS, JSON-safe reports.
 
 This is offline code (numpy allowed); nothing here runs inside the simulation step.
 Crossing times are linearly interpolated between samples.
@@ -52,21 +53,20 @@ def _first_crossing(t: np.ndarray, s: np.ndarray, level: float) -> float:
 def step_metrics(t: Any, y: Any, target: float, y0: float, *, t_step: float = 0.0,
                  t_end: float | None = None, band: float = 0.02,
                  tail: float = 1.0) -> dict[str, float]:
-    """Classic step-response metrics over the window ``[t_step, t_end]``.
+    """
+    Classic step-response metrics over the window ``[t_step, t_end]``.
 
-    Args:
-        t: sample times (s), shape (N,), non-decreasing.
-        y: response, shape (N,), any unit.
-        target: final value of the step (unit of ``y``).
-        y0: value before the step (unit of ``y``); must differ from ``target``.
-        t_step: time of the step (s); times are reported relative to it.
-        t_end: end of the window (s); default the last sample time.
-        band: settling band as a fraction of ``|target - y0|`` (> 0).
-        tail: length of the final stretch of the window averaged for the steady-state
-            error (s, > 0); the whole window if it is shorter.
+    :param t: sample times (s), shape (N,), non-decreasing.
+    :param y: response, shape (N,), any unit.
+    :param target: final value of the step (unit of ``y``).
+    :param y0: value before the step (unit of ``y``); must differ from ``target``.
+    :param t_step: time of the step (s); times are reported relative to it.
+    :param t_end: end of the window (s); default the last sample time.
+    :param band: settling band as a fraction of ``|target - y0|`` (> 0).
+    :param tail: length of the final stretch of the window averaged for the steady-state
+        error (s, > 0); the whole window if it is shorter.
 
-    Returns:
-        ``settling_time`` (s after ``t_step``; first time after which
+    :return: ``settling_time`` (s after ``t_step``; first time after which
         ``|y - target| <= band |target - y0|`` holds up to ``t_end``; 0 if always
         within, ``math.inf`` if the last sample is outside), ``overshoot`` (% of
         ``|target - y0|`` beyond ``target`` in the step direction, >= 0),
@@ -74,9 +74,8 @@ def step_metrics(t: Any, y: Any, target: float, y0: float, *, t_step: float = 0.
         ``rise_time`` (10 % to 90 % of the step, s; ``math.inf`` if 90 % is never
         reached).
 
-    Raises:
-        MetricsError: (a ValueError) mismatched lengths, fewer than 2 samples in the
-            window, non-finite data, decreasing times, ``target == y0`` or bad options.
+    :raises MetricsError: (a ValueError) mismatched lengths, fewer than 2 samples in the
+        window, non-finite data, decreasing times, ``target == y0`` or bad options.
     """
     t = _as_1d('t', t)
     y = _as_1d('y', y)
@@ -137,10 +136,10 @@ def step_metrics(t: Any, y: Any, target: float, y0: float, *, t_step: float = 0.
 
 
 def rms(values: Any) -> float:
-    """Root mean square of a 1-D array-like (same unit as the values).
+    """
+    Root mean square of a 1-D array-like (same unit as the values).
 
-    Raises:
-        MetricsError: empty or non-finite input.
+    :raises MetricsError: empty or non-finite input.
     """
     v = _as_1d('values', values)
     if v.size == 0:
@@ -149,19 +148,17 @@ def rms(values: Any) -> float:
 
 
 def rms_error(t: Any, y: Any, ref: Any, *, t_from: float = 0.0) -> float:
-    """RMS of ``y - ref`` over the samples with ``t >= t_from``.
+    """
+    RMS of ``y - ref`` over the samples with ``t >= t_from``.
 
-    Args:
-        t: sample times (s), shape (N,).
-        y: response, shape (N,).
-        ref: reference, shape (N,), or a scalar for a constant reference.
-        t_from: start of the evaluated stretch (s).
+    :param t: sample times (s), shape (N,).
+    :param y: response, shape (N,).
+    :param ref: reference, shape (N,), or a scalar for a constant reference.
+    :param t_from: start of the evaluated stretch (s).
 
-    Returns:
-        RMS error (unit of ``y``); samples are equally weighted.
+    :return: RMS error (unit of ``y``); samples are equally weighted.
 
-    Raises:
-        MetricsError: mismatched shapes, non-finite data or no sample at ``t >= t_from``.
+    :raises MetricsError: mismatched shapes, non-finite data or no sample at ``t >= t_from``.
     """
     t = _as_1d('t', t)
     y = _as_1d('y', y)
@@ -180,7 +177,8 @@ def rms_error(t: Any, y: Any, ref: Any, *, t_from: float = 0.0) -> float:
 
 
 def json_safe(obj: Any) -> Any:
-    """Copy of ``obj`` that :func:`json.dumps` accepts with ``allow_nan=False``.
+    """
+    Copy of ``obj`` that :func:`json.dumps` accepts with ``allow_nan=False``.
 
     Non-finite floats (``inf`` = never settled/reached, ``nan``) become ``None`` (JSON
     ``null``): strict JSON has no infinity and readers should treat ``null`` as "not

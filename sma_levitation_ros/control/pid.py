@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Discrete PID controller with filtered derivative on the measurement and anti-windup.
+"""
+Discrete PID controller with filtered derivative on the measurement and anti-windup.
 
 The controller is written for pure-Python simulation loops at 1-10 kHz: :meth:`Pid.update`
 uses float scalar math only and allocates nothing.
@@ -34,7 +35,8 @@ _isfinite = math.isfinite
 
 @dataclass(frozen=True)
 class PidParams(Params):
-    """Gains, filter and limits of a :class:`Pid`.
+    """
+    Gains, filter and limits of a :class:`Pid`.
 
     Gains are non-negative (direct action: a positive error raises the output); negate
     set-point and measurement for a reverse-acting plant. The default anti-windup is
@@ -59,24 +61,26 @@ class PidParams(Params):
     out_max: float = param(1.0, unit='', description='upper output limit (output units)')
 
     def validate(self) -> None:
-        """Check ``out_min < out_max``.
+        """
+        Check ``out_min < out_max``.
 
-        Raises:
-            ParamError: the output limits are empty or inverted.
+        :raises ParamError: the output limits are empty or inverted.
         """
         if not self.out_min < self.out_max:
             raise ParamError(f'out_min={self.out_min:g} must be < out_max={self.out_max:g}')
 
 
 class Pid:
-    """PID controller; see the module docstring for the control law.
+    """
+    PID controller; see the module docstring for the control law.
 
-    Attributes:
-        last_output: output of the last accepted :meth:`update` (output units).
-        saturated: True if that output was clamped to ``out_min`` or ``out_max``.
-        p, i, d: proportional, integral and derivative terms of that output.
-        rejected: number of :meth:`update` calls rejected for a bad ``dt`` or a
-            non-finite input (lifetime counter, not cleared by :meth:`reset`).
+    :ivar last_output: output of the last accepted :meth:`update` (output units).
+    :ivar saturated: True if that output was clamped to ``out_min`` or ``out_max``.
+    :ivar p: proportional term of that output.
+    :ivar i: integral term of that output.
+    :ivar d: derivative term of that output.
+    :ivar rejected: number of :meth:`update` calls rejected for a bad ``dt`` or a
+        non-finite input (lifetime counter, not cleared by :meth:`reset`).
     """
 
     __slots__ = ('_params', '_kp', '_ki', '_kd', '_tau', '_kb', '_lo', '_hi',
@@ -84,10 +88,10 @@ class Pid:
                  'last_output', 'saturated', 'p', 'i', 'd', 'rejected')
 
     def __init__(self, params: PidParams | None = None) -> None:
-        """Create a controller at rest with output 0 clamped into the limits.
+        """
+        Create a controller at rest with output 0 clamped into the limits.
 
-        Args:
-            params: gains and limits (defaults: ``PidParams()``).
+        :param params: gains and limits (defaults: ``PidParams()``).
         """
         self._apply(PidParams() if params is None else params)
         self.rejected = 0
@@ -95,17 +99,17 @@ class Pid:
 
     @property
     def params(self) -> PidParams:
-        """Current parameters."""
+        """Return the current parameters."""
         return self._params
 
     def set_params(self, params: PidParams) -> None:
-        """Retune live, keeping the integrator and derivative-filter state.
+        """
+        Retune live, keeping the integrator and derivative-filter state.
 
         The integral term is kept in output units, so a new ``ki`` does not move the
         output; new ``kp``/``kd`` act on the next error/derivative as usual.
 
-        Raises:
-            TypeError: ``params`` is not a PidParams.
+        :raises TypeError: ``params`` is not a PidParams.
         """
         self._apply(params)
 
@@ -122,13 +126,13 @@ class Pid:
         self._hi = float(params.out_max)
 
     def reset(self, output: float = 0.0) -> None:
-        """Clear the state, bumplessly.
+        """
+        Clear the state, bumplessly.
 
         The integrator is set so that the next output equals ``output`` (clamped into
         the limits) when the error and feedforward are zero; the next derivative is 0.
 
-        Args:
-            output: output to resume from (output units); non-finite means 0.
+        :param output: output to resume from (output units); non-finite means 0.
         """
         output = float(output)
         if not _isfinite(output):
@@ -146,16 +150,15 @@ class Pid:
 
     def update(self, setpoint: float, measurement: float, dt: float,
                feedforward: float = 0.0) -> float:
-        """Advance one step and return the clamped output.
+        """
+        Advance one step and return the clamped output.
 
-        Args:
-            setpoint: desired value (measurement units).
-            measurement: measured value (measurement units).
-            dt: time since the previous call (s), > 0.
-            feedforward: added to the output before clamping (output units).
+        :param setpoint: desired value (measurement units).
+        :param measurement: measured value (measurement units).
+        :param dt: time since the previous call (s), > 0.
+        :param feedforward: added to the output before clamping (output units).
 
-        Returns:
-            Output in ``[out_min, out_max]``. If ``dt`` is not a finite positive number
+        :return: Output in ``[out_min, out_max]``. If ``dt`` is not a finite positive number
             or an input is not finite, the last output is returned, the state is left
             unchanged and ``rejected`` is incremented.
         """

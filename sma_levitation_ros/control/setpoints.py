@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Angle reference trajectories parsed from a one-line SPEC string.
+"""
+Angle reference trajectories parsed from a one-line SPEC string.
 
 Angles are in degrees in the SPEC and in radians out of :meth:`Reference.sample`.
 Grammar (kinds are case-sensitive; whitespace is allowed around numbers)::
@@ -37,10 +38,10 @@ _cos = math.cos
 
 
 class SpecError(ValueError):
-    """A reference SPEC is malformed or out of range; the one-line message names it.
+    """
+    A reference SPEC is malformed or out of range; the one-line message names it.
 
-    Attributes:
-        reason: the message without the ``bad reference '<spec>': `` prefix.
+    :ivar reason: the message without the ``bad reference '<spec>': `` prefix.
     """
 
     def __init__(self, message: str, reason: str = '') -> None:
@@ -59,24 +60,23 @@ def _fail(spec: object, reason: str) -> SpecError:
 
 
 class Reference:
-    """Base of the reference trajectories.
+    """
+    Base of the reference trajectories.
 
-    Attributes:
-        kind: one of :data:`KINDS`.
-        spec: the normalised SPEC string (re-parses to an equal reference).
+    :ivar kind: one of :data:`KINDS`.
+    :ivar spec: the normalised SPEC string (re-parses to an equal reference).
     """
 
     __slots__ = ('spec',)
     kind = ''
 
     def sample(self, t: float) -> tuple[float, float, float]:
-        """Return ``(theta_d, theta_d_dot, theta_d_ddot)`` at time ``t``.
+        """
+        Return ``(theta_d, theta_d_dot, theta_d_ddot)`` at time ``t``.
 
-        Args:
-            t: time (s).
+        :param t: time (s).
 
-        Returns:
-            Angle (rad), rate (rad/s) and acceleration (rad/s^2), derivatives analytic.
+        :return: Angle (rad), rate (rad/s) and acceleration (rad/s^2), derivatives analytic.
         """
         raise NotImplementedError
 
@@ -85,16 +85,14 @@ class Reference:
         raise NotImplementedError
 
     def segments(self, duration: float) -> list[tuple[float, float, float]]:
-        """Constant-target segments within ``[0, duration]``.
+        """
+        Constant-target segments within ``[0, duration]``.
 
-        Args:
-            duration: end of the time window (s), finite and >= 0.
+        :param duration: end of the time window (s), finite and >= 0.
 
-        Returns:
-            ``(t_start, t_end, target_rad)`` tuples in time order.
+        :return: ``(t_start, t_end, target_rad)`` tuples in time order.
 
-        Raises:
-            ValueError: ``duration`` is negative or not finite.
+        :raises ValueError: ``duration`` is negative or not finite.
         """
         raise NotImplementedError
 
@@ -135,13 +133,12 @@ class StepReference(Reference):
     kind = 'step'
 
     def __init__(self, deg: float) -> None:
-        """Create ``step:DEG``.
+        """
+        Create ``step:DEG``.
 
-        Args:
-            deg: hold angle (deg).
+        :param deg: hold angle (deg).
 
-        Raises:
-            SpecError: ``deg`` is not finite.
+        :raises SpecError: ``deg`` is not finite.
         """
         self.deg = float(deg)
         self.spec = f'step:{_fmt(self.deg)}'
@@ -173,15 +170,14 @@ class StepsReference(Reference):
     kind = 'steps'
 
     def __init__(self, deg1: float, deg2: float, period: float) -> None:
-        """Create ``steps:DEG1,DEG2@PERIOD_S``.
+        """
+        Create ``steps:DEG1,DEG2@PERIOD_S``.
 
-        Args:
-            deg1: angle on even periods, starting at t = 0 (deg).
-            deg2: angle on odd periods (deg).
-            period: hold time of each value (s), > 0.
+        :param deg1: angle on even periods, starting at t = 0 (deg).
+        :param deg2: angle on odd periods (deg).
+        :param period: hold time of each value (s), > 0.
 
-        Raises:
-            SpecError: a value is not finite or ``period <= 0``.
+        :raises SpecError: a value is not finite or ``period <= 0``.
         """
         self.deg1 = float(deg1)
         self.deg2 = float(deg2)
@@ -231,19 +227,17 @@ class RampReference(Reference):
     kind = 'ramp'
 
     def __init__(self, deg0: float, deg1: float, slope: float) -> None:
-        """Create ``ramp:DEG0,DEG1@SLOPE_DEG_PER_S``.
+        """
+        Create ``ramp:DEG0,DEG1@SLOPE_DEG_PER_S``.
 
-        Args:
-            deg0: start angle (deg).
-            deg1: final angle (deg).
-            slope: ramp speed (deg/s), > 0; the sign of the motion is that of
-                ``deg1 - deg0``.
+        :param deg0: start angle (deg).
+        :param deg1: final angle (deg).
+        :param slope: ramp speed (deg/s), > 0; the sign of the motion is that of
+            ``deg1 - deg0``.
 
-        Raises:
-            SpecError: a value is not finite or ``slope <= 0``.
+        :raises SpecError: a value is not finite or ``slope <= 0``.
 
-        Attributes:
-            ramp_end: time at which the ramp reaches ``deg1`` (s).
+        :ivar ramp_end: time at which the ramp reaches ``deg1`` (s).
         """
         self.deg0 = float(deg0)
         self.deg1 = float(deg1)
@@ -289,15 +283,14 @@ class SineReference(Reference):
     kind = 'sine'
 
     def __init__(self, mean: float, amp: float, omega: float) -> None:
-        """Create ``sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S``.
+        """
+        Create ``sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S``.
 
-        Args:
-            mean: centre angle (deg).
-            amp: amplitude (deg), >= 0.
-            omega: angular frequency (rad/s), > 0.
+        :param mean: centre angle (deg).
+        :param amp: amplitude (deg), >= 0.
+        :param omega: angular frequency (rad/s), > 0.
 
-        Raises:
-            SpecError: a value is not finite, ``amp < 0`` or ``omega <= 0``.
+        :raises SpecError: a value is not finite, ``amp < 0`` or ``omega <= 0``.
         """
         self.mean = float(mean)
         self.amp = float(amp)
@@ -377,20 +370,19 @@ def _bounds_text(lo: float | None, hi: float | None) -> str:
 
 def parse_reference(spec: str, *, min_deg: float | None = None,
                     max_deg: float | None = None) -> Reference:
-    """Parse a reference SPEC (see the module docstring for the grammar).
+    """
+    Parse a reference SPEC (see the module docstring for the grammar).
 
-    Args:
-        spec: e.g. ``'steps:10,40@2'``.
-        min_deg, max_deg: optional inclusive range (deg) that every angle the
-            trajectory can reach must lie in (for a sine: ``MEAN +- AMP``).
+    :param spec: e.g. ``'steps:10,40@2'``.
+    :param min_deg: optional lower end of the inclusive range (deg) that every angle the
+        trajectory can reach must lie in (for a sine: ``MEAN +- AMP``).
+    :param max_deg: optional upper end of that range (deg).
 
-    Returns:
-        A :class:`Reference` whose ``spec`` is the normalised SPEC.
+    :return: A :class:`Reference` whose ``spec`` is the normalised SPEC.
 
-    Raises:
-        SpecError: malformed SPEC, non-finite or out-of-range value (one-line message
-            quoting the SPEC).
-        ValueError: ``min_deg > max_deg`` or a bound is not finite.
+    :raises SpecError: malformed SPEC, non-finite or out-of-range value (one-line message
+        quoting the SPEC).
+    :raises ValueError: ``min_deg > max_deg`` or a bound is not finite.
     """
     for name, bound in (('min_deg', min_deg), ('max_deg', max_deg)):
         if bound is not None and not math.isfinite(bound):

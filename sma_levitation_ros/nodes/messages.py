@@ -19,12 +19,12 @@ class InputError(ValueError):
 
 def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,
                need_effort: bool = False) -> tuple[float, float, float, float]:
-    """(stamp s, position, velocity, effort) of joint ``name`` in a JointState.
+    """
+    (stamp s, position, velocity, effort) of joint ``name`` in a JointState.
 
     Missing velocity/effort read as 0 unless required.
 
-    Raises:
-        InputError: unknown joint, arrays of the wrong length, or a non-finite value.
+    :raises InputError: unknown joint, arrays of the wrong length, or a non-finite value.
     """
     try:
         i = list(msg.name).index(name)
@@ -54,10 +54,10 @@ def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,
 
 
 def read_scalar(msg: FluidPressure | Temperature) -> tuple[float, float]:
-    """(stamp s, value) of a FluidPressure (Pa) or Temperature (degC) message.
+    """
+    (stamp s, value) of a FluidPressure (Pa) or Temperature (degC) message.
 
-    Raises:
-        InputError: a non-finite value.
+    :raises InputError: a non-finite value.
     """
     value = msg.fluid_pressure if isinstance(msg, FluidPressure) else msg.temperature
     if not math.isfinite(value):

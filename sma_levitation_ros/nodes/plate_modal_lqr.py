@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""plate_modal_lqr: the 15-state modal discrete LQR with its Kalman observer, as a node.
+"""
+plate_modal_lqr: the 15-state modal discrete LQR with its Kalman observer, as a node.
 
 gap_sensors -> coil_voltage; clamp, input checks and stale-input watchdog are those of
 :class:`.plate_controller.PlateControllerNode`.
@@ -10,9 +11,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from .plate_controller import controller_main, PlateControllerNode
 from ..levitation.controllers import modal_lqr
 from ..levitation.params import PlateModalLqrConfig
-from .plate_controller import PlateControllerNode, controller_main
 
 __all__ = ['PlateModalLqrNode', 'main']
 

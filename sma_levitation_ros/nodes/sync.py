@@ -10,7 +10,8 @@ __all__ = ['InputPair']
 
 
 class InputPair:
-    """Latest value and stamp of a primary and a secondary input.
+    """
+    Latest value and stamp of a primary and a secondary input.
 
     Real time: the controller runs on each primary input with the latest secondary one.
     Lockstep: it runs once per stamp, when both inputs carry that same stamp, whichever

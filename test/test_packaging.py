@@ -1,11 +1,14 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Packaging checks: package.xml, setup.py, requirements.txt and a real colcon build."""
+"""Packaging checks: package.xml, setup.py, CHANGELOG.rst, requirements.txt, a colcon build."""
 
+import datetime
 import importlib
+import importlib.metadata
 import importlib.util
 import os
 from pathlib import Path
+import re
 import shutil
 import stat
 import subprocess
@@ -67,6 +70,84 @@ def test_setup_py_version_matches_package_xml():
     assert proc.returncode == 0, proc.stderr
     reported = proc.stdout.strip().splitlines()[-1]
     assert reported == _package_xml().findtext('version').strip()
+
+
+def test_installed_version_matches_package_xml():
+    """The environment's install of the package (./dev reinstalls on a change) agrees."""
+    assert importlib.metadata.version(PKG) == _package_xml().findtext('version').strip()
+
+
+CHANGELOG_TITLE = f'Changelog for package {PKG}'
+CHANGELOG_SECTION = re.compile(r'(\d+)\.(\d+)\.(\d+) \((\d{4}-\d{2}-\d{2})\)')
+
+
+def changelog_sections(text):
+    """
+    Check CHANGELOG.rst text in the ROS format (REP 132, catkin_generate_changelog).
+
+    :return: ``[(version tuple, date, bullet count)]``, newest first.
+    :raises AssertionError: naming the first line that breaks the format.
+    """
+    lines = [line for line in text.splitlines() if not line.startswith('.. ')]
+    while lines and not lines[0].strip():
+        lines.pop(0)
+    bar = '^' * len(CHANGELOG_TITLE)
+    assert lines[:3] == [bar, CHANGELOG_TITLE, bar], (
+        f'CHANGELOG.rst must open with the title {CHANGELOG_TITLE!r} over- and underlined '
+        f'with ^: {lines[:3]}')
+    sections = []
+    for i, line in enumerate(lines[3:], start=3):
+        m = CHANGELOG_SECTION.fullmatch(line)
+        if m:
+            assert i + 1 < len(lines) and lines[i + 1] == '-' * len(line), (
+                f'{line!r} is not underlined with {len(line)} dashes')
+            date = datetime.date.fromisoformat(m.group(4))
+            sections.append([tuple(int(g) for g in m.groups()[:3]), date, 0])
+        elif line.startswith('* '):
+            assert sections, f'bullet before any version section: {line!r}'
+            sections[-1][2] += 1
+        elif line.strip() and not line.startswith('  ') and set(line) != {'-'}:
+            raise AssertionError(f'CHANGELOG.rst line {i}: neither a section, a bullet nor '
+                                 f'its continuation: {line!r}')
+    return [tuple(s) for s in sections]
+
+
+def test_changelog_format_and_newest_version():
+    sections = changelog_sections((ROOT / 'CHANGELOG.rst').read_text(encoding='utf-8'))
+    assert sections, 'CHANGELOG.rst has no version section'
+    assert all(n > 0 for _, _, n in sections), f'a version without bullet items: {sections}'
+    versions = [v for v, _, _ in sections]
+    assert versions == sorted(versions, reverse=True) and len(set(versions)) == len(versions)
+    dates = [d for _, d, _ in sections]
+    assert dates == sorted(dates, reverse=True), 'dates must not rise going down'
+    newest = '.'.join(map(str, versions[0]))
+    assert newest == _package_xml().findtext('version').strip(), (
+        f'CHANGELOG.rst newest {newest} != package.xml <version>')
+
+
+def test_changelog_reads_as_catkin_pkg_reads_it():
+    """Bloom's reader (catkin_pkg.changelog) sees the same package and versions."""
+    from catkin_pkg.changelog import get_changelog_from_path
+
+    changelog = get_changelog_from_path(str(ROOT / 'CHANGELOG.rst'), PKG)
+    assert changelog is not None and changelog.package_name == PKG
+    versions = [version for version, _, _ in changelog.foreach_version()]
+    ours = ['.'.join(map(str, v)) for v, _, _ in
+            changelog_sections((ROOT / 'CHANGELOG.rst').read_text(encoding='utf-8'))]
+    assert versions == ours
+
+
+@pytest.mark.parametrize('edit', [
+    lambda s: s.replace('Changelog for package', 'Changes of'),
+    lambda s: s.replace('------------------\n', '-----\n', 1),
+    lambda s: s.replace(' (20', ' (twenty', 1),
+    lambda s: s.replace('\n* ', '\n+ ', 1),
+])
+def test_changelog_check_catches(edit):
+    text = edit((ROOT / 'CHANGELOG.rst').read_text(encoding='utf-8'))
+    with pytest.raises(AssertionError):
+        sections = changelog_sections(text)
+        assert sections and all(n > 0 for _, _, n in sections)
 
 
 def test_every_exec_depend_is_mapped():

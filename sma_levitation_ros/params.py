@@ -231,7 +231,8 @@ def _build(cls: type[P], values: Mapping[str, Any]) -> P:
             if f.name in values:
                 kwargs[f.name] = _leaf_spec(f, f.name).check(values[f.name])
         elif 'group' in f.metadata:
-            sub = f.default_factory()  # type: ignore[misc]
+            # group() always sets default_factory; dataclasses types it as maybe MISSING
+            sub = f.default_factory()  # type: ignore[operator]
             dot = f.name + '.'
             sub_values = {k[len(dot):]: v for k, v in values.items() if k.startswith(dot)}
             if sub_values:

@@ -21,4 +21,6 @@ def write_table(path: Path, data: Mapping[str, np.ndarray], columns: Sequence[st
 def read_table(path: Path) -> dict[str, np.ndarray]:
     """Read a CSV written by :func:`write_table` into ``{column: array}``."""
     table = np.genfromtxt(path, delimiter=',', names=True)
+    if table.dtype.names is None:
+        raise ValueError(f'{path}: no header row of column names')
     return {name: np.asarray(table[name]) for name in table.dtype.names}

@@ -7,7 +7,8 @@ Linters as tests, the ament way, run by ``./dev test``.
 - pydocstyle with ament_pep257's default ("ament") convention;
 - the project's two-line copyright and SPDX licence header on every Python file;
 - package.xml checked as ament_xmllint and bloom would (well-formed, format 3, the
-  schema's required elements in the schema's order), without the network.
+  schema's required elements in the schema's order), without the network;
+- mypy on the core (setup.cfg ``[mypy]``).
 
 Each test prints every violation, one per line, with a per-file count.
 """
@@ -232,3 +233,25 @@ def test_package_xml_lint_catches(tmp_path, edit, expected):
     broken.write_text(edit((ROOT / 'package.xml').read_text()))
     problems = package_xml_violations(broken)
     assert any(expected in p for p in problems), problems
+
+
+def _mypy(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, '-m', 'mypy', *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=300, check=False)
+
+
+def test_mypy_core():
+    """Mypy on the core: setup.cfg [mypy] names the files and the settings."""
+    proc = _mypy()
+    violations = [line for line in proc.stdout.splitlines()
+                  if re.match(r'\S+\.py:\d+: error:', line)]
+    assert proc.returncode in (0, 1), proc.stdout + proc.stderr
+    assert proc.returncode == 0 and not violations, _report(violations, 'mypy errors')
+
+
+def test_mypy_reports_an_error(tmp_path):
+    bad = tmp_path / 'bad.py'
+    bad.write_text('def f(x: int) -> str:\n    return x\n')
+    proc = _mypy('--config-file', os.devnull, '--cache-dir', str(tmp_path / 'cache'),
+                 str(bad), cwd=tmp_path)
+    assert proc.returncode == 1 and 'bad.py:2: error:' in proc.stdout, proc.stdout

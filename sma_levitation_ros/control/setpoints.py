@@ -68,6 +68,7 @@ class Reference:
     """
 
     __slots__ = ('spec',)
+    spec: str
     kind = ''
 
     def sample(self, t: float) -> tuple[float, float, float]:
@@ -106,7 +107,7 @@ class Reference:
 
     def __eq__(self, other: object) -> bool:
         """Equal if of the same kind with the same normalised SPEC."""
-        return type(other) is type(self) and other.spec == self.spec  # type: ignore
+        return type(other) is type(self) and other.spec == self.spec
 
     def __hash__(self) -> int:
         """Hash of the normalised SPEC."""
@@ -419,6 +420,7 @@ def parse_reference(spec: str, *, min_deg: float | None = None,
     except SpecError as exc:
         # Constructors name the normalised spec; report the spec as written.
         raise _fail(spec, exc.reason) from None
+    labels: tuple[str, ...]
     if ref.kind == 'sine':
         labels = ('MEAN-AMP', 'MEAN+AMP')
     else:

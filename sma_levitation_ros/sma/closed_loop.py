@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The SMA arm closed loop in one process ("core engine"), sample by sample.
+"""
+The SMA arm closed loop in one process ("core engine"), sample by sample.
 
 Per sample k (t = k dt), in the order the ROS nodes run it:
 measure theta -> EKF (predict with the voltage held over the last period, fuse the
@@ -11,12 +12,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.pid import Pid
-from ..control.setpoints import Reference
 from .config import SmaConfig
 from .ekf import SmaEkf
 from .plant import SmaArmPlant
 from .sliding_mode import SlidingModeController
+from ..control.pid import Pid
+from ..control.setpoints import Reference
 
 __all__ = ['CONTROLLERS', 'COLUMNS', 'simulate', 'StressLoop', 'PositionLoop']
 
@@ -38,7 +39,7 @@ class StressLoop:
 
     def voltage(self, ref: tuple[float, float, float], est: np.ndarray,
                 theta_measured: float, dt: float) -> float:
-        """Wire voltage (V) from set-point (theta_d, omega_d, accel_d) and estimate."""
+        """Return the wire voltage in V from set-point (theta_d, omega_d, accel_d) and estimate."""
         self.sigma_ref = self.smc.stress_setpoint(float(est[0]), float(est[1]), *ref)
         return self.pid.update(self.sigma_ref, float(est[2]), dt)
 
@@ -53,16 +54,16 @@ class PositionLoop:
 
     def voltage(self, ref: tuple[float, float, float], est: np.ndarray,
                 theta_measured: float, dt: float) -> float:
-        """Wire voltage (V) from the angle set-point and the measured angle."""
+        """Return the wire voltage in V from the angle set-point and the measured angle."""
         return self.pid.update(ref[0], theta_measured, dt)
 
 
 def simulate(cfg: SmaConfig, reference: Reference, controller: str,
              duration: float) -> dict[str, np.ndarray]:
-    """Run the closed loop for ``duration`` seconds.
+    """
+    Run the closed loop for ``duration`` seconds.
 
-    Returns:
-        ``{column: array}`` for every name in :data:`COLUMNS` (SI units, degC).
+    :return: ``{column: array}`` for every name in :data:`COLUMNS` (SI units, degC).
     """
     if controller not in CONTROLLERS:
         raise ValueError(f'controller {controller!r} is not one of {", ".join(CONTROLLERS)}')

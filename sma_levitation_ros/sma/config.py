@@ -6,12 +6,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import cast, Sequence
 
-from ..params import Params, format_params_yaml, load_sections
-from ..resources import config_file
 from .params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, SmaSimConfig,
                      SmaSlidingModeConfig, StressPidParams)
+from ..params import format_params_yaml, load_sections, Params
+from ..resources import config_file
 
 __all__ = ['SECTIONS', 'SmaConfig', 'load_sma_config', 'default_config_file', 'config_yaml']
 
@@ -39,22 +39,26 @@ class SmaConfig:
 
 
 def default_config_file() -> Path:
-    """The shipped config/sma_arm.yaml."""
+    """Return the path of the shipped config/sma_arm.yaml."""
     return config_file('sma_arm.yaml')
 
 
 def load_sma_config(path: str | Path | None = None,
                     overrides: Sequence[str] = ()) -> SmaConfig:
-    """Load a params file (default: the shipped one) and apply ``KEY=VALUE`` overrides.
+    """
+    Load a params file (default: the shipped one) and apply ``KEY=VALUE`` overrides.
 
-    Raises:
-        ParamError: unknown section or key, or a value out of range (named).
+    :raises ParamError: unknown section or key, or a value out of range (named).
     """
     p = default_config_file() if path is None else Path(path)
     s = load_sections(p, SECTIONS, overrides)
-    return SmaConfig(sim=s['sma_arm_sim'], ekf=s['sma_ekf'],
-                     sliding_mode=s['sma_sliding_mode'], stress_pid=s['sma_stress_pid'],
-                     position_pid=s['sma_position_pid'], setpoint=s['sma_setpoint'])
+    # load_sections builds each section with its SECTIONS class: the casts say which.
+    return SmaConfig(sim=cast(SmaSimConfig, s['sma_arm_sim']),
+                     ekf=cast(SmaEkfConfig, s['sma_ekf']),
+                     sliding_mode=cast(SmaSlidingModeConfig, s['sma_sliding_mode']),
+                     stress_pid=cast(StressPidParams, s['sma_stress_pid']),
+                     position_pid=cast(PositionPidParams, s['sma_position_pid']),
+                     setpoint=cast(SmaSetpointConfig, s['sma_setpoint']))
 
 
 #: top of config/sma_arm.yaml: how to use it and why the assumed values are what they are
@@ -87,7 +91,8 @@ HEADER = """\
 
 
 def config_yaml(cfg: SmaConfig | None = None) -> str:
-    """Text of config/sma_arm.yaml for ``cfg`` (default: the shipped defaults).
+    """
+    Text of config/sma_arm.yaml for ``cfg`` (default: the shipped defaults).
 
     ``python -m sma_levitation_ros.sma.config > config/sma_arm.yaml`` regenerates the
     shipped file; a test keeps the two equal.

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Extended Kalman filter of the SMA arm (Elahinia et al., Smart Mater. Struct. 2004).
+"""
+Extended Kalman filter of the SMA arm (Elahinia et al., Smart Mater. Struct. 2004).
 
 State ``x = [theta, omega, sigma, T, xi]``; input the applied wire voltage V;
 measurement theta only. The martensite fraction xi *is* a filter state (with process
@@ -17,8 +18,8 @@ Joseph form. Non-finite inputs are refused and counted; the filter never returns
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
@@ -35,7 +36,8 @@ REACQUIRE_TIME_S = 0.05
 
 def rk4_step_xi(model: SmaModel, x: tuple[float, ...], voltage: float, mem: PhaseMemory,
                 h: float) -> tuple[float, float, float, float, float]:
-    """RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
+    """
+    RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
 
     The branch memory follows the kinetics' curve at (sigma, T), not the state xi.
     """
@@ -85,7 +87,8 @@ class SmaEkf:
         return float(self.x[4])
 
     def _process_noise(self, xi: float) -> np.ndarray:
-        """Q density: independent terms plus an unmodelled transformation rate w.
+        """
+        Q density: independent terms plus an unmodelled transformation rate w.
 
         w drives xi' += w and, at fixed strain, sigma' += Omega w (eq. 3), so a
         transformation the kinetics did not predict shows in the stress, which the arm

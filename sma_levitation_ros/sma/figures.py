@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Plots of SMA arm runs and the paper's figures regenerated in simulation.
+"""
+Plots of SMA arm runs and the paper's figures regenerated in simulation.
 
 :func:`plot_timeseries` draws one closed-loop log (angle, stress, temperature, voltage).
 :func:`make_paper_figures` re-runs the experiments behind Figs. 2 and 4-16 of the seed
@@ -20,7 +21,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, Callable, Literal, NamedTuple, Sequence
 
 import numpy as np
 
@@ -61,7 +62,8 @@ Data = dict[str, np.ndarray]
 
 # ------------------------------------------------------------------ plotting basics
 def _figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.4,
-            sharex: bool | str = True) -> tuple[Any, np.ndarray]:
+            sharex: bool | Literal['none', 'all', 'row', 'col'] = True
+            ) -> tuple[Any, np.ndarray]:
     """Make an Agg figure with an ``(nrows, ncols)`` array of axes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -90,7 +92,7 @@ def _deg(x: np.ndarray) -> np.ndarray:
     return np.degrees(np.asarray(x, dtype=float))
 
 
-def _mpa(x: np.ndarray) -> np.ndarray:
+def _mpa(x: np.ndarray | float) -> np.ndarray:
     return np.asarray(x, dtype=float) * 1e-6
 
 
@@ -101,18 +103,20 @@ def _legend(ax: Any, **kw: Any) -> None:
 
 def plot_timeseries(data: dict[str, np.ndarray], path: str | os.PathLike[str],
                     title: str = '') -> None:
-    """Write a 4-panel PNG of one run: angle, stress, temperature, voltage.
+    """
+    Write a 4-panel PNG of one run: angle, stress, temperature, voltage.
 
-    Args:
-        data: ``{column: array}`` as returned by :func:`..closed_loop.simulate` (SI
-            units, degC); a missing or all-NaN column is left out (e.g. ``sigma_ref`` of
-            the position PID).
-        path: PNG file to write (its folder is created).
-        title: figure title.
+    :param data: ``{column: array}`` as returned by :func:`..closed_loop.simulate` (SI
+        units, degC); a missing or all-NaN column is left out (e.g. ``sigma_ref`` of
+        the position PID).
+    :param path: PNG file to write (its folder is created).
+    :param title: figure title.
     """
     t = np.asarray(data['t'], dtype=float)
     fig, axes = _figure(4, height=2.0)
-    panels = (
+    # (y label, unit conversion, curves (column, label, line style))
+    panels: tuple[tuple[str, Callable[[np.ndarray], np.ndarray],
+                        tuple[tuple[str, str, str], ...]], ...] = (
         ('angle θ (deg)', _deg, (('theta', 'θ', '-'), ('theta_ref', 'θ_ref', '--'),
                                  ('theta_hat', 'θ̂ (EKF)', ':'))),
         ('stress σ (MPa)', _mpa, (('sigma', 'σ', '-'), ('sigma_hat', 'σ̂ (EKF)', ':'),
@@ -516,21 +520,20 @@ FIGURES = tuple(_BUILDERS)
 
 def make_paper_figures(cfg: SmaConfig, out_dir: Path, *,
                        duration_scale: float = 1.0) -> dict[str, dict]:
-    """Regenerate the paper's Figs. 2 and 4-16 in simulation.
+    """
+    Regenerate the paper's Figs. 2 and 4-16 in simulation.
 
     Writes ``out_dir/<name>.png`` for every name in :data:`FIGURES` and
     ``out_dir/figures.json`` (the returned dict, strict JSON: a metric that was never
     reached, e.g. an infinite settling time, is ``null``).
 
-    Args:
-        cfg: parameters of every node (not modified; sweeps use changed copies of the
-            ``sma_sliding_mode`` section, so plant, EKF and noise seed stay those of cfg).
-        out_dir: output folder (created).
-        duration_scale: factor on every closed-loop run's duration (> 0; e.g. 0.3 for
-            a quick test). The open-loop runs of Fig. 4 always last 12 s.
+    :param cfg: parameters of every node (not modified; sweeps use changed copies of the
+        ``sma_sliding_mode`` section, so plant, EKF and noise seed stay those of cfg).
+    :param out_dir: output folder (created).
+    :param duration_scale: factor on every closed-loop run's duration (> 0; e.g. 0.3 for
+        a quick test). The open-loop runs of Fig. 4 always last 12 s.
 
-    Returns:
-        ``{name: {'path': str, ...key numbers}}``. Angles in deg, stresses in MPa,
+    :return: ``{name: {'path': str, ...key numbers}}``. Angles in deg, stresses in MPa,
         temperatures in degC, times in s; step metrics (2 % band) are
         ``settling_time_s``, ``overshoot_pct``, ``steady_state_error_deg``,
         ``rise_time_s`` and ``peak_temperature_degC``; tracking figures give
@@ -538,8 +541,7 @@ def make_paper_figures(cfg: SmaConfig, out_dir: Path, *,
         ``peak_temperature_degC``. Multi-curve figures nest them under ``curves``
         (Fig. 6 under ``smc`` and ``pid``).
 
-    Raises:
-        ValueError: ``duration_scale`` is not finite and positive.
+    :raises ValueError: ``duration_scale`` is not finite and positive.
     """
     run = _Runner(cfg, duration_scale)
     out_dir = Path(out_dir)

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Compiled per-sample kernels of the SMA arm: equations, RK4, EKF algebra.
+"""
+Compiled per-sample kernels of the SMA arm: equations, RK4, EKF algebra.
 
 Every function here runs once or several times per sample in a kHz loop, so they are
 compiled with numba (cached on disk after the first import). They work on two float
@@ -15,8 +16,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 _PI = math.pi
 
@@ -31,7 +32,7 @@ N_CONSTANTS = 26
 M_HEATING, M_XI_M, M_XI_A, M_CAP, M_FLOOR, M_LEFT_HEATING, M_LEFT_COOLING = range(7)
 N_MEMORY = 7
 
-_JIT = dict(cache=True, nogil=True, error_model='numpy')
+_JIT = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
 
 @njit(**_JIT)
@@ -123,7 +124,8 @@ def update_memory(c, m, sigma, temp, dsigma, dtemp):
 
 @njit(**_JIT)
 def rates(c, theta, omega, sigma, temp, xi, k_t, k_s, voltage):
-    """Eqs. 1-6 with xi (moduli) and the kinetics' partials k_t, k_s given.
+    """
+    Eqs. 1-6 with xi (moduli) and the kinetics' partials k_t, k_s given.
 
     Returns (theta', omega', sigma', T', xi'). The stop at theta = 0 holds the arm
     while the wire cannot lift it; a slack wire (sigma <= 0) cannot be compressed.
@@ -215,7 +217,8 @@ def jacobian_xi(c, m, theta, omega, sigma, temp, xi, voltage, jac):
 
 @njit(**_JIT)
 def rk4_step(c, m, th, om, sg, tp, voltage, h):
-    """One RK4 step of the plant, then the stop and slack limits and the memory.
+    """
+    One RK4 step of the plant, then the stop and slack limits and the memory.
 
     The branch is constant within a step; the memory is updated after it from the
     end-point rates (xi continuous across the switch).
@@ -253,7 +256,8 @@ def plant_steps(c, m, th, om, sg, tp, voltage, h, n):
 
 @njit(**_JIT)
 def rk4_step_xi(c, m, th, om, sg, tp, xi, voltage, h):
-    """RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
+    """
+    RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
 
     The branch memory follows the kinetics' curve at (sigma, T), not the state xi:
     it decides where the model transforms, the state absorbs what the model misses
@@ -294,7 +298,7 @@ def _all_finite(a):
 
 @njit(**_JIT)
 def _abt(a, b, out):
-    """out = a @ b.T for small square matrices (loops: no BLAS call per sample)."""
+    """Write a @ b.T into out for small square matrices (loops: no BLAS call per sample)."""
     n = a.shape[0]
     for i in range(n):
         for j in range(n):
@@ -306,7 +310,7 @@ def _abt(a, b, out):
 
 @njit(**_JIT)
 def _sandwich(f, p, tmp, out):
-    """out = f @ p @ f.T (tmp: scratch)."""
+    """Write f @ p @ f.T into out (tmp: scratch)."""
     n = f.shape[0]
     for i in range(n):               # tmp = f @ p
         for j in range(n):
@@ -332,7 +336,8 @@ def process_noise(c, q, q_fraction, xi, out):
 
 @njit(**_JIT)
 def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
-    """Propagate state ``x`` (5) and covariance ``p`` (5x5) in place over dt.
+    """
+    Propagate state ``x`` (5) and covariance ``p`` (5x5) in place over dt.
 
     Transition ``I + A dt + (A dt)^2 / 2`` from the Jacobian at the start. ``work`` is
     scratch of shape (4, 5, 5). If the result is not finite, state and memory are
@@ -372,7 +377,8 @@ def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
 
 @njit(**_JIT)
 def ekf_fuse(x, p, r, nu, add_angle, add_velocity):
-    """Joseph-form update of ``x``, ``p`` in place with an angle innovation ``nu``.
+    """
+    Joseph-form update of ``x``, ``p`` in place with an angle innovation ``nu``.
 
     ``add_angle`` and ``add_velocity`` widen the prior's angle and velocity variances
     first (re-acquisition; 0 otherwise). Then the stop (theta >= 0), sigma >= 0 and
@@ -407,7 +413,8 @@ _warm = False
 
 
 def warm_up() -> None:
-    """Load (or compile) every kernel now, not at the first sample (idempotent).
+    """
+    Load (or compile) every kernel now, not at the first sample (idempotent).
 
     The first call of a kernel in a process loads its machine code from the cache
     (about 0.5 s for all of them; a first compilation takes about 20 s); nodes do it

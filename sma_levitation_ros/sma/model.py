@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Equations of the SMA-actuated arm (REFERENCE.md §1, eqs. 1-6).
+"""
+Equations of the SMA-actuated arm (REFERENCE.md §1, eqs. 1-6).
 
 State ``x = (theta, omega, sigma, T)``: arm angle (rad, from horizontal), angular
 velocity (rad/s), wire stress (Pa), wire temperature (degC). In the plant the
@@ -10,7 +11,8 @@ reversal so that xi stays continuous, with return-point memory for minor loops. 
 EKF uses the estimator form (:meth:`SmaModel.derivatives_xi`), where xi is a state of
 its own. The simulator and the EKF share this module.
 
-The per-sample arithmetic is in :mod:`.kernels` (compiled); this module is its\ninterface: constants from the parameters, the memory, and the statics.
+The per-sample arithmetic is in :mod:`.kernels` (compiled); this module is its
+interface: constants from the parameters, the memory, and the statics.
 """
 
 from __future__ import annotations
@@ -28,16 +30,17 @@ _PI = math.pi
 
 
 class PhaseMemory:
-    """Hysteresis memory of the phase kinetics (a view of a float array for the kernels).
+    """
+    Hysteresis memory of the phase kinetics (a view of a float array for the kernels).
 
-    Attributes:
-        heating: True on the heating (M -> A) branch, False on cooling (A -> M).
-        xi_m: amplitude of the heating curve (eq. 4).
-        xi_a: offset of the cooling curve (eq. 5).
-        cap: heating branch: xi never exceeds the fraction at the last reversal.
-        floor: cooling branch: xi never falls below the fraction at the last reversal.
-        left_heating, left_cooling: xi when each branch was last left (-1: never).
-        array: the values in the kernels' order (:mod:`.kernels`, ``M_*``).
+    :ivar heating: True on the heating (M -> A) branch, False on cooling (A -> M).
+    :ivar xi_m: amplitude of the heating curve (eq. 4).
+    :ivar xi_a: offset of the cooling curve (eq. 5).
+    :ivar cap: heating branch: xi never exceeds the fraction at the last reversal.
+    :ivar floor: cooling branch: xi never falls below the fraction at the last reversal.
+    :ivar left_heating: xi when the heating branch was last left (-1: never).
+    :ivar left_cooling: xi when the cooling branch was last left (-1: never).
+    :ivar array: the values in the kernels' order (:mod:`.kernels`, ``M_*``).
     """
 
     __slots__ = ('array',)
@@ -68,7 +71,7 @@ class PhaseMemory:
 
     @property
     def heating(self) -> bool:
-        """True on the heating branch."""
+        """Return True on the heating branch."""
         return bool(self.array[K.M_HEATING] != 0.0)
 
     @heating.setter
@@ -151,7 +154,7 @@ class SmaModel:
         return self.load_torque(theta) / self.k_sigma
 
     def cooling_time_constant(self, temperature: float | None = None) -> float:
-        """m c_p / (h(T) A_c) (s), at T (degC; ambient if None)."""
+        """Return m c_p / (h(T) A_c) (s), at T (degC; ambient if None)."""
         t = self.t_amb if temperature is None else temperature
         return self.heat_capacity / ((self.h0 + self.h2 * t * t) * self.lateral_area)
 
@@ -186,7 +189,8 @@ class SmaModel:
 
     def update_memory(self, mem: PhaseMemory, sigma: float, temp: float,
                       dsigma: float, dtemp: float) -> bool:
-        """Switch branch if the effective temperature T - sigma/C reverses.
+        """
+        Switch branch if the effective temperature T - sigma/C reverses.
 
         xi stays continuous across the switch. If xi has not changed since the new
         branch was last left (a reversal without transformation in between), that
@@ -200,7 +204,8 @@ class SmaModel:
     # ---------------------------------------------------------------- dynamics
     def derivatives(self, theta: float, omega: float, sigma: float, temp: float,
                     voltage: float, mem: PhaseMemory) -> tuple[float, float, float, float]:
-        """Time derivatives (theta', omega', sigma', T') of the state.
+        """
+        Return the state's time derivatives: theta', omega', sigma', T'.
 
         The stop at theta = 0 holds the arm while the wire cannot lift it; a slack
         wire (sigma <= 0) cannot be compressed.
@@ -211,7 +216,8 @@ class SmaModel:
     def derivatives_xi(self, theta: float, omega: float, sigma: float, temp: float,
                        xi: float, voltage: float,
                        mem: PhaseMemory) -> tuple[float, float, float, float, float]:
-        """Rates of (theta, omega, sigma, T, xi) with xi a state of its own.
+        """
+        Rates of (theta, omega, sigma, T, xi) with xi a state of its own.
 
         The kinetics give xi' = k_T T' + k_s sigma' with the partials of the active
         branch's curve at (sigma, T); the moduli use the state xi. Where xi equals

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Parameter groups of the SMA-actuated arm (REFERENCE.md §1).
+"""
+Parameter groups of the SMA-actuated arm (REFERENCE.md §1).
 
 Defaults are the shipped, calibrated set (config/sma_arm.yaml repeats them with the
 reasons). Derived wire quantities (area, mass, resistance, lateral area) are computed
@@ -9,12 +10,12 @@ from diameter, length, density and resistance per metre, so they cannot disagree
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 from ..control.pid import PidParams
-from ..control.setpoints import Reference, SpecError, parse_reference
-from ..params import ParamError, Params, group, param
+from ..control.setpoints import parse_reference, Reference, SpecError
+from ..params import group, param, ParamError, Params
 
 __all__ = [
     'ArmParams', 'TransmissionParams', 'WireParams', 'SmaModelParams', 'SensorParams',
@@ -97,7 +98,7 @@ class TransmissionParams(Params):
 
     @property
     def torque_per_stress(self) -> float:
-        """n r_p A (N m/Pa)."""
+        """Return n r_p A (N m/Pa)."""
         return self.wire_count * self.pulley_radius * self.wire_area
 
 
@@ -144,7 +145,7 @@ class WireParams(Params):
         'reset restarts the cosine through the reversal point (may ratchet)'))
 
     def validate(self) -> None:
-        """Transformation temperatures must be ordered M_f < M_s, A_s < A_f."""
+        """Check that the transformation temperatures are ordered M_f < M_s, A_s < A_f."""
         if not self.martensite_finish < self.martensite_start:
             raise ParamError('martensite_finish must be below martensite_start')
         if not self.austenite_start < self.austenite_finish:
@@ -171,10 +172,10 @@ class SensorParams(Params):
                                description='amplifier output limit')
     substeps: int = param(2, unit='', lo=1, hi=1000,
                           description='RK4 steps per sample period')
-    max_temperature: float = param(110.0, unit='degC', lo=30.0, hi=300.0, read_only=True,
-                                   description=(
-        'wire temperature cut-off: above it the amplifier gives 0 V until the wire '
-        'has cooled by cutoff_hysteresis'))
+    max_temperature: float = param(
+        110.0, unit='degC', lo=30.0, hi=300.0, read_only=True,
+        description=('wire temperature cut-off: above it the amplifier gives 0 V until the wire '
+                     'has cooled by cutoff_hysteresis'))
     cutoff_hysteresis: float = param(5.0, unit='degC', lo=0.0, hi=50.0, read_only=True,
                                      description='cooling needed to re-enable the amplifier')
 
@@ -234,7 +235,7 @@ class StressPidParams(Params):
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:
-        """The PID's output range must lie within [0, max_voltage]."""
+        """Check that the PID's output range lies within [0, max_voltage]."""
         _check_voltage_range(self.pid, self.max_voltage)
 
 
@@ -250,7 +251,7 @@ class PositionPidParams(Params):
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:
-        """The PID's output range must lie within [0, max_voltage]."""
+        """Check that the PID's output range lies within [0, max_voltage]."""
         _check_voltage_range(self.pid, self.max_voltage)
 
 
@@ -279,7 +280,7 @@ class SmaSimConfig(Params):
 
     @property
     def model(self) -> SmaModelParams:
-        """The plant's model parameters."""
+        """Return the plant's model parameters."""
         return SmaModelParams(self.arm, self.transmission, self.wire)
 
 
@@ -295,7 +296,7 @@ class SmaEkfConfig(Params):
 
     @property
     def model(self) -> SmaModelParams:
-        """The estimator's model parameters."""
+        """Return the estimator's model parameters."""
         return SmaModelParams(self.arm, self.transmission, self.wire)
 
 
@@ -327,12 +328,12 @@ class SmaSetpointConfig(Params):
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     def reference_object(self) -> Reference:
-        """The parsed reference (radians)."""
+        """Return the parsed reference (radians)."""
         return parse_reference(self.reference, min_deg=0.0,
                                max_deg=math.degrees(self.max_angle))
 
     def validate(self) -> None:
-        """The reference must parse and stay within [0, max_angle]."""
+        """Check that the reference parses and stays within [0, max_angle]."""
         try:
             self.reference_object()
         except SpecError as exc:

@@ -4,9 +4,9 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import random
-from dataclasses import dataclass
 
 from . import kernels as K
 from .model import PhaseMemory, SmaModel
@@ -28,7 +28,8 @@ class ArmState:
 
 def rk4_step(model: SmaModel, x: tuple[float, float, float, float], voltage: float,
              mem: PhaseMemory, h: float) -> tuple[float, float, float, float]:
-    """One classical Runge-Kutta step of length h (s); then the stop and slack limits.
+    """
+    One classical Runge-Kutta step of length h (s); then the stop and slack limits.
 
     The hysteresis memory is updated after the step from the end-point rates, so the
     branch is constant within a step (xi continuous across the switch).
@@ -37,7 +38,8 @@ def rk4_step(model: SmaModel, x: tuple[float, float, float, float], voltage: flo
 
 
 class SmaArmPlant:
-    """The arm, its wire and its angle sensor, advanced one sample at a time.
+    """
+    The arm, its wire and its angle sensor, advanced one sample at a time.
 
     Starts at rest on the stop, at ambient temperature, fully martensitic, the wire
     just carrying the arm (sigma = sigma_s(0)).
@@ -63,7 +65,7 @@ class SmaArmPlant:
 
     @property
     def state(self) -> ArmState:
-        """Current true state, with xi."""
+        """Return the current true state, with xi."""
         return ArmState(*self.x, self.xi)
 
     @property

@@ -10,11 +10,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .closed_loop import COLUMNS
+from .params import WireParams
 from ..control.metrics import rms_error, step_metrics
 from ..control.setpoints import Reference
 from ..tables import read_table, write_table
-from .closed_loop import COLUMNS
-from .params import WireParams
 
 __all__ = ['CSV_COLUMNS', 'TARGETS', 'score_run', 'write_csv', 'read_csv']
 
@@ -38,7 +38,8 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
 
 def score_run(data: Mapping[str, np.ndarray], reference: Reference,
               wire: WireParams) -> dict[str, Any]:
-    """Metrics of one run.
+    """
+    Metrics of one run.
 
     Constant-target segments of the reference are scored as steps (2 % settling time
     from the segment start, overshoot in percent of the step, steady-state error over

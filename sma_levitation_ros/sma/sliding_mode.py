@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Sliding-mode outer loop (eq. 14): desired angle -> desired wire stress.
+"""
+Sliding-mode outer loop (eq. 14): desired angle -> desired wire stress.
 
 With e = theta - theta_d and s = de/dt + lambda e, the desired wire torque
 
@@ -25,7 +26,7 @@ class SlidingModeController:
 
     def __init__(self, arm: ArmParams, transmission: TransmissionParams,
                  params: SlidingModeParams) -> None:
-        """Controller with its model of the arm and the transmission."""
+        """Build the controller with its model of the arm and the transmission."""
         self.arm = arm
         self.k_sigma = transmission.torque_per_stress
         self.set_params(params)
@@ -38,13 +39,16 @@ class SlidingModeController:
 
     def stress_setpoint(self, theta: float, omega: float, theta_d: float,
                         omega_d: float, accel_d: float) -> float:
-        """Desired wire stress (Pa) from estimate (rad, rad/s) and set-point.
+        """
+        Desired wire stress (Pa) from estimate (rad, rad/s) and set-point.
 
         A non-finite input gives 0 Pa (the stress loop then lowers the voltage).
 
-        Args:
-            theta, omega: estimated angle and velocity.
-            theta_d, omega_d, accel_d: set-point angle, velocity, acceleration.
+        :param theta: estimated angle.
+        :param omega: estimated velocity.
+        :param theta_d: set-point angle.
+        :param omega_d: set-point velocity.
+        :param accel_d: set-point acceleration.
         """
         a, p = self.arm, self.params
         if not all(map(math.isfinite, (theta, omega, theta_d, omega_d, accel_d))):

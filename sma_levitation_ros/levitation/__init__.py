@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Levitated flexible plate core (no rclpy): modal model, magnets, lqrd, controllers.
+"""
+Levitated flexible plate core (no rclpy): modal model, magnets, lqrd, controllers.
 
 Modules: :mod:`.params` (parameter groups), :mod:`.config` (config/plate.yaml),
 :mod:`.modal` (beam-function basis), :mod:`.model` (linear model and nonlinear plant),

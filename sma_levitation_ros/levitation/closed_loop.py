@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The plate closed loop in one process ("core engine"), sample by sample, and its scores.
+"""
+The plate closed loop in one process ("core engine"), sample by sample, and its scores.
 
 Per sample k (t = k Ts), in the order the ROS nodes run it: measure the gaps and
 dynamic coil currents -> controller -> dynamic voltages held over the next period.
@@ -45,11 +46,11 @@ def with_tilt(cfg: PlateConfig, tilt: float) -> PlateConfig:
 
 
 def build(cfg: PlateConfig, controller: str) -> tuple[PlateSim, DiscreteLqg]:
-    """Build the plant and the named controller, each from its own parameters.
+    """
+    Build the plant and the named controller, each from its own parameters.
 
-    Raises:
-        ValueError: unknown controller name.
-        ModelError: no equilibrium (tilt past the natural deflection angle).
+    :raises ValueError: unknown controller name.
+    :raises ModelError: no equilibrium (tilt past the natural deflection angle).
     """
     if controller not in CONTROLLERS:
         raise ValueError(f'controller {controller!r} is not one of {", ".join(CONTROLLERS)}')
@@ -63,20 +64,19 @@ def build(cfg: PlateConfig, controller: str) -> tuple[PlateSim, DiscreteLqg]:
 
 def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | None = None,
              duration: float = 20.0) -> dict[str, Any]:
-    """Run the closed loop for ``duration`` seconds (shorter at a touchdown).
+    """
+    Run the closed loop for ``duration`` seconds (shorter at a touchdown).
 
-    Args:
-        cfg: all node parameters. controller: one of :data:`CONTROLLERS`.
-        tilt_rad: outer-unit tilt (rad) for plant and models; None keeps ``cfg``'s.
-        duration: simulated time (s).
+    :param cfg: all node parameters.
+    :param controller: one of :data:`CONTROLLERS`.
+    :param tilt_rad: outer-unit tilt (rad) for plant and models; None keeps ``cfg``'s.
+    :param duration: simulated time (s).
 
-    Returns:
-        ``{column: array (N,)}`` for :data:`COLUMNS` plus ``touchdown`` (None or
+    :return: ``{column: array (N,)}`` for :data:`COLUMNS` plus ``touchdown`` (None or
         ``{'time', 'unit', 'kind', 'gap'}``), ``saturated_samples`` (int), ``tilt``
         (rad), ``controller`` and ``sample_period`` (s).
 
-    Raises:
-        ModelError: the tilt has no equilibrium (past the natural deflection angle).
+    :raises ModelError: the tilt has no equilibrium (past the natural deflection angle).
     """
     if tilt_rad is not None:
         cfg = with_tilt(cfg, tilt_rad)
@@ -113,16 +113,17 @@ def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | 
 
 def amplitude_spectrum(x: np.ndarray, ts: float, segment: float
                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Averaged single-sided amplitude spectrum (Welch, Hann, 50 % overlap).
+    """
+    Averaged single-sided amplitude spectrum (Welch, Hann, 50 % overlap).
 
     Scaled so that a sinusoid of amplitude A shows a peak of about A; segments are
     averaged in power (root mean square of the amplitudes).
 
-    Args:
-        x: signal, shape (N,). ts: sample period (s). segment: segment length (s).
+    :param x: signal, shape (N,).
+    :param ts: sample period (s).
+    :param segment: segment length (s).
 
-    Returns:
-        (frequencies (Hz), amplitudes (unit of x)).
+    :return: (frequencies (Hz), amplitudes (unit of x)).
     """
     x = np.asarray(x, dtype=float)
     nseg = min(x.size, max(8, int(round(segment / ts))))
@@ -142,10 +143,10 @@ def amplitude_spectrum(x: np.ndarray, ts: float, segment: float
 
 def score(result: dict[str, Any], cfg: PlateConfig,
           params: ScoreParams | None = None) -> dict[str, Any]:
-    """Scores of one run (after ``params.settle_time``); ``cfg`` at the run's tilt.
+    """
+    Scores of one run (after ``params.settle_time``); ``cfg`` at the run's tilt.
 
-    Returns:
-        ``std`` (5,) gap std (m), ``peak`` amplitude-spectrum peak of z1 in the band
+    :return: ``std`` (5,) gap std (m), ``peak`` amplitude-spectrum peak of z1 in the band
         around the free first elastic mode (m), ``peak_frequency`` (Hz), ``band`` (Hz
         pair), ``elastic_amplitude`` spectrum of z1 at the free elastic frequency
         (power mean over +-1/segment Hz, m), ``min_gap`` smallest true gap (m),
@@ -200,7 +201,8 @@ def elastic_mode_index(model: PlateModel) -> int:
 
 @dataclasses.dataclass(frozen=True)
 class LinearLoop:
-    """The linear closed loop (plant's 15-state model, ZOH, and the unsaturated controller).
+    """
+    The linear closed loop (plant's 15-state model, ZOH, and the unsaturated controller).
 
     ``x+ = a x + b w`` with the state ``[plant (15), controller (nc)]`` and the inputs
     ``w = [disturbance point force (N), gap noise (5, m), current noise (5, A)]``, each a
@@ -219,10 +221,11 @@ class LinearLoop:
 
 
 def linear_closed_loop(cfg: PlateConfig, controller: str) -> LinearLoop:
-    """Close the plant's linear model (ZOH over Ts) with the controller's state space.
+    """
+    Close the plant's linear model (ZOH over Ts) with the controller's state space.
 
-    Raises:
-        ValueError: unknown controller. ModelError: no equilibrium at ``cfg``'s tilt.
+    :raises ValueError: unknown controller.
+    :raises ModelError: no equilibrium at ``cfg``'s tilt.
     """
     sim, ctrl = build(cfg, controller)
     lin = sim.model.linear()
@@ -248,23 +251,22 @@ def linear_closed_loop(cfg: PlateConfig, controller: str) -> LinearLoop:
 def linear_amplitude_spectrum(cfg: PlateConfig, controller: str, freqs: np.ndarray,
                               segment: float, unit: int = 0,
                               loop: LinearLoop | None = None) -> np.ndarray:
-    """Expected :func:`amplitude_spectrum` of gap ``unit`` (0-based) of the linear loop.
+    """
+    Return the expected :func:`amplitude_spectrum` of gap ``unit`` of the linear loop.
 
     The stationary response of :func:`linear_closed_loop` to the configured white
     disturbance force and sensor noise, scaled as :func:`amplitude_spectrum` scales a
     Welch estimate with Hann segments of ``segment`` seconds (window leakage neglected):
     ``2 sqrt(sum(w^2) S(f)) / sum(w)``, ``S(f) = sum_j |H_j(e^(j 2 pi f Ts))|^2 std_j^2``.
 
-    Args:
-        freqs: frequencies (Hz), shape (K,), below the Nyquist frequency.
-        segment: Welch segment length (s). unit: gap index 0..4.
-        loop: :func:`linear_closed_loop` of ``cfg`` and ``controller``, if already built.
+    :param freqs: frequencies (Hz), shape (K,), below the Nyquist frequency.
+    :param segment: Welch segment length (s).
+    :param unit: gap index 0..4.
+    :param loop: :func:`linear_closed_loop` of ``cfg`` and ``controller``, if already built.
 
-    Returns:
-        amplitudes (m), shape (K,).
+    :return: amplitudes (m), shape (K,).
 
-    Raises:
-        ValueError: an unstable loop (no stationary spectrum), a bad unit or frequency.
+    :raises ValueError: an unstable loop (no stationary spectrum), a bad unit or frequency.
     """
     if not 0 <= unit < N_UNITS:
         raise ValueError(f'unit={unit} is not in 0..{N_UNITS - 1}')
@@ -290,7 +292,8 @@ def linear_amplitude_spectrum(cfg: PlateConfig, controller: str, freqs: np.ndarr
 
 def closed_loop_modes(cfg: PlateConfig, controller: str,
                       loop: LinearLoop | None = None) -> dict[str, Any]:
-    """Eigen-analysis of the linear closed loop (true plant model, unsaturated).
+    """
+    Eigen-analysis of the linear closed loop (true plant model, unsaturated).
 
     The plant's 15-state model is discretised (ZOH) and closed with the controller's
     state-space form (:func:`linear_closed_loop`). The first elastic mode is the
@@ -299,8 +302,7 @@ def closed_loop_modes(cfg: PlateConfig, controller: str,
     ``|residue| / |e^(j w Ts) - z_k|``. ``loop``: the :func:`linear_closed_loop` of
     ``cfg`` and ``controller``, if already built.
 
-    Returns:
-        ``poles`` (continuous equivalents ln(z)/Ts, 1/s), ``elastic_frequency`` (Hz),
+    :return: ``poles`` (continuous equivalents ln(z)/Ts, 1/s), ``elastic_frequency`` (Hz),
         ``elastic_damping`` (ratio), ``max_abs_z`` (spectral radius), ``stable``.
     """
     loop = linear_closed_loop(cfg, controller) if loop is None else loop

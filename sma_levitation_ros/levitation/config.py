@@ -6,10 +6,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
+from typing import cast, Sequence
 
 from .params import PlateModalLqrConfig, PlateOneDofConfig, PlateSimConfig
-from ..params import ParamError, Params, format_params_yaml, load_sections
+from ..params import format_params_yaml, load_sections, ParamError, Params
 from ..resources import config_file
 
 __all__ = ['SECTIONS', 'PlateConfig', 'load_plate_config', 'default_config_file',
@@ -25,10 +25,10 @@ SECTIONS: dict[str, type[Params]] = {
 
 @dataclass(frozen=True)
 class PlateConfig:
-    """Every node's parameters of the plate loop.
+    """
+    Every node's parameters of the plate loop.
 
-    Raises:
-        ParamError: a controller's design rate differs from the plant's sample rate.
+    :raises ParamError: a controller's design rate differs from the plant's sample rate.
     """
 
     sim: PlateSimConfig = field(default_factory=PlateSimConfig)
@@ -51,16 +51,18 @@ def default_config_file() -> Path:
 
 def load_plate_config(path: str | Path | None = None,
                       overrides: Sequence[str] = ()) -> PlateConfig:
-    """Load a params file (default: the shipped one) and apply ``KEY=VALUE`` overrides.
+    """
+    Load a params file (default: the shipped one) and apply ``KEY=VALUE`` overrides.
 
-    Raises:
-        ParamError: unknown section or key, a value out of range, or sample rates
-            that differ between plant and controllers (named).
+    :raises ParamError: unknown section or key, a value out of range, or sample rates
+        that differ between plant and controllers (named).
     """
     p = default_config_file() if path is None else Path(path)
     s = load_sections(p, SECTIONS, overrides)
-    return PlateConfig(sim=s['plate_sim'], modal_lqr=s['plate_modal_lqr'],
-                       one_dof=s['plate_one_dof'])
+    # load_sections builds each section with its SECTIONS class: the casts say which.
+    return PlateConfig(sim=cast(PlateSimConfig, s['plate_sim']),
+                       modal_lqr=cast(PlateModalLqrConfig, s['plate_modal_lqr']),
+                       one_dof=cast(PlateOneDofConfig, s['plate_one_dof']))
 
 
 #: top of config/plate.yaml: how to use it and why the assumed values are what they are
@@ -107,7 +109,8 @@ HEADER = """\
 
 
 def config_yaml(cfg: PlateConfig | None = None) -> str:
-    """Text of config/plate.yaml for ``cfg`` (default: the shipped defaults).
+    """
+    Text of config/plate.yaml for ``cfg`` (default: the shipped defaults).
 
     ``python -m sma_levitation_ros.levitation.config > config/plate.yaml`` regenerates
     the shipped file; a test keeps the two equal.

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Plate controllers: the modal discrete LQR and the 1-DOF baseline.
+"""
+Plate controllers: the modal discrete LQR and the 1-DOF baseline.
 
 Both are a discrete LQR gain (``lqrd`` of the continuous cost, zero-order hold over
 Ts) on a steady-state Kalman observer (current-estimator form) that reads the measured
@@ -32,15 +33,18 @@ __all__ = ['DiscreteLqg', 'kalman_gain', 'modal_lqr', 'one_dof', 'lumped_unit_mo
 
 
 class DiscreteLqg:
-    """Discrete observer-based state feedback with voltage limits.
+    """
+    Discrete observer-based state feedback with voltage limits.
 
-    Args:
-        phi, gamma: discrete model, (n, n), (n, 5).
-        c: measurement matrix (10, n) for y = [z_1..5 (m), i_1..5 (A)].
-        gain: K, (5, n). observer_gain: L, (n, 10).
-        v_min, v_max: limits of the dynamic voltage per unit (V), shape (5,).
-        sample_period: Ts (s) the design assumes.
-        name: 'modal-lqr' or 'one-dof'.
+    :param phi: discrete model, (n, n).
+    :param gamma: discrete model, (n, 5).
+    :param c: measurement matrix (10, n) for y = [z_1..5 (m), i_1..5 (A)].
+    :param gain: K, (5, n).
+    :param observer_gain: L, (n, 10).
+    :param v_min: lower limit of the dynamic voltage per unit (V), shape (5,).
+    :param v_max: upper limit of the dynamic voltage per unit (V), shape (5,).
+    :param sample_period: Ts (s) the design assumes.
+    :param name: 'modal-lqr' or 'one-dof'.
 
     The matrix attributes are views of the packed array ``lc`` that the compiled step
     (:func:`.kernels.lqg_update`) reads: change them in place, not by assignment.
@@ -82,7 +86,8 @@ class DiscreteLqg:
         self.saturated = False
 
     def update(self, y: np.ndarray) -> np.ndarray:
-        """Dynamic voltages (V, (5,)) for the measurement y (10,) of this sample.
+        """
+        Dynamic voltages (V, (5,)) for the measurement y (10,) of this sample.
 
         The returned array is reused by the next call; copy it to keep it.
         """
@@ -102,7 +107,8 @@ class DiscreteLqg:
 
 def kalman_gain(phi: np.ndarray, c: np.ndarray, process_cov: np.ndarray,
                 meas_cov: np.ndarray) -> np.ndarray:
-    """Steady-state Kalman gain of the current estimator, shape (n, p).
+    """
+    Steady-state Kalman gain of the current estimator, shape (n, p).
 
     ``P`` solves the filter Riccati equation (prior covariance); ``L = P C'(C P C' + V)^-1``.
     States and measurements are scaled to unit noise first (metres, amperes and metres
@@ -162,13 +168,13 @@ def modal_lqr(cfg: PlateModalLqrConfig, model: PlateModel | None = None) -> Disc
 
 def lumped_unit_model(model: PlateModel, unit: int) -> tuple[np.ndarray, np.ndarray,
                                                              np.ndarray, float]:
-    """One unit as a point mass carrying its static share of the weight.
+    """
+    One unit as a point mass carrying its static share of the weight.
 
     States (z, dz, i) of unit ``unit`` (0-based): ``m z'' = c^2 (k_z z - k_i i) + c f``,
     ``L_eff di/dt = v - R i + k_i dz``, ``m = c F0 / g``.
 
-    Returns:
-        (A (3, 3), B (3, 1), E (3, 1) for a downward force f (N), mass m (kg)).
+    :return: (A (3, 3), B (3, 1), E (3, 1) for a downward force f (N), mass m (kg)).
     """
     op = model.op
     c = float(op.cos_tilt[unit])
@@ -183,15 +189,15 @@ def lumped_unit_model(model: PlateModel, unit: int) -> tuple[np.ndarray, np.ndar
 
 
 def unit_masses(model: PlateModel) -> tuple[np.ndarray, np.ndarray]:
-    """The mass each 1-DOF loop is designed for against the mass its unit really drives.
+    """
+    Return the mass each 1-DOF loop is designed for and the mass its unit really drives.
 
     Design: the lumped mass of :func:`lumped_unit_model` (the unit's static share of the
     weight, ``cos theta_n F0_n / g``). Dynamic: the driving-point mass of the modal plate
     at the unit, ``1 / (Phi_c M^-1 Phi_c')_nn`` (the force along unit n's axis over the
     acceleration it gives its own gap, the other units' forces held).
 
-    Returns:
-        (design masses (5,) kg, dynamic masses (5,) kg).
+    :return: (design masses (5,) kg, dynamic masses (5,) kg).
     """
     design = np.array([lumped_unit_model(model, n)[3] for n in range(N_UNITS)])
     phic = model.op.cos_tilt[:, None] * model.phi
@@ -200,7 +206,8 @@ def unit_masses(model: PlateModel) -> tuple[np.ndarray, np.ndarray]:
 
 
 def one_dof(cfg: PlateOneDofConfig, model: PlateModel | None = None) -> DiscreteLqg:
-    """Baseline: five independent 3-state LQR + observer loops, stacked.
+    """
+    Baseline: five independent 3-state LQR + observer loops, stacked.
 
     The stacked state is ``[z_1..5, dz_1..5, i_1..5]`` (block structure of 3x3 units).
     """

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The plate paper's Figs. 5-9 regenerated in simulation (core engine), with the evidence.
+"""
+The plate paper's Figs. 5-9 regenerated in simulation (core engine), with the evidence.
 
 :func:`make_plate_figures` runs the closed loop of both controllers (1-DOF baseline and
 modal LQR, same disturbance and noise seeds) at the tilts of the seed's Fig. 9, writes
@@ -28,7 +29,7 @@ import itertools
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -59,7 +60,8 @@ _DPI = 110
 
 
 def _figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.6,
-            sharex: bool | str = True) -> tuple[Any, np.ndarray]:
+            sharex: bool | Literal['none', 'all', 'row', 'col'] = True
+            ) -> tuple[Any, np.ndarray]:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     fig = Figure(figsize=(width, height * nrows + 0.6), dpi=_DPI, layout='constrained')
@@ -108,7 +110,8 @@ class _Runs:
         self._cache: dict[tuple[str, float], dict[str, Any]] = {}
 
     def get(self, controller: str, deg: float) -> dict[str, Any]:
-        """Return ``{'status', 'result', 'scores', 'dir'}`` or ``{'status', 'reason'}``.
+        """
+        Return ``{'status', 'result', 'scores', 'dir'}`` or ``{'status', 'reason'}``.
 
         status: 'ok', 'touchdown' (the run ended early; its scores are not used) or
         'no equilibrium' (the tilt is past the natural deflection angle).
@@ -320,7 +323,7 @@ def _elastic_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
     band = (f_el * (1.0 - sp.band), f_el * (1.0 + sp.band))
     fig, axes = _figure(1, 3, width=14.0, height=4.2, sharex=False)
     ax_t, ax_w, ax_m = axes[0]
-    by_tilt = []
+    by_tilt: list[dict[str, Any]] = []
     for deg in tilts:
         cfg = cl.with_tilt(cfg0, math.radians(deg))
         try:
@@ -342,7 +345,7 @@ def _elastic_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
         by_tilt.append(row)
     ok = [r for r in by_tilt if r['status'] == 'ok']
     for ctrl, color, marker in (('one-dof', 'C1', 's'), ('modal-lqr', 'C0', 'o')):
-        x = [r['tilt_deg'] for r in ok]
+        x: list[float] | np.ndarray = [r['tilt_deg'] for r in ok]
         zeta = [r[ctrl]['elastic_damping'] for r in ok]
         ax_t.plot(x, zeta, marker=marker, color=color, label=LABELS[ctrl])
         for r in ok:
@@ -403,30 +406,30 @@ def make_plate_figures(cfg: PlateConfig, out_dir: Path, *, duration: float = 20.
                        score_params: ScoreParams | None = None,
                        sweep_q: tuple[float, ...] | None = None,
                        sweep_q_s: tuple[float, ...] | None = None) -> dict[str, dict]:
-    """Regenerate the plate paper's Figs. 5-9 (core engine) and the elastic-mode evidence.
+    """
+    Regenerate the plate paper's Figs. 5-9 (core engine) and the elastic-mode evidence.
 
     Writes ``out_dir/<name>.png`` for every name in :data:`FIGURES`,
     ``out_dir/runs/<controller>_tilt<deg>/`` (timeseries.csv, report.json, run.png) for
     every run, and ``out_dir/figures.json`` (the returned dict, strict JSON).
 
-    Args:
-        cfg: parameters of every node (tilts and weights are changed on copies).
-        out_dir: output folder (created).
-        duration: simulated seconds of each run; the scores skip the first
-            ``score_params.settle_time`` seconds.
-        score_params: how runs are scored (default :class:`ScoreParams`).
-        sweep_q, sweep_q_s: the weight grid of the elastic-mode figure (default
-            :data:`SWEEP_Q`, :data:`SWEEP_Q_S`; both loops get the same weights, q_i
-            and r stay those of ``cfg``).
+    :param cfg: parameters of every node (tilts and weights are changed on copies).
+    :param out_dir: output folder (created).
+    :param duration: simulated seconds of each run; the scores skip the first
+        ``score_params.settle_time`` seconds.
+    :param score_params: how runs are scored (default :class:`ScoreParams`).
+    :param sweep_q: the q weights of the elastic-mode figure's weight grid (default
+        :data:`SWEEP_Q`; both loops get the same weights, q_i and r stay those of
+        ``cfg``).
+    :param sweep_q_s: the q_s weights of that grid (default :data:`SWEEP_Q_S`).
 
-    Returns:
-        ``{'settings': {...}, name: {'path': str, ...}}``: displacements and amplitudes
-        in µm, frequencies in Hz, tilts in deg; a run is ``status`` 'ok', 'touchdown' or 'no equilibrium'
-        (with ``reason``), and only 'ok' runs carry a std.
+    :return: ``{'settings': {...}, name: {'path': str, ...}}``: displacements and
+        amplitudes in µm, frequencies in Hz, tilts in deg; a run is ``status`` 'ok',
+        'touchdown' or 'no equilibrium' (with ``reason``), and only 'ok' runs carry a
+        std.
 
-    Raises:
-        ValueError: ``duration`` is not finite, or leaves less than one spectrum
-            segment after the settle time.
+    :raises ValueError: ``duration`` is not finite, or leaves less than one spectrum
+        segment after the settle time.
     """
     sp = score_params if score_params is not None else ScoreParams()
     if not (math.isfinite(duration) and duration >= sp.settle_time + sp.segment
@@ -469,7 +472,7 @@ def make_plate_figures(cfg: PlateConfig, out_dir: Path, *, duration: float = 20.
         'disturbance_seed': s.disturbance.seed, 'sensor_seed': s.sensor.seed,
         'lqr': {'q': cfg.modal_lqr.lqr.q, 'q_s': cfg.modal_lqr.lqr.q_s,
                 'q_i': cfg.modal_lqr.lqr.q_i, 'r': cfg.modal_lqr.lqr.r}},
-        **result}
+              **result}
     result = json_safe(result)
     (out_dir / 'figures.json').write_text(json.dumps(result, indent=2, allow_nan=False)
                                           + '\n')

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Compiled per-sample kernels of the levitated plate: simulator, RK4, the LQG step.
+"""
+Compiled per-sample kernels of the levitated plate: simulator, RK4, the LQG step.
 
 Every function here runs once or several times per sample in a loop of up to 10 kHz,
 so they are compiled with numba (cached on disk after the first import) and multiply
@@ -82,7 +83,8 @@ def gaps(c, x, out):
 
 @njit(**_JIT)
 def truth(c, x, out):
-    """Write the ground truth into ``out`` (15,).
+    """
+    Write the ground truth into ``out`` (15,).
 
     Gap displacements Z - Z0 (m), dynamic currents I - I0 (A), modal displacements
     W - W_s (m).
@@ -97,7 +99,8 @@ def truth(c, x, out):
 
 @njit(**_JIT)
 def hold_accelerations(c, force, acc):
-    """Write the modal accelerations held over a sample into ``acc`` (5,).
+    """
+    Write the modal accelerations held over a sample into ``acc`` (5,).
 
     Gravity and the disturbance point force ``force`` (N, downward).
     """
@@ -107,7 +110,8 @@ def hold_accelerations(c, force, acc):
 
 @njit(**_JIT)
 def clamp_voltage(c, command, out):
-    """Write the total coil voltages R I0 + v, clamped to +-max_voltage, into ``out``.
+    """
+    Write the total coil voltages R I0 + v, clamped to +-max_voltage, into ``out``.
 
     ``out`` (5,) in V. A non-finite command ``v`` gives the bias voltage on that channel.
     """
@@ -122,7 +126,8 @@ def clamp_voltage(c, command, out):
 
 @njit(**_JIT)
 def rates(c, x, volt, acc, out, frc):
-    """dx/dt into ``out`` (15,) at the absolute state ``x``.
+    """
+    dx/dt into ``out`` (15,) at the absolute state ``x``.
 
     ``volt``: total coil voltages (V); ``acc``: held modal accelerations
     (:func:`hold_accelerations`); ``frc`` (5,): scratch, left holding the magnet forces.
@@ -167,7 +172,8 @@ def _all_finite(a):
 
 @njit(**_JIT)
 def step(c, x, volt, work, command, force, h, substeps):
-    """Advance ``x`` (in place) by one sample.
+    """
+    Advance ``x`` (in place) by one sample.
 
     Clamp ``command`` (dynamic V) into ``volt``, hold it and ``force``, and take
     ``substeps`` RK4 steps of ``h`` seconds.
@@ -214,7 +220,8 @@ def step(c, x, volt, work, command, force, h, substeps):
 
 @njit(**_JIT)
 def measure(c, x, noise, out):
-    """Write the measurement [z (m), i (A)] into ``out`` (10,).
+    """
+    Write the measurement [z (m), i (A)] into ``out`` (10,).
 
     True gap displacements and dynamic currents plus ``noise`` (10,).
     """
@@ -230,7 +237,8 @@ def measure(c, x, noise, out):
 def lqg_constants(a_corr: np.ndarray, observer_gain: np.ndarray, gain: np.ndarray,
                   phi: np.ndarray, gamma: np.ndarray, v_min: np.ndarray,
                   v_max: np.ndarray) -> np.ndarray:
-    """Pack the controller's matrices into the flat array ``lc`` :func:`lqg_update` reads.
+    """
+    Pack the controller's matrices into the flat array ``lc`` :func:`lqg_update` reads.
 
     Order: A_corr (n, n), L (n, 10), K (5, n), Phi (n, n), Gamma (n, 5), v_min, v_max.
     """
@@ -240,7 +248,8 @@ def lqg_constants(a_corr: np.ndarray, observer_gain: np.ndarray, gain: np.ndarra
 
 @njit(**_JIT)
 def lqg_update(lc, x_pred, x_est, y, v):
-    """Run one observer + LQR sample (see :class:`~.controllers.DiscreteLqg`).
+    """
+    Run one observer + LQR sample (see :class:`~.controllers.DiscreteLqg`).
 
     ``x_est = A_corr x_pred + L y``, ``v = clamp(-K x_est)``,
     ``x_pred = Phi x_est + Gamma v``, all in place. Returns True if ``-K x_est`` was
@@ -289,7 +298,8 @@ def lqg_update(lc, x_pred, x_est, y, v):
 @njit(**_JIT)
 def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise,
                 noise_pos, dist, dist_pos, time, ts, data, k, k_end):
-    """Run the core engine's samples ``k .. k_end - 1`` (:func:`~.closed_loop.simulate`).
+    """
+    Run the core engine's samples ``k .. k_end - 1`` (:func:`~.closed_loop.simulate`).
 
     Per sample: record t and the truth in ``data[k]``, measure (noise row
     ``noise[noise_pos]``, if ``noise`` has rows), controller, step with the disturbance
@@ -297,8 +307,7 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
     voltages. Stops early when a used draw buffer runs out (the caller refills it) or
     at a touchdown.
 
-    Returns:
-        (next k, substep of the touchdown or -1, time, noise_pos, dist_pos,
+    :return: (next k, substep of the touchdown or -1, time, noise_pos, dist_pos,
         saturated samples, last sample saturated, last force).
     """
     tr = np.empty(NX)
@@ -353,7 +362,8 @@ def kernels() -> tuple:
 
 
 def warm_up() -> None:
-    """Load (or compile) every kernel now, not at the first sample (idempotent).
+    """
+    Load (or compile) every kernel now, not at the first sample (idempotent).
 
     The first call of a kernel in a process loads its machine code from the cache;
     a first compilation takes tens of seconds. The plant and the controllers call this

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Discrete LQR of a continuous cost (MATLAB ``lqrd``) and the zero-order-hold model.
+"""
+Discrete LQR of a continuous cost (MATLAB ``lqrd``) and the zero-order-hold model.
 
 For a continuous plant ``x' = A x + B u`` held by a zero-order hold over ``Ts``, the
 continuous cost ``J = int (x'Qx + u'Ru + 2 x'Nu) dt`` equals exactly the discrete cost
@@ -46,13 +47,14 @@ def _check(a: np.ndarray, b: np.ndarray, q: np.ndarray | None = None,
 
 
 def c2d_zoh(a: np.ndarray, b: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation.
+    """
+    Zero-order-hold discretisation.
 
-    Args:
-        a: (n, n). b: (n, m). ts: sample period (s, > 0).
+    :param a: (n, n).
+    :param b: (n, m).
+    :param ts: sample period (s, > 0).
 
-    Returns:
-        (Phi = e^(A ts), Gamma = int_0^ts e^(A s) ds B), shapes (n, n), (n, m).
+    :return: (Phi = e^(A ts), Gamma = int_0^ts e^(A s) ds B), shapes (n, n), (n, m).
     """
     if not ts > 0.0:
         raise LqrdError(f'Ts={ts!r} must be > 0')
@@ -68,18 +70,21 @@ def c2d_zoh(a: np.ndarray, b: np.ndarray, ts: float) -> tuple[np.ndarray, np.nda
 def discretize_cost(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
                     ts: float, n: np.ndarray | None = None
                     ) -> tuple[np.ndarray, ...]:
-    """Van Loan: the discrete model and the exact discrete weights of a continuous cost.
+    """
+    Van Loan: the discrete model and the exact discrete weights of a continuous cost.
 
     With ``F = [[A, B], [0, 0]]`` and ``W = [[Q, N], [N', R]]``, the exponential of
     ``[[-F', W], [0, F]] ts`` holds ``e^(F ts)`` (lower right) and, premultiplied by
     its transpose, ``int_0^ts e^(F't) W e^(Ft) dt = [[Qd, Nd], [Nd', Rd]]``.
 
-    Args:
-        a: (n, n). b: (n, m). q: (n, n) state weight. r: (m, m) input weight.
-        ts: sample period (s). n: (n, m) cross weight (default 0).
+    :param a: (n, n).
+    :param b: (n, m).
+    :param q: (n, n) state weight.
+    :param r: (m, m) input weight.
+    :param ts: sample period (s).
+    :param n: (n, m) cross weight (default 0).
 
-    Returns:
-        (Phi, Gamma, Qd, Rd, Nd), shapes (n, n), (n, m), (n, n), (m, m), (n, m).
+    :return: (Phi, Gamma, Qd, Rd, Nd), shapes (n, n), (n, m), (n, n), (m, m), (n, m).
     """
     if not ts > 0.0:
         raise LqrdError(f'Ts={ts!r} must be > 0')
@@ -107,10 +112,10 @@ def discretize_cost(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
 
 def dlqr(phi: np.ndarray, gamma: np.ndarray, q: np.ndarray, r: np.ndarray,
          n: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete LQR ``u_k = -K x_k`` minimising ``sum x'Qx + u'Ru + 2 x'Nu``.
+    """
+    Discrete LQR ``u_k = -K x_k`` minimising ``sum x'Qx + u'Ru + 2 x'Nu``.
 
-    Returns:
-        (K (m, n), S (n, n) Riccati solution, closed-loop eigenvalues (n,)).
+    :return: (K (m, n), S (n, n) Riccati solution, closed-loop eigenvalues (n,)).
     """
     if n is None:
         phi, gamma, q, r = _check(phi, gamma, q, r)
@@ -124,15 +129,17 @@ def dlqr(phi: np.ndarray, gamma: np.ndarray, q: np.ndarray, r: np.ndarray,
 
 def lqrd(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray, ts: float,
          n: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Discrete LQR gain equivalent to a continuous cost (MATLAB ``lqrd``).
+    """
+    Discrete LQR gain equivalent to a continuous cost (MATLAB ``lqrd``).
 
-    Args:
-        a: (n, n) continuous system matrix. b: (n, m) input matrix.
-        q: (n, n) state weight, r: (m, m) input weight, n: (n, m) cross weight of the
-            continuous cost. ts: sample period of the zero-order hold (s, > 0).
+    :param a: (n, n) continuous system matrix.
+    :param b: (n, m) input matrix.
+    :param q: (n, n) state weight of the continuous cost.
+    :param r: (m, m) input weight of the continuous cost.
+    :param ts: sample period of the zero-order hold (s, > 0).
+    :param n: (n, m) cross weight of the continuous cost.
 
-    Returns:
-        (K (m, n) for ``u_k = -K x_k``, S (n, n) discrete Riccati solution,
+    :return: (K (m, n) for ``u_k = -K x_k``, S (n, n) discrete Riccati solution,
         closed-loop eigenvalues of ``Phi - Gamma K`` (n,)).
     """
     phi, gamma, qd, rd, nd = discretize_cost(a, b, q, r, ts, n)

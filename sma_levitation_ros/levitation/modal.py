@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Modal basis of the levitated plate (REFERENCE.md §2, seed eqs. 6-14).
+"""
+Modal basis of the levitated plate (REFERENCE.md §2, seed eqs. 6-14).
 
 The plate deflection ``w(x, y, t) = sum_i phi_i(x, y) W_i(t)`` (positive downward, i.e.
 opening the magnet gaps) is expanded in products of beam functions ``X_j(x) Y_k(y)``:
@@ -53,13 +54,13 @@ class ModalError(ValueError):
 
 
 def free_free_roots(count: int) -> np.ndarray:
-    """First ``count`` positive roots of ``cosh(l) cos(l) = 1`` (the zero root excluded).
+    """
+    First ``count`` positive roots of ``cosh(l) cos(l) = 1`` (the zero root excluded).
 
     Solved as ``cos(l) - 1/cosh(l) = 0`` (well scaled) by bracketing each root between
     ``k pi`` and ``(k + 1) pi``, where ``cos`` changes sign exactly once.
 
-    Returns:
-        shape (count,), ascending: 4.7300, 7.8532, 10.9956, ...
+    :return: shape (count,), ascending: 4.7300, 7.8532, 10.9956, ...
     """
     if count < 0:
         raise ModalError(f'count={count} must be >= 0')
@@ -73,7 +74,8 @@ def free_free_roots(count: int) -> np.ndarray:
 
 
 def _elastic(lam: float, xi: np.ndarray, deriv: int) -> np.ndarray:
-    """d^deriv/dxi^deriv of the free-free beam function of root ``lam``.
+    """
+    d^deriv/dxi^deriv of the free-free beam function of root ``lam``.
 
     ``cosh - s sinh`` is evaluated as ``((1+s) e^-u + (1-s) e^u) / 2`` with ``1 - s``
     computed without cancellation, so high roots stay accurate.
@@ -93,15 +95,14 @@ def _elastic(lam: float, xi: np.ndarray, deriv: int) -> np.ndarray:
 
 
 def beam_function(index: int, xi: np.ndarray | float, deriv: int = 0) -> np.ndarray:
-    """Beam function ``index`` (1, 2 rigid; >= 3 elastic) at ``xi`` in [0, 1].
+    """
+    Beam function ``index`` (1, 2 rigid; >= 3 elastic) at ``xi`` in [0, 1].
 
-    Args:
-        index: 1 translation, 2 rotation, ``j >= 3`` free-free root ``j - 2``.
-        xi: normalised coordinate(s), any shape.
-        deriv: derivative order with respect to ``xi`` (0..4).
+    :param index: 1 translation, 2 rotation, ``j >= 3`` free-free root ``j - 2``.
+    :param xi: normalised coordinate(s), any shape.
+    :param deriv: derivative order with respect to ``xi`` (0..4).
 
-    Returns:
-        values, shape of ``xi`` (dimensionless; divide by span^deriv for 1/m^deriv).
+    :return: values, shape of ``xi`` (dimensionless; divide by span^deriv for 1/m^deriv).
     """
     if deriv < 0 or deriv > 4:
         raise ModalError(f'deriv={deriv} must be in 0..4')
@@ -120,14 +121,14 @@ def beam_function(index: int, xi: np.ndarray | float, deriv: int = 0) -> np.ndar
 
 
 class PlateModes:
-    """The plate's modal basis: shapes, masses, stiffnesses and frequencies.
+    """
+    The plate's modal basis: shapes, masses, stiffnesses and frequencies.
 
-    Attributes:
-        modes: (x index, y index) per mode, length M.
-        mass: modal masses, shape (M,) (kg; all equal to the plate mass).
-        stiffness: modal stiffness matrix from the plate strain energy, shape (M, M)
-            (N/m; diagonal for the seed's modes).
-        flexural_rigidity: D = E h^3 / (12 (1 - nu^2)) (N m).
+    :ivar modes: (x index, y index) per mode, length M.
+    :ivar mass: modal masses, shape (M,) (kg; all equal to the plate mass).
+    :ivar stiffness: modal stiffness matrix from the plate strain energy, shape (M, M)
+        (N/m; diagonal for the seed's modes).
+    :ivar flexural_rigidity: D = E h^3 / (12 (1 - nu^2)) (N m).
     """
 
     def __init__(self, plate: PlateParams,
@@ -182,7 +183,7 @@ class PlateModes:
 
     @property
     def count(self) -> int:
-        """Number of modes M."""
+        """Return the number of modes M."""
         return len(self.modes)
 
     @property
@@ -203,14 +204,14 @@ class PlateModes:
 
     def shapes(self, x: np.ndarray | float, y: np.ndarray | float,
                deriv: tuple[int, int] = (0, 0)) -> np.ndarray:
-        """Evaluate every mode (or a derivative of it) at the given points.
+        """
+        Evaluate every mode (or a derivative of it) at the given points.
 
-        Args:
-            x, y: coordinates (m), broadcastable shapes, inside the plate.
-            deriv: derivative orders (d/dx, d/dy).
+        :param x: x coordinates (m), broadcastable with ``y``, inside the plate.
+        :param y: y coordinates (m), broadcastable with ``x``, inside the plate.
+        :param deriv: derivative orders (d/dx, d/dy).
 
-        Returns:
-            shape (..., M); unit 1/m^(dx + dy).
+        :return: shape (..., M); unit 1/m^(dx + dy).
         """
         a, b = self.plate.length_x, self.plate.length_y
         x = np.asarray(x, dtype=float)

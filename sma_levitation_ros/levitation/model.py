@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Levitated plate: operating point, linear 15-state model and nonlinear simulator.
+"""
+Levitated plate: operating point, linear 15-state model and nonlinear simulator.
 
 Conventions (SI): ``w`` is the plate deflection, positive downward, i.e. opening the
 gaps; ``z_n`` is the change of gap ``n`` from Z0 measured along the unit's axis; ``i_n``
@@ -33,11 +34,10 @@ Magnet tilt (seed Fig. 4), modelled as simply as the five-mode basis allows:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
-
 from scipy.optimize import brentq
 
 from . import kernels as K
@@ -61,7 +61,8 @@ class ModelError(ValueError):
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """The levitated equilibrium (bent for a tilt) and its linearisation constants.
+    """
+    The levitated equilibrium (bent for a tilt) and its linearisation constants.
 
     Arrays have shape (5,) per unit unless stated.
     """
@@ -83,14 +84,15 @@ class OperatingPoint:
 
 @dataclass(frozen=True)
 class LinearModel:
-    """x' = A x + B v + E d,  y = C x (gaps),  y_m = C_measured x (gaps and currents).
+    """
+    x' = A x + B v + E d,  y = C x (gaps),  y_m = C_measured x (gaps and currents).
 
-    Attributes:
-        a: (15, 15). b: (15, 5), input dynamic coil voltages (V).
-        c: (5, 15), gap displacements at the sensors (m).
-        c_measured: (10, 15), gaps then dynamic currents (A).
-        e_units: (15, 5), vertical forces at the units (N, downward).
-        e_point: (15,), the disturbance point force (N, downward).
+    :ivar a: (15, 15).
+    :ivar b: (15, 5), input dynamic coil voltages (V).
+    :ivar c: (5, 15), gap displacements at the sensors (m).
+    :ivar c_measured: (10, 15), gaps then dynamic currents (A).
+    :ivar e_units: (15, 5), vertical forces at the units (N, downward).
+    :ivar e_point: (15,), the disturbance point force (N, downward).
     """
 
     a: np.ndarray
@@ -102,14 +104,15 @@ class LinearModel:
 
 
 class PlateModel:
-    """Modal plate with five magnet units: equilibrium and linear model.
+    """
+    Modal plate with five magnet units: equilibrium and linear model.
 
-    Args:
-        plate, units, magnet: parameter groups (``magnet.tilt`` selects the bend).
-        disturbance: where the disturbance force acts (for ``e_point``); optional.
+    :param plate: parameter group of the plate.
+    :param units: parameter group of the magnet units.
+    :param magnet: parameter group of the magnets (``magnet.tilt`` selects the bend).
+    :param disturbance: where the disturbance force acts (for ``e_point``); optional.
 
-    Raises:
-        ModelError: the tilt is at or beyond the natural deflection angle.
+    :raises ModelError: the tilt is at or beyond the natural deflection angle.
     """
 
     def __init__(self, plate: PlateParams, units: UnitsParams, magnet: MagnetParams,
@@ -144,7 +147,8 @@ class PlateModel:
         return s
 
     def bend_for(self, tilt: float) -> np.ndarray:
-        """Return the static bend W_s whose slope dw/dy at the outer units is the tilt.
+        """
+        Return the static bend W_s whose slope dw/dy at the outer units is the tilt.
 
         Least squares over the elastic modes (rigid modes stay zero), shape (M,) (m).
         """
@@ -154,15 +158,16 @@ class PlateModel:
         bend = np.zeros(self.modes.count)
         if tilt == 0.0 or elastic.size == 0:
             return bend
-        sol, *_ = np.linalg.lstsq(self.slope_y[np.ix_(outer, elastic)], target, rcond=None)
+        sol, *_ = np.linalg.lstsq(self.slope_y[np.ix_(np.asarray(outer), elastic)], target,
+                                  rcond=None)
         bend[elastic] = sol
         return bend
 
     def static_forces(self, tilt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return the forces along the unit axes that hold the plate bent for ``tilt``.
+        """
+        Return the forces along the unit axes that hold the plate bent for ``tilt``.
 
-        Returns:
-            (F0 (5,) N, cos theta_n (5,), W_s (M,) m); F0 may be negative (no equilibrium).
+        :return: (F0 (5,) N, cos theta_n (5,), W_s (M,) m); F0 may be negative (no equilibrium).
         """
         cos_t = np.ones(N_UNITS)
         cos_t[list(OUTER_UNITS)] = math.cos(tilt)
@@ -172,7 +177,8 @@ class PlateModel:
         return force, cos_t, bend
 
     def natural_deflection_angle(self) -> float:
-        """Tilt (rad) at which some unit's static force reaches zero (the centre's).
+        """
+        Tilt (rad) at which some unit's static force reaches zero (the centre's).
 
         Equivalently the slope at the outer units of the plate hanging from them alone.
         """
@@ -185,10 +191,10 @@ class PlateModel:
         return brentq(smallest, 0.0, hi, xtol=1e-14)
 
     def operating_point(self, tilt: float) -> OperatingPoint:
-        """Equilibrium and linearisation constants for outer-unit tilt ``tilt`` (rad).
+        """
+        Equilibrium and linearisation constants for outer-unit tilt ``tilt`` (rad).
 
-        Raises:
-            ModelError: a static force is not positive (tilt past natural deflection).
+        :raises ModelError: a static force is not positive (tilt past natural deflection).
         """
         mg = self.magnet
         force, cos_t, bend = self.static_forces(tilt)
@@ -253,7 +259,8 @@ class Touchdown:
 
 
 class PlateSim:
-    """Nonlinear plate plant: five modes, five magnets F = k (I/Z)^2, five coils.
+    """
+    Nonlinear plate plant: five modes, five magnets F = k (I/Z)^2, five coils.
 
     State (absolute): modal coordinates W (m), their rates (m/s), coil currents I (A).
     Per substep (fixed-step RK4): the true gaps from the modal coordinates, the magnet
@@ -342,13 +349,14 @@ class PlateSim:
 
     @property
     def gaps(self) -> np.ndarray:
-        """True gaps Z_n (m), shape (5,)."""
+        """Return the true gaps Z_n (m), shape (5,)."""
         out = np.empty(N_UNITS)
         K.gaps(self.c, self.x, out)
         return out
 
     def truth(self) -> np.ndarray:
-        """Ground truth [z (5, m), i (5, A), W - W_s (5, m)] now, shape (15,).
+        """
+        Ground truth [z (5, m), i (5, A), W - W_s (5, m)] now, shape (15,).
 
         The three properties below in one call (:func:`.kernels.truth`); the returned
         array is reused by the next call, copy it to keep it.
@@ -358,12 +366,12 @@ class PlateSim:
 
     @property
     def gap_displacement(self) -> np.ndarray:
-        """True z_n = Z_n - Z0 (m), shape (5,)."""
+        """Return the true z_n = Z_n - Z0 (m), shape (5,)."""
         return self.truth()[:N_UNITS].copy()
 
     @property
     def dynamic_current(self) -> np.ndarray:
-        """True i_n = I_n - I0_n (A), shape (5,)."""
+        """Return the true i_n = I_n - I0_n (A), shape (5,)."""
         return self.truth()[N_UNITS:2 * N_UNITS].copy()
 
     @property
@@ -373,14 +381,15 @@ class PlateSim:
 
     @property
     def dynamic_voltage(self) -> np.ndarray:
-        """Applied V_n - R I0_n (V) over the last step, shape (5,)."""
+        """Return the applied V_n - R I0_n (V) over the last step, shape (5,)."""
         return self.voltage - self._bias
 
     # ---------------------------------------------------------------- dynamics
 
     def rates(self, state: np.ndarray, dynamic_voltage: np.ndarray,
               force: float = 0.0) -> np.ndarray:
-        """Return dx/dt, shape (15,), at an absolute ``state`` (no voltage clamp).
+        """
+        Return dx/dt, shape (15,), at an absolute ``state`` (no voltage clamp).
 
         For tests and linearisation checks: ``dynamic_voltage`` (V, (5,)) is added to
         the bias voltages; ``force`` (N, downward) acts at the disturbance point.
@@ -393,7 +402,8 @@ class PlateSim:
         return out
 
     def clamp_voltage(self, dynamic_voltage: np.ndarray) -> np.ndarray:
-        """Total coil voltages R I0 + v clamped to +-max_voltage, shape (5,) (V).
+        """
+        Total coil voltages R I0 + v clamped to +-max_voltage, shape (5,) (V).
 
         A non-finite command gives the bias voltage (v = 0) on that channel.
         """
@@ -402,10 +412,10 @@ class PlateSim:
         return out
 
     def draws(self) -> tuple[np.ndarray, int, np.ndarray, int]:
-        """Return the random draws for the coming samples, refilled when used up.
+        """
+        Return the random draws for the coming samples, refilled when used up.
 
-        Returns:
-            (sensor noise block (rows, 10) (m, A), next row, disturbance forces (N) (N,),
+        :return: (sensor noise block (rows, 10) (m, A), next row, disturbance forces (N) (N,),
             next entry); a source with zero std has an empty buffer (no draws).
             Advance with :meth:`consume`. The streams are the same whether the
             samples are taken one by one or in blocks (:func:`.closed_loop.simulate`).
@@ -436,10 +446,10 @@ class PlateSim:
         return float(dist[pos])
 
     def step(self, dynamic_voltage: np.ndarray) -> Touchdown | None:
-        """Hold the voltages (V, (5,), clamped) for one sample period.
+        """
+        Hold the voltages (V, (5,), clamped) for one sample period.
 
-        Returns:
-            the touchdown, if one happened during this step (also in ``self.touchdown``).
+        :return: the touchdown, if one happened during this step (also in ``self.touchdown``).
         """
         if self.touchdown is not None:
             return None
@@ -453,7 +463,8 @@ class PlateSim:
         return None
 
     def after_steps(self, time: float, substep: int, force: float) -> Touchdown | None:
-        """Take over the outcome of kernel steps (:func:`.kernels.closed_loop`).
+        """
+        Take over the outcome of kernel steps (:func:`.kernels.closed_loop`).
 
         ``time`` (s) is the time before the last step if ``substep`` >= 0 (the touchdown
         after that substep), else after it; ``force`` (N) the last disturbance force.
@@ -481,7 +492,8 @@ class PlateSim:
         return self.touchdown
 
     def measure(self) -> np.ndarray:
-        """Measured [z_1..5 (m), i_1..5 (A)] with sensor noise, shape (10,).
+        """
+        Measured [z_1..5 (m), i_1..5 (A)] with sensor noise, shape (10,).
 
         The returned array is reused by the next call; copy it to keep it.
         """

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Parameter groups of the levitated flexible plate (REFERENCE.md §2).
+"""
+Parameter groups of the levitated flexible plate (REFERENCE.md §2).
 
 Values marked *assumed* in a description were lost from the seed paper and are the
 proposals of REFERENCE.md; config/plate.yaml repeats them with the reasons. Derived
@@ -10,10 +11,10 @@ computed by :mod:`.modal` and :mod:`.model`, never stored here.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
-from ..params import ParamError, Params, group, param
+from ..params import group, param, ParamError, Params
 from ..sma.params import SimNodeParams
 
 __all__ = [
@@ -52,7 +53,8 @@ class PlateParams(Params):
 
 @dataclass(frozen=True)
 class UnitsParams(Params):
-    """Positions of the five magnet units with their gap sensors (seed Table 1).
+    """
+    Positions of the five magnet units with their gap sensors (seed Table 1).
 
     Units 1-4 are the outer (corner) units, unit 5 the centre unit. Each unit acts at
     its sensor point (the two poles of a coupled magnet are lumped into one force).
@@ -143,7 +145,8 @@ class DisturbanceParams(Params):
 
 @dataclass(frozen=True)
 class LqrWeights(Params):
-    """Continuous LQR cost J = int x'Qx + v'Rv dt, discretised exactly (lqrd).
+    """
+    Continuous LQR cost J = int x'Qx + v'Rv dt, discretised exactly (lqrd).
 
     Q = diag(q, q_s, q_i) per unit or mode; R = r per input. The same numbers serve
     the modal LQR (on W, dW, i) and the 1-DOF baseline (on each unit's z, dz, i).
@@ -162,7 +165,8 @@ class LqrWeights(Params):
 
 @dataclass(frozen=True)
 class ObserverParams(Params):
-    """Steady-state Kalman observer of the unmeasured velocities (design noise levels).
+    """
+    Steady-state Kalman observer of the unmeasured velocities (design noise levels).
 
     The controller measures gaps and dynamic coil currents; the process noise is a
     force held per sample at each unit and a voltage noise on each coil.
@@ -258,7 +262,8 @@ class PlateModalLqrConfig(Params):
 
 @dataclass(frozen=True)
 class PlateOneDofConfig(PlateModalLqrConfig):
-    """plate_one_dof: baseline, each unit on its own sensor with its lumped model.
+    """
+    plate_one_dof: baseline, each unit on its own sensor with its lumped model.
 
     The plate, units and magnet groups only fix each unit's static share of the plate
     weight (its lumped mass) and operating point; the elasticity is ignored.

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from .closed_loop import amplitude_spectrum, COLUMNS
+from .params import ScoreParams
 from ..control.metrics import json_safe
 from ..tables import write_table
-from .closed_loop import COLUMNS, amplitude_spectrum
-from .params import ScoreParams
 
 __all__ = ['write_run', 'plot_run']
 

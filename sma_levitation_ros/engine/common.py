@@ -4,11 +4,11 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import os
+from pathlib import Path
 import random
 import time
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
 from rclpy.node import Node
@@ -59,7 +59,8 @@ class RosRunStats:
 
 
 def history_args(topics: Sequence[str], namespace: str, depth: int) -> list[str]:
-    """``-p`` arguments giving a node's publishers a history of ``depth`` samples.
+    """
+    ``-p`` arguments giving a node's publishers a history of ``depth`` samples.
 
     The runner sets it to the run's length, so its recorder can lose nothing.
     """
@@ -71,7 +72,7 @@ def history_args(topics: Sequence[str], namespace: str, depth: int) -> list[str]
 
 
 def free_domain_id() -> int:
-    """A domain for this run (tests run several; 1..101 stay clear of the default 0)."""
+    """Pick a domain for this run (tests run several; 1..101 stay clear of the default 0)."""
     return random.Random(os.getpid() ^ time.monotonic_ns()).randint(1, 101)
 
 
@@ -97,12 +98,12 @@ def check_alive(procs: Sequence[NodeProcess]) -> None:
 
 def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
                    need_sub: Mapping[str, int], timeout: float) -> None:
-    """Until every topic has a publisher and ``need_sub[topic]`` subscribers.
+    """
+    Until every topic has a publisher and ``need_sub[topic]`` subscribers.
 
     Counts include the runner's own subscriptions; ``/clock`` needs no publisher yet.
 
-    Raises:
-        RosRunError: a node died, or the graph was incomplete after ``timeout`` s.
+    :raises RosRunError: a node died, or the graph was incomplete after ``timeout`` s.
     """
     need_pub = [t for t in need_sub if t != '/clock']
     deadline = time.monotonic() + timeout
@@ -149,24 +150,23 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
              start: Sequence[str], sample_topic: str, n_samples: int, duration: float,
              lockstep: bool, domain: int, stats: RosRunStats, start_timeout: float,
              setup: Callable[[Node], Callable[[], bool] | None] | None = None) -> None:
-    """Start ``nodes`` as processes, record ``topics`` to ``out/bag``, run, stop.
+    """
+    Start ``nodes`` as processes, record ``topics`` to ``out/bag``, run, stop.
 
-    Args:
-        sim: the simulator's node name (it keeps wall time; the others use sim time
-            in lockstep).
-        need_sub: subscribers per topic before the start (see :func:`wait_for_graph`).
-        start: nodes whose ``~/start`` service starts the run, in order.
-        sample_topic: a topic the simulator publishes exactly once per sample.
-        n_samples: samples of a complete lockstep run.
-        setup: called with the runner's node before the start; may return a callable
-            that ends the run early when it returns True (e.g. at a touchdown).
+    :param sim: the simulator's node name (it keeps wall time; the others use sim time
+        in lockstep).
+    :param need_sub: subscribers per topic before the start (see :func:`wait_for_graph`).
+    :param start: nodes whose ``~/start`` service starts the run, in order.
+    :param sample_topic: a topic the simulator publishes exactly once per sample.
+    :param n_samples: samples of a complete lockstep run.
+    :param setup: called with the runner's node before the start; may return a callable
+        that ends the run early when it returns True (e.g. at a touchdown).
 
     Fills ``stats.wall_time_s`` (all of it), ``run_wall_s`` (start service to the last
     sample), ``exit_codes`` and ``recorded``; every process is
     ended, whatever happens.
 
-    Raises:
-        RosRunError: a node died, the graph did not form, or the run stalled.
+    :raises RosRunError: a node died, the graph did not form, or the run stalled.
     """
     from ..nodes.common import make_executor
     from .processes import ros_env, stop_all
@@ -260,8 +260,12 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
 
 
 def read_bag(bag: Path, sim: str) -> tuple[dict[str, list[tuple[int, Any]]], dict[str, str]]:
-    """Messages per topic base name ``[(bag time ns, message)]`` and ``sim``'s last
-    diagnostics values (/clock and /diagnostics are not in the series)."""
+    """
+    Return the messages per topic base name and ``sim``'s last diagnostics values.
+
+    Messages are ``[(bag time ns, message)]``; /clock and /diagnostics are not in the
+    series.
+    """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -289,7 +293,7 @@ def stamp_ns(msg: Any) -> int:
 
 def unique_samples(series: Mapping[str, list[tuple[int, Any]]], topic: str,
                    n_samples: int | None) -> list[tuple[int, Any]]:
-    """The simulator's samples on ``topic`` in order, a resent one once, at most n."""
+    """Return the simulator's samples on ``topic`` in order, a resent one once, at most n."""
     samples, seen = [], set()
     for item in series.get(topic, []):
         key = stamp_ns(item[1])

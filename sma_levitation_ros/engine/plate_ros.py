@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The plate closed loop over DDS: plate_sim and one controller, each its own process.
+"""
+The plate closed loop over DDS: plate_sim and one controller, each its own process.
 
 Lockstep (default): plate_sim publishes /clock and advances one sample per coil_voltage
 message; the controller uses sim time and runs once per sample stamp, so a run repeats
@@ -18,19 +19,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from .common import (fill_stats, free_domain_id, read_bag, RosRunStats, run_loop, stamp_ns,
+                     unique_samples)
 from ..levitation.closed_loop import COLUMNS, CONTROLLERS, with_tilt
 from ..levitation.config import PlateConfig
 from ..levitation.model import N_UNITS, PlateModel
 from ..params import format_params_yaml, replace_flat
-from .common import (RosRunStats, fill_stats, free_domain_id, read_bag, run_loop, stamp_ns,
-                     unique_samples)
 
 __all__ = ['NAMESPACE', 'TOPICS', 'NODE_OF', 'PlateRosRunStats', 'run_plate_ros',
            'bag_to_table']
@@ -68,7 +69,7 @@ class PlateRosRunStats(RosRunStats):
 
 
 def _graph_needs(lockstep: bool, n_procs: int) -> dict[str, int]:
-    """Subscribers each topic needs before the run starts (the recorder's included)."""
+    """Count the subscribers each topic needs before the run starts (the recorder's too)."""
     need = {'gap_sensors': 2, 'coil_voltage': 2, 'modal_state': 1}
     if lockstep:           # the controller's clock and the recorder's two
         need['/clock'] = n_procs - 1 + 2
@@ -79,26 +80,24 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
                   duration: float, out: Path, *, realtime: bool = False,
                   domain_id: int | None = None, start_timeout: float = 30.0
                   ) -> tuple[dict[str, np.ndarray], PlateRosRunStats]:
-    """Run the plate loop as ROS processes, record ``out/bag``, return table and stats.
+    """
+    Run the plate loop as ROS processes, record ``out/bag``, return table and stats.
 
-    Args:
-        cfg: all node parameters (the runner adds lockstep, stop time and tilt).
-        controller: one of :data:`..levitation.closed_loop.CONTROLLERS`.
-        tilt_rad: outer-unit tilt (rad) of plant and controller model; None keeps cfg's.
-        duration: simulated seconds (shorter at a touchdown).
-        out: output folder; the bag goes to ``out/bag``, node logs to ``out/logs``.
-        realtime: wall-clock timers instead of lockstep.
-        domain_id: ROS_DOMAIN_ID for the run (default: a random one in 1..101).
-        start_timeout: seconds to wait for every node to appear in the graph.
+    :param cfg: all node parameters (the runner adds lockstep, stop time and tilt).
+    :param controller: one of :data:`..levitation.closed_loop.CONTROLLERS`.
+    :param tilt_rad: outer-unit tilt (rad) of plant and controller model; None keeps cfg's.
+    :param duration: simulated seconds (shorter at a touchdown).
+    :param out: output folder; the bag goes to ``out/bag``, node logs to ``out/logs``.
+    :param realtime: wall-clock timers instead of lockstep.
+    :param domain_id: ROS_DOMAIN_ID for the run (default: a random one in 1..101).
+    :param start_timeout: seconds to wait for every node to appear in the graph.
 
-    Returns:
-        ``{column: array}`` for :data:`..levitation.closed_loop.COLUMNS` (z, i and q
+    :return: ``{column: array}`` for :data:`..levitation.closed_loop.COLUMNS` (z, i and q
         are the true gaps, dynamic coil currents and modal coordinates, as in the core
         engine's table) and the run's stats.
 
-    Raises:
-        ValueError: unknown controller.
-        RosRunError: a node died, the graph did not form, or the run did not finish.
+    :raises ValueError: unknown controller.
+    :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
     if controller not in CONTROLLERS:
         raise ValueError(f'controller {controller!r} is not one of {", ".join(CONTROLLERS)}')
@@ -153,7 +152,8 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
 
 def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
                  n_samples: int | None = None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """Rebuild the core engine's columns from a recorded plate bag.
+    """
+    Rebuild the core engine's columns from a recorded plate bag.
 
     Samples are the simulator's modal_state stamps. z (true gap displacements) follow
     from the modal coordinates through the plant model of ``cfg.sim`` (at its tilt);
@@ -162,8 +162,7 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
     commands, by order (lockstep) or the one in force at each sample (real time).
     Time is relative to the first sample. Missing values are NaN.
 
-    Returns:
-        (table, the simulator's last diagnostics values).
+    :return: (table, the simulator's last diagnostics values).
     """
     series, sim_diag = read_bag(bag, 'plate_sim')
 

@@ -5,11 +5,11 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 from typing import Sequence
 
 __all__ = ['NodeProcess', 'ros_env', 'stop_all']
@@ -54,11 +54,11 @@ class NodeProcess:
                                      preexec_fn=_die_with_parent)
 
     def alive(self) -> bool:
-        """True while the process runs."""
+        """Return True while the process runs."""
         return self.proc.poll() is None
 
     def stop(self, timeout: float = 5.0) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; returns the exit status."""
+        """Send SIGINT, then SIGTERM, then SIGKILL; return the exit status."""
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if self.proc.poll() is not None:
                 break
@@ -75,7 +75,7 @@ class NodeProcess:
         return code
 
     def log_tail(self, lines: int = 5) -> str:
-        """The last lines of the node's log."""
+        """Return the last lines of the node's log."""
         try:
             text = self.log_path.read_text(errors='replace').strip().splitlines()
         except OSError:

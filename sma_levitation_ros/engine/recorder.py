@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Record topics to a rosbag2 (MCAP storage, metadata version 9) with ``rosbags``.
+"""
+Record topics to a rosbag2 (MCAP storage, metadata version 9) with ``rosbags``.
 
 Subscriptions are raw (serialized CDR), so messages go to the bag without being
 deserialized. The bag timestamp is the recorder's clock at reception (simulated time
@@ -17,7 +18,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
                                 QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 
 from ..nodes.common import PUBLISHER_DEPTH
 
@@ -47,14 +48,16 @@ def ros_type_name(msg_class: Any) -> str:
 
 
 class BagRecorder:
-    """Subscribes to topics and writes every message it receives to a bag.
+    """
+    Subscribes to topics and writes every message it receives to a bag.
 
     Use as a context manager, or call :meth:`close`; closing writes the metadata.
     """
 
     def __init__(self, node: Node, path: Path, topics: Sequence[tuple[str, Any]],
                  depth: int = 1000, volatile: Sequence[str] = ('/diagnostics',)) -> None:
-        """Open ``path`` (must not exist) and subscribe to ``topics`` [(name, class)].
+        """
+        Open ``path`` (must not exist) and subscribe to ``topics`` [(name, class)].
 
         Subscriptions are transient-local (the node publishers keep their last samples
         for a recorder that matched late), except for the ``volatile`` topics.

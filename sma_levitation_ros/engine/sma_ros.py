@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The SMA closed loop over DDS: every node its own process, recorded to a rosbag.
+"""
+The SMA closed loop over DDS: every node its own process, recorded to a rosbag.
 
 Lockstep (default): the simulator publishes /clock and waits for each command; every
 node uses sim time and pairs inputs by stamp, so a run is deterministic. Real time
@@ -12,17 +13,17 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
+from .common import (fill_stats, free_domain_id, read_bag, RosRunError, RosRunStats, run_loop,
+                     stamp_ns, unique_samples)
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
-from .common import (RosRunError, RosRunStats, fill_stats, free_domain_id, read_bag, run_loop,
-                     stamp_ns, unique_samples)
 
 __all__ = ['NAMESPACE', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros', 'bag_to_table']
 
@@ -70,20 +71,19 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
                 realtime: bool = False, domain_id: int | None = None,
                 start_timeout: float = 30.0) -> tuple[dict[str, np.ndarray], RosRunStats]:
-    """Run the loop as ROS processes, record ``out/bag``, return the table and stats.
+    """
+    Run the loop as ROS processes, record ``out/bag``, return the table and stats.
 
-    Args:
-        cfg: all node parameters (the runner adds lockstep, stop time and reference).
-        spec: reference SPEC for sma_setpoint.
-        controller: 'smc' (EKF + sliding mode + stress PID) or 'pid' (position PID).
-        duration: simulated seconds.
-        out: output folder; the bag goes to ``out/bag``, node logs to ``out/logs``.
-        realtime: wall-clock timers instead of lockstep.
-        domain_id: ROS_DOMAIN_ID for the run (default: a random one in 1..101).
-        start_timeout: seconds to wait for every node to appear in the graph.
+    :param cfg: all node parameters (the runner adds lockstep, stop time and reference).
+    :param spec: reference SPEC for sma_setpoint.
+    :param controller: 'smc' (EKF + sliding mode + stress PID) or 'pid' (position PID).
+    :param duration: simulated seconds.
+    :param out: output folder; the bag goes to ``out/bag``, node logs to ``out/logs``.
+    :param realtime: wall-clock timers instead of lockstep.
+    :param domain_id: ROS_DOMAIN_ID for the run (default: a random one in 1..101).
+    :param start_timeout: seconds to wait for every node to appear in the graph.
 
-    Raises:
-        RosRunError: a node died, the graph did not form, or the run did not finish.
+    :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
     lockstep = not realtime
     out = Path(out)
@@ -112,7 +112,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
 
 
 def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int]:
-    """Subscribers each topic needs before the run starts (the recorder's included)."""
+    """Count the subscribers each topic needs before the run starts (the recorder's too)."""
     smc = controller == 'smc'
     need = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
             'state_estimate': 2 if smc else 1}
@@ -125,14 +125,14 @@ def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int
 
 def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
                  ) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """Rebuild the core engine's columns from a recorded SMA bag.
+    """
+    Rebuild the core engine's columns from a recorded SMA bag.
 
     Samples are the simulator's joint_states stamps; stamped topics join by stamp, the
     unstamped voltage and martensite fraction by order (lockstep) or by reception time
     (real time). Time is relative to the first sample. Missing values are NaN.
 
-    Returns:
-        (table, the simulator's last diagnostics values).
+    :return: (table, the simulator's last diagnostics values).
     """
     series, sim_diag = read_bag(bag, 'sma_arm_sim')
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""ROS plumbing every node repeats: parameters from dataclasses, QoS, diagnostics, main.
+"""
+ROS plumbing every node repeats: parameters from dataclasses, QoS, diagnostics, main.
 
 Parameters are declared from a :class:`~sma_levitation_ros.params.Params` class (names,
 defaults, ranges, units and read_only from the one source), validated together on every
@@ -14,18 +15,18 @@ import math
 import sys
 from typing import Any, Callable, Generic, Iterable, Sequence, TypeVar
 
-import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
-from ..params import ParamError, Params, flatten, from_flat, specs
+from ..params import flatten, from_flat, ParamError, Params, specs
 
 __all__ = [
     'ParamBinding', 'Diagnostics', 'StartupError', 'qos_reliable', 'qos_publisher',
@@ -60,7 +61,8 @@ def qos_reliable(depth: int = 1) -> QoSProfile:
 
 
 def qos_publisher() -> QoSProfile:
-    """Reliable, transient-local, keep-last PUBLISHER_DEPTH: what every node publishes with.
+    """
+    Reliable, transient-local, keep-last PUBLISHER_DEPTH: what every node publishes with.
 
     Volatile and best-effort subscribers match it too.
     """
@@ -112,15 +114,15 @@ def _descriptor(spec: Any) -> ParameterDescriptor:
 
 
 class ParamBinding(Generic[P]):
-    """ROS parameters of a node bound to one Params object.
+    """
+    ROS parameters of a node bound to one Params object.
 
-    Args:
-        node: the node.
-        cls: the Params class.
-        live: flattened names that may change while running (prefix match with a
-            trailing dot, e.g. ``'smc.'``); every other change is refused with a reason.
-        on_change: called with the new validated object after an accepted change.
-        extra: names of other parameters the node declares itself (not unknown).
+    :param node: the node.
+    :param cls: the Params class.
+    :param live: flattened names that may change while running (prefix match with a
+        trailing dot, e.g. ``'smc.'``); every other change is refused with a reason.
+    :param on_change: called with the new validated object after an accepted change.
+    :param extra: names of other parameters the node declares itself (not unknown).
     """
 
     def __init__(self, node: Node, cls: type[P], *, live: Sequence[str] = (),
@@ -178,7 +180,8 @@ class ParamBinding(Generic[P]):
 
 
 class Diagnostics:
-    """One DiagnosticStatus of a node on /diagnostics, published once per period.
+    """
+    One DiagnosticStatus of a node on /diagnostics, published once per period.
 
     Callers set ``level`` / ``message`` through :meth:`report` (cheap: no message is
     built until the timer fires) and keep their counters in ``values``.
@@ -196,7 +199,8 @@ class Diagnostics:
 
     def update_counts(self, published: int, rejected_inputs: int, stale_inputs: int,
                       **more: Any) -> None:
-        """Set counters and derive the level from what changed since the last call.
+        """
+        Set counters and derive the level from what changed since the last call.
 
         ERROR while inputs are stale, WARN when inputs were rejected in the period or
         nothing was published yet, OK otherwise.
@@ -238,7 +242,7 @@ def _fmt(v: Any) -> str:
 
 
 def make_executor(context: Any = None) -> Any:
-    """rclpy's EventsExecutor where available (holds 1 kHz on 2 cores), else single."""
+    """Return rclpy's EventsExecutor where available (holds 1 kHz on 2 cores), else single."""
     try:
         from rclpy.experimental import EventsExecutor
         return EventsExecutor(context=context)
@@ -248,7 +252,8 @@ def make_executor(context: Any = None) -> Any:
 
 
 def spin(executor: Any, context: Any = None) -> None:
-    """Spin until shutdown with ``spin_once`` in a loop.
+    """
+    Spin until shutdown with ``spin_once`` in a loop.
 
     rclpy 7.1.x's ``EventsExecutor.spin()`` dispatches nothing here (measured: no timer,
     subscription or service callback runs, one core busy); ``spin_once`` works.
@@ -259,7 +264,8 @@ def spin(executor: Any, context: Any = None) -> None:
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, build the node, spin until Ctrl-C or shutdown; returns exit status.
+    """
+    Init rclpy, build the node, spin until Ctrl-C or shutdown; returns exit status.
 
     A StartupError is logged as one line and gives exit status 2.
     """

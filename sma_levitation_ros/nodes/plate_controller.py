@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The plate controller node (the amplifier edge), shared by plate_modal_lqr and plate_one_dof.
+"""
+The plate controller node (the amplifier edge), shared by plate_modal_lqr and plate_one_dof.
 
 gap_sensors (gaps and dynamic coil currents of the five units) -> the core controller's
 ``update(y)`` -> coil_voltage (five dynamic voltages). The output is clamped to the
@@ -23,22 +24,22 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..levitation.controllers import DiscreteLqg
-from ..levitation.model import N_UNITS, ModelError
-from .common import (Diagnostics, ParamBinding, StartupError, qos_override, qos_publisher,
-                     qos_reliable, run_node, stamp_to_sec)
+from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node, stamp_to_sec, StartupError)
 from .messages import InputError
-from .plate_sim import GAP_NAMES, coil_voltage_msg
+from .plate_sim import coil_voltage_msg, GAP_NAMES
+from ..levitation.controllers import DiscreteLqg
+from ..levitation.model import ModelError, N_UNITS
 
 __all__ = ['read_gap_sensors', 'PlateControllerNode', 'controller_main']
 
 
 def read_gap_sensors(msg: JointState) -> tuple[float, np.ndarray]:
-    """(stamp s, y = [z_1..5 (m), i_1..5 (A)]) of a gap_sensors message, in unit order.
+    """
+    (stamp s, y = [z_1..5 (m), i_1..5 (A)]) of a gap_sensors message, in unit order.
 
-    Raises:
-        InputError: names other than gap_1..gap_5, arrays of the wrong length, or a
-            non-finite value.
+    :raises InputError: names other than gap_1..gap_5, arrays of the wrong length, or a
+        non-finite value.
     """
     names = list(msg.name)
     if sorted(names) != sorted(GAP_NAMES) or len(names) != N_UNITS:

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""plate_sim: the simulated levitated plate, in real time or in lockstep.
+"""
+plate_sim: the simulated levitated plate, in real time or in lockstep.
 
 Publishes the measured gaps and dynamic coil currents (``gap_sensors``) and the ground
 truth (``modal_state``: modal coordinates W_n and rates, and in ``effort`` the true
@@ -27,12 +28,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..levitation.model import N_UNITS, ModelError, PlateModel, PlateSim
-from ..levitation.params import PlateSimConfig
-from .common import (ERROR, WARN, ParamBinding, StartupError, qos_override,
-                     qos_publisher, qos_reliable, run_node, sec_to_stamp)
+from .common import (ERROR, ParamBinding, qos_override, qos_publisher, qos_reliable, run_node,
+                     sec_to_stamp, StartupError, WARN)
 from .messages import InputError
 from .simulator import SimulatorNode
+from ..levitation.model import ModelError, N_UNITS, PlateModel, PlateSim
+from ..levitation.params import PlateSimConfig
 
 __all__ = ['GAP_NAMES', 'MODE_NAMES', 'COIL_LABEL', 'PlateSimNode', 'read_coil_voltage',
            'coil_voltage_msg', 'main']
@@ -53,11 +54,11 @@ def coil_voltage_msg(values: Any = None) -> Float64MultiArray:
 
 
 def read_coil_voltage(msg: Float64MultiArray) -> np.ndarray:
-    """Return the five dynamic voltages (V) of a coil_voltage message.
+    """
+    Return the five dynamic voltages (V) of a coil_voltage message.
 
-    Raises:
-        InputError: wrong length, a layout that is not one 'coil' dimension of size 5,
-            or a non-finite value.
+    :raises InputError: wrong length, a layout that is not one 'coil' dimension of size 5,
+        or a non-finite value.
     """
     data = np.asarray(msg.data, dtype=float)
     if data.shape != (N_UNITS,):

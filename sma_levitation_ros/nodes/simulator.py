@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Time keeping shared by the simulator nodes: lockstep with resends, or real time.
+"""
+Time keeping shared by the simulator nodes: lockstep with resends, or real time.
 
 Lockstep: publishes /clock and the sample, and advances one sample when the command
 for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed deadline
@@ -10,7 +11,8 @@ after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall is skipped
 counted as an overrun), and a command older than ``command_timeout`` is replaced by the
 plant's safe command. A real-time sample is stamped with the time it represents, the
 start time plus k periods (ROS clock), not the time it happened to be published: an
-estimator integrating over stamp differences then integrates exactly the plant's time. Both stop at ``stop_time``; ``~/start`` starts.
+estimator integrating over stamp differences then integrates exactly the plant's time.
+Both stop at ``stop_time``; ``~/start`` starts.
 """
 
 from __future__ import annotations
@@ -23,8 +25,8 @@ import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
+from .common import Diagnostics, ERROR, OK, WARN
 from ..sma.params import SimNodeParams
-from .common import ERROR, OK, WARN, Diagnostics
 
 __all__ = ['SimulatorNode']
 
@@ -38,7 +40,8 @@ class SimulatorNode(Node):
     """Base of the simulators. Subclasses implement the four plant hooks."""
 
     def init_time_keeping(self, node_cfg: SimNodeParams, dt: float) -> None:
-        """Counters, diagnostics, ~/start, the lockstep watchdog; autostart if asked.
+        """
+        Counters, diagnostics, ~/start, the lockstep watchdog; autostart if asked.
 
         Call at the end of the subclass's __init__, when plant and publishers exist.
         """
@@ -131,11 +134,12 @@ class SimulatorNode(Node):
 
     @property
     def sim_time(self) -> float:
-        """Simulated time of the current sample (s)."""
+        """Return the simulated time of the current sample (s)."""
         return self.k * self.dt
 
     def command_received(self) -> None:
-        """Book a valid command the subclass has just stored; in lockstep, advance.
+        """
+        Book a valid command the subclass has just stored; in lockstep, advance.
 
         The first command after a sample answers it: its latency is the wall time
         since the sample was published.
@@ -172,7 +176,7 @@ class SimulatorNode(Node):
         self._publish()
 
     def _end_run(self) -> None:
-        """The plant ended the run (e.g. a touchdown): stop, report at once."""
+        """Stop and report at once: the plant ended the run (e.g. a touchdown)."""
         self.finished = True
         self.update_diag()
         self.diag.publish()

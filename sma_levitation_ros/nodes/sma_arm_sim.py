@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""sma_arm_sim: the simulated SMA arm, in real time or in lockstep.
+"""
+sma_arm_sim: the simulated SMA arm, in real time or in lockstep.
 
 Publishes the measured angle (joint_states) and the ground truth; takes the wire
 voltage. Time keeping (lockstep with resends, or real time; 0 V once the command is
@@ -16,12 +17,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from ..sma.params import SmaSimConfig
-from ..sma.plant import SmaArmPlant
 from .common import (ERROR, ParamBinding, qos_override, qos_publisher, qos_reliable, run_node,
                      sec_to_stamp)
 from .messages import JointWriter, ScalarWriter
 from .simulator import SimulatorNode
+from ..sma.params import SmaSimConfig
+from ..sma.plant import SmaArmPlant
 
 __all__ = ['SmaArmSim', 'main']
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""sma_ekf: angle measurements and the applied voltage -> theta, omega, sigma, T estimates.
+"""
+sma_ekf: angle measurements and the applied voltage -> theta, omega, sigma, T estimates.
 
 dt comes from the measurement stamps. In lockstep a measurement is fused only once the
 command that answered the previous estimate has arrived, so the prediction uses the
@@ -12,20 +13,19 @@ lost one is not predicted with a command that came after it.
 
 from __future__ import annotations
 
-import math
 from collections import deque
+import math
 from typing import Any
 
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
+from .common import (Diagnostics, ERROR, OK, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable, run_node, WARN)
+from .messages import InputError, JointWriter, read_joint, ScalarWriter
 from ..sma.ekf import SmaEkf
 from ..sma.params import SmaEkfConfig
-from .common import (ERROR, OK, WARN, Diagnostics, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable,
-                     run_node)
-from .messages import InputError, JointWriter, ScalarWriter, read_joint
 
 __all__ = ['SmaEkfNode', 'main']
 
@@ -136,8 +136,11 @@ class SmaEkfNode(Node):
             self.ekf.predict(voltage, dt / n)
 
     def _predict_piecewise(self, t0: float, t1: float) -> None:
-        """Predict from t0 to t1 with the commands in force (arrival times), then forget
-        the commands that are no longer needed."""
+        """
+        Predict from t0 to t1 with the commands in force (arrival times).
+
+        Then forget the commands that are no longer needed.
+        """
         hist = self._history
         v, start = self._v_at_last, t0
         while hist and hist[0][0] <= t0:      # arrived before the interval: in force

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""sma_position_pid: the baseline, angle set-point + measured angle -> wire voltage.
+"""
+sma_position_pid: the baseline, angle set-point + measured angle -> wire voltage.
 
 Same amplifier edge as sma_stress_pid: clamp to [0, max_voltage], 0 V on stale inputs.
 """
@@ -11,10 +12,10 @@ from typing import Any
 
 from sensor_msgs.msg import JointState
 
-from ..sma.params import PositionPidParams
 from .common import qos_override, qos_reliable, run_node
 from .messages import InputError, read_joint
 from .sma_stress_pid import VoltageCommandNode
+from ..sma.params import PositionPidParams
 
 __all__ = ['SmaPositionPidNode', 'main']
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""sma_setpoint: publishes the angle set-point trajectory (angle_setpoint).
+"""
+sma_setpoint: publishes the angle set-point trajectory (angle_setpoint).
 
 JointState of the arm joint: position = theta_d (rad), velocity = dtheta_d/dt (rad/s),
 effort = d2theta_d/dt2 (rad/s^2, the acceleration feed-forward; JointState has no
@@ -19,10 +20,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from ..sma.params import SmaSetpointConfig
 from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
                      run_node, stamp_to_sec)
 from .messages import JointWriter
+from ..sma.params import SmaSetpointConfig
 
 __all__ = ['SmaSetpointNode', 'main']
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""sma_sliding_mode: angle set-point + state estimate -> wire stress set-point (eq. 14).
+"""
+sma_sliding_mode: angle set-point + state estimate -> wire stress set-point (eq. 14).
 
 lambda, K and Phi are live-tunable (``ros2 param set``). A stale estimate or set-point
 stops the output (the stress PID then commands 0 V) and raises an ERROR diagnostic.
@@ -13,13 +14,13 @@ from typing import Any
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState
 
-from ..sma.params import SmaSlidingModeConfig
-from ..sma.sliding_mode import SlidingModeController
 from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher,
                      qos_reliable,
                      run_node)
-from .messages import InputError, ScalarWriter, read_joint
+from .messages import InputError, read_joint, ScalarWriter
 from .sync import InputPair
+from ..sma.params import SmaSlidingModeConfig
+from ..sma.sliding_mode import SlidingModeController
 
 __all__ = ['SmaSlidingModeNode', 'main']
 

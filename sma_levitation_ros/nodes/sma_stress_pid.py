@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""sma_stress_pid: stress set-point + stress estimate -> wire voltage (the amplifier edge).
+"""
+sma_stress_pid: stress set-point + stress estimate -> wire voltage (the amplifier edge).
 
 The output is clamped to [0, max_voltage] (read_only) whatever the PID computed. In real
 time a watchdog commands 0 V while the set-point or the estimate is older than
@@ -17,12 +18,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from ..control.pid import Pid
-from ..sma.params import StressPidParams
 from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
                      run_node)
 from .messages import InputError, read_scalar
 from .sync import InputPair
+from ..control.pid import Pid
+from ..sma.params import StressPidParams
 
 __all__ = ['VoltageCommandNode', 'SmaStressPidNode', 'main']
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The floor: bare rclpy nodes (no package code) in the loops' process layouts.
+"""
+The floor: bare rclpy nodes (no package code) in the loops' process layouts.
 
 ``python benchmarks/floor.py source ...`` is the simulator's place: it publishes a
 stamped JointState at ``--rate`` (real time) or as soon as the previous command arrived
@@ -20,8 +21,8 @@ import time
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.task import Future
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""The SMA loop as a python-control user would write it, against the core engine.
+"""
+The SMA loop as a python-control user would write it, against the core engine.
 
 Plant: the package's :class:`SmaModel` equations as a continuous NonlinearIOSystem
 (the hysteresis branch memory updated from the rates at each evaluation, as a user
@@ -8,8 +9,9 @@ without event handling would). Controller: the package's sliding-mode law on the
 (theta, omega) and the stress PI with back-calculation written continuously, as a
 second NonlinearIOSystem. ``input_output_response`` integrates the interconnection
 with RK45 at rtol 1e-6: its fastest setting at this accuracy (measured: limiting the step
-to one control period gives the same trajectory to 1e-5 deg and takes 6x longer). The core engine runs the same 40 deg step at
-1 kHz, with the EKF in the loop and no sensor noise.
+to one control period gives the same trajectory to 1e-5 deg and takes 6x longer). The
+core engine runs the same 40 deg step at 1 kHz, with the EKF in the loop and no sensor
+noise.
 """
 
 from __future__ import annotations

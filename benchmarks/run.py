@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Benchmarks of sma_levitation_ros against their floors, measured in one run.
+"""
+Benchmarks of sma_levitation_ros against their floors, measured in one run.
 
 ``./dev bench [--duration S] [--out DIR] [--only SECTION,...]`` prints a table and writes
 DIR/benchmarks.json (default out/benchmarks). Sections:
@@ -27,12 +28,12 @@ import argparse
 import json
 import math
 import os
+from pathlib import Path
 import random
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -63,7 +64,7 @@ def domain_env() -> dict[str, str]:
 
 def latency_summary(lat: Sequence[float], samples: int, commands: int, answered: int,
                     within: int, period: float) -> dict[str, float]:
-    """The real-time figures of one loop."""
+    """Return the real-time figures of one loop."""
     lat = np.asarray(lat, dtype=float)
     return {
         'rate_Hz': 1.0 / period,
@@ -229,7 +230,7 @@ def _sim_figures(res: dict[str, Any], period: float, duration: float) -> dict[st
 
 
 def sma_loop(duration: float, lockstep: bool) -> dict[str, Any]:
-    """The SMA cascade (smc) on a 40 deg step."""
+    """Run the SMA cascade (smc) on a 40 deg step."""
     from sma_levitation_ros.engine.sma_ros import NAMESPACE, _graph_needs, _node_sections
     from sma_levitation_ros.sma.config import load_sma_config
 
@@ -296,7 +297,7 @@ def core_plate(duration: float, rate: float = 10000.0) -> dict[str, Any]:
 
 
 def python_control_sma(duration: float) -> dict[str, Any]:
-    """The SMA loop as a python-control user would write it; see pycontrol_sma.py."""
+    """Run the SMA loop as a python-control user would write it; see pycontrol_sma.py."""
     sys.path.insert(0, str(HERE))
     from pycontrol_sma import compare
     return compare(duration)

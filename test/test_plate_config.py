@@ -8,11 +8,10 @@ import math
 from pathlib import Path
 
 import pytest
-
-from sma_levitation_ros.levitation.config import (PlateConfig, SECTIONS, config_yaml,
-                                                  load_plate_config)
+from sma_levitation_ros.levitation.config import (config_yaml, load_plate_config, PlateConfig,
+                                                  SECTIONS)
 from sma_levitation_ros.levitation.params import PlateSimConfig
-from sma_levitation_ros.params import ParamError, from_flat, load_params_file, specs
+from sma_levitation_ros.params import from_flat, load_params_file, ParamError, specs
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'plate.yaml'
 

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Plate controllers and closed loop: modal LQR against the 1-DOF baseline.
+"""
+Plate controllers and closed loop: modal LQR against the 1-DOF baseline.
 
 Linear checks (observer convergence, closed-loop stability, the stationary gap std of
 the linear loop by the discrete Lyapunov equation) and 20 s nonlinear runs with the
@@ -42,7 +43,8 @@ def runs():
 
 
 def _linear_loop(cfg, controller):
-    """Close the plant's linear model (ZOH) with the controller's state space.
+    """
+    Close the plant's linear model (ZOH) with the controller's state space.
 
     Returns (A, B, Cz): inputs [centre force (N), gap noise (5, m), current noise (5, A)].
     """

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""`sma-levitation figures plate`: every figure written, and the physics in figures.json.
+"""
+`sma-levitation figures plate`: every figure written, and the physics in figures.json.
 
 A reduced run (4 s per closed loop, a 2 x 1 weight grid): short, so only what 2 s of
 scored data settles firmly is asserted on the runs (std ordering at 7 deg, statuses);

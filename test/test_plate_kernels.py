@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Plate kernels: after warm_up() nothing compiles mid-run, and one loop for all paths.
+"""
+Plate kernels: after warm_up() nothing compiles mid-run, and one loop for all paths.
 
 A node that compiled a kernel signature at its first sample would stall for seconds;
 so after :func:`kernels.warm_up` the core loop of both controllers, the per-sample

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""lqrd (discrete LQR of a continuous cost) against independent solutions.
+"""
+lqrd (discrete LQR of a continuous cost) against independent solutions.
 
 A scalar plant is solved by hand (integrals in closed form, the Riccati equation as a
 quadratic); the Van Loan weights are compared with direct quadrature; the gain tends
@@ -13,16 +14,11 @@ from __future__ import annotations
 import math
 
 import control
-
 import numpy as np
-
 import pytest
-
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
-
-from sma_levitation_ros.levitation.lqrd import (LqrdError, c2d_zoh, discretize_cost, dlqr,
-                                                lqrd)
+from sma_levitation_ros.levitation.lqrd import c2d_zoh, discretize_cost, dlqr, lqrd, LqrdError
 
 # an unstable magnetic-levitation-like plant: position, velocity, current
 A3 = np.array([[0.0, 1.0, 0.0], [3900.0, 0.0, -39.0], [0.0, 68.0, -107.0]])

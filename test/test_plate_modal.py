@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Modal basis of the levitated plate against beam and plate theory.
+"""
+Modal basis of the levitated plate against beam and plate theory.
 
 Checks: the free-free characteristic equation and tabulated roots; the beam equation
 Y'''' = (lambda/L)^4 Y and the free-end conditions Y'' = Y''' = 0 (by finite differences
@@ -14,13 +15,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 import pytest
-
 from scipy.integrate import quad
-
-from sma_levitation_ros.levitation.modal import (ModalError, PlateModes, SEED_MODES,
-                                                 beam_function, free_free_roots)
+from sma_levitation_ros.levitation.modal import (beam_function, free_free_roots, ModalError,
+                                                 PlateModes, SEED_MODES)
 from sma_levitation_ros.levitation.params import PlateParams, UnitsParams
 
 PLATE = PlateParams()

@@ -1,6 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Plate model: equilibrium statics, linearisation and the nonlinear simulator.
+"""
+Plate model: equilibrium statics, linearisation and the nonlinear simulator.
 
 The linear model (A, B, C) is checked against central finite differences of the
 nonlinear simulator's rates; the equilibrium against rigid-body statics and the

@@ -7,14 +7,12 @@ from __future__ import annotations
 import math
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
-
 from rostools import RosHarness
+from sensor_msgs.msg import JointState
 from sma_levitation_ros.levitation.controllers import modal_lqr, one_dof
 from sma_levitation_ros.levitation.model import PlateModel, PlateSim
 from sma_levitation_ros.levitation.params import (PlateModalLqrConfig, PlateOneDofConfig,
@@ -22,7 +20,8 @@ from sma_levitation_ros.levitation.params import (PlateModalLqrConfig, PlateOneD
 from sma_levitation_ros.nodes.common import StartupError
 from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
 from sma_levitation_ros.nodes.plate_one_dof import PlateOneDofNode
-from sma_levitation_ros.nodes.plate_sim import GAP_NAMES, PlateSimNode, coil_voltage_msg
+from sma_levitation_ros.nodes.plate_sim import coil_voltage_msg, GAP_NAMES, PlateSimNode
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 
 @pytest.fixture

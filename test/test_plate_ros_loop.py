@@ -6,12 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import yaml
 from rosbags.highlevel import AnyReader
-
 from sma_levitation_ros.engine.plate_ros import run_plate_ros
 from sma_levitation_ros.levitation.closed_loop import COLUMNS, simulate
 from sma_levitation_ros.levitation.config import PlateConfig
+import yaml
 
 DURATION = 2.0
 N = 2001

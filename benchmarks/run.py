@@ -421,7 +421,7 @@ def check_targets(res: dict[str, Any]) -> list[dict[str, Any]]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Command line."""
-    p = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    p = argparse.ArgumentParser(description=__doc__.strip().split('\n\n')[0])
     p.add_argument('--duration', type=float, default=10.0,
                    help='seconds of each real-time measurement (default 10)')
     p.add_argument('--out', type=Path, default=Path('out/benchmarks'))

@@ -49,7 +49,8 @@ def _duration(text: str) -> float:
 
 
 def _parser() -> _Parser:
-    p = _Parser(prog='sma-levitation', description=__doc__.split('\n')[0])
+    summary = ' '.join(__doc__.strip().split('\n\n')[0].split())
+    p = _Parser(prog='sma-levitation', description=summary)
     sub = p.add_subparsers(dest='command', required=True, parser_class=_Parser)
 
     run = sub.add_parser('run', help='run one closed-loop scenario')

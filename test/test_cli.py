@@ -63,6 +63,14 @@ def test_usage_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, ar
     assert not out.exists()
 
 
+def test_help_describes_the_command(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(['--help'])
+    assert exc.value.code == 0
+    out = ' '.join(capsys.readouterr().out.split())       # argparse wraps lines
+    assert 'run a closed loop, regenerate the paper figures, run the demo.' in out
+
+
 def test_console_entry_point_exit_status(tmp_path):
     """The module runs as a program and returns 2 on a usage error."""
     proc = subprocess.run([sys.executable, '-m', 'sma_levitation_ros.cli', 'run', 'sma',

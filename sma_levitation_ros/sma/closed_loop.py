@@ -10,6 +10,8 @@ measurement) -> set-point -> controller -> new voltage held over the next period
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 from .config import SmaConfig
@@ -37,11 +39,11 @@ class StressLoop:
         self.pid = Pid(cfg.stress_pid.pid)
         self.sigma_ref = 0.0
 
-    def voltage(self, ref: tuple[float, float, float], est: np.ndarray,
+    def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
                 theta_measured: float, dt: float) -> float:
         """Return the wire voltage in V from set-point (theta_d, omega_d, accel_d) and estimate."""
-        self.sigma_ref = self.smc.stress_setpoint(float(est[0]), float(est[1]), *ref)
-        return self.pid.update(self.sigma_ref, float(est[2]), dt)
+        self.sigma_ref = self.smc.stress_setpoint(est[0], est[1], *ref)
+        return self.pid.update(self.sigma_ref, est[2], dt)
 
 
 class PositionLoop:
@@ -52,7 +54,7 @@ class PositionLoop:
         self.pid = Pid(cfg.position_pid.pid)
         self.sigma_ref = float('nan')
 
-    def voltage(self, ref: tuple[float, float, float], est: np.ndarray,
+    def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
                 theta_measured: float, dt: float) -> float:
         """Return the wire voltage in V from the angle set-point and the measured angle."""
         return self.pid.update(ref[0], theta_measured, dt)
@@ -72,7 +74,8 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     plant = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
     ekf = SmaEkf(cfg.ekf.model, cfg.ekf.ekf)
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
-    rows = np.empty((n, len(COLUMNS)))
+    rows: list[tuple[float, ...]] = []
+    append = rows.append
     voltage = 0.0
     for k in range(n):
         t = k * dt
@@ -80,11 +83,12 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
         if k:
             ekf.predict(voltage, dt)
         ekf.update(y)
-        est = ekf.x
+        est = ekf.x.tolist()
         ref = reference.sample(t)
         voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt))
         th, om, sg, tp = plant.x
-        rows[k] = (t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
-                   voltage, est[0], est[1])
+        append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
+                voltage, est[0], est[1]))
         plant.step(voltage, dt)
-    return {c: rows[:, i].copy() for i, c in enumerate(COLUMNS)}
+    table = np.array(rows, dtype=np.float64).reshape(n, len(COLUMNS))
+    return {c: table[:, i].copy() for i, c in enumerate(COLUMNS)}

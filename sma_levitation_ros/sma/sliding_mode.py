@@ -51,7 +51,8 @@ class SlidingModeController:
         :param accel_d: set-point acceleration.
         """
         a, p = self.arm, self.params
-        if not all(map(math.isfinite, (theta, omega, theta_d, omega_d, accel_d))):
+        # one test for all five (NaN or inf in any makes the sum non-finite)
+        if not math.isfinite(theta + omega + theta_d + omega_d + accel_d):
             self.saturated = True
             return 0.0
         e = theta - theta_d

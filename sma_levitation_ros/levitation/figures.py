@@ -29,7 +29,7 @@ import itertools
 import json
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +41,7 @@ from .params import ScoreParams
 from .report import write_run
 from ..control.metrics import json_safe
 from ..params import replace_flat
+from ..plotting import figure, save as _save
 
 __all__ = ['FIGURES', 'COMPARE_TILTS_DEG', 'STD_TILTS_DEG', 'make_plate_figures']
 
@@ -56,26 +57,11 @@ LINEAR_STEP_HZ = 0.05
 FIGURES = ('fig05_time_tilt0', 'fig06_spectrum_tilt0', 'fig07_time_tilt7',
            'fig08_spectrum_tilt7', 'fig09_std_vs_tilt', 'elastic_mode')
 LABELS = {'one-dof': '1-DOF model', 'modal-lqr': 'modal LQR (continuous model)'}
-_DPI = 110
 
 
-def _figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.6,
-            sharex: bool | Literal['none', 'all', 'row', 'col'] = True
-            ) -> tuple[Any, np.ndarray]:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(width, height * nrows + 0.6), dpi=_DPI, layout='constrained')
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
-    for ax in axes.flat:
-        ax.grid(True, alpha=0.3)
-    return fig, axes
-
-
-def _save(fig: Any, path: Path, title: str) -> None:
-    fig.suptitle(title)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format='png')
+def _figure(nrows: int, ncols: int = 1, **kw: Any) -> tuple[Any, np.ndarray]:
+    """Make a figure of :func:`..plotting.figure` with this module's row height."""
+    return figure(nrows, ncols, **{'height': 2.6, **kw})
 
 
 def _db(a: float, b: float) -> float:

@@ -21,7 +21,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable, Literal, NamedTuple, Sequence
+from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from .plant import SmaArmPlant
 from ..control import setpoints
 from ..control.metrics import json_safe, rms_error, step_metrics
 from ..params import replace_flat
+from ..plotting import figure as _figure, save as _save
 
 __all__ = ['FIGURES', 'plot_timeseries', 'make_paper_figures']
 
@@ -56,32 +57,10 @@ DAMPING_FACTORS = (1.0, 0.5, 1.2)   # controller c / true c (Fig. 16)
 TRACK_FROM = 2.0                # s: RMS tracking errors skip the initial transient
 DOWN_RAMP_DELAY = 3.0           # s: hold 50 deg before the down ramp starts
 
-_DPI = 110
 Data = dict[str, np.ndarray]
 
 
 # ------------------------------------------------------------------ plotting basics
-def _figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.4,
-            sharex: bool | Literal['none', 'all', 'row', 'col'] = True
-            ) -> tuple[Any, np.ndarray]:
-    """Make an Agg figure with an ``(nrows, ncols)`` array of axes."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(width, height * nrows + 0.6), dpi=_DPI, layout='constrained')
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
-    for ax in axes.flat:
-        ax.grid(True, alpha=0.3)
-    return fig, axes
-
-
-def _save(fig: Any, path: str | os.PathLike[str], title: str) -> None:
-    """Title, then write the figure as PNG (creating the folder)."""
-    if title:
-        fig.suptitle(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format='png')
 
 
 def _has(data: Data, key: str) -> bool:

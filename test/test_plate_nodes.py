@@ -165,9 +165,7 @@ def test_controller_node_is_the_core_controller(ros, cls, cfg_cls, factory):
     bias = node.ctrl.v_max - cfg_cls().max_voltage
     total = np.asarray(out[-1].data) - bias
     assert np.all(np.abs(total) <= cfg_cls().max_voltage + 1e-9)
-    # refused: NaN, unknown name, wrong length; a resent stamp is not computed twice but
-    # answered again with the same command (its first answer may have been lost)
-    last = np.asarray(out[-1].data).copy()
+    # refused: NaN, unknown name, wrong length; a resent stamp is not computed twice
     y = ys[0]
     nan = y.copy()
     nan[3] = math.nan
@@ -181,12 +179,11 @@ def test_controller_node_is_the_core_controller(ros, cls, cfg_cls, factory):
         assert ros.spin_until(lambda: node.rejected + node.repeated == n + 1)
     assert node.rejected == 3 and node.repeated == 1
     ros.spin_for(0.1)
-    assert len(out) == len(ys) + 1                        # the resend, answered again
-    assert np.array_equal(np.asarray(out[-1].data), last)
+    assert len(out) == len(ys)                            # the last good output stands
     # names in another order are read by name
     pub.publish(gaps(0.011, y[[4, 3, 2, 1, 0, 9, 8, 7, 6, 5]],
                      names=tuple(reversed(GAP_NAMES))))
-    assert ros.spin_until(lambda: len(out) == len(ys) + 2)
+    assert ros.spin_until(lambda: len(out) == len(ys) + 1)
     assert np.array_equal(np.asarray(out[-1].data), core.update(y))
     assert all(np.isfinite(m.data).all() for m in out)
 

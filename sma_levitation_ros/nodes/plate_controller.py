@@ -103,10 +103,8 @@ class PlateControllerNode(Node):
         except InputError as exc:
             return self._reject(f'gap_sensors: {exc}')
         if t <= self.t_done:
-            if t == self.t_done:        # a resent sample: its command was lost, send again
+            if t == self.t_done:        # a resent sample: computed already
                 self.repeated += 1
-                if self.published:
-                    self.pub.publish(self._out)
                 return
             return self._reject(f'stamp went back ({t:.6f} s after {self.t_done:.6f} s)')
         self.t_input = t

@@ -178,31 +178,6 @@ def test_sliding_mode_node_is_the_core_law(ros):
     assert not res.successful and 'start-up' in res.reason
 
 
-def test_lockstep_nodes_answer_a_resent_sample_again(ros):
-    """A lost message anywhere in the chain is recovered by the simulator's resend."""
-    ros.start(SmaEkfNode, **{'loop.lockstep': True})
-    ros.start(SmaSlidingModeNode, **{'loop.lockstep': True})
-    ros.start(SmaStressPidNode, **{'loop.lockstep': True})
-    est = ros.listen(JointState, 'state_estimate')
-    sref = ros.listen(FluidPressure, 'stress_setpoint')
-    volts = ros.listen(Float64, 'wire_voltage')
-    meas = ros.publisher(JointState, 'joint_states')
-    sp = ros.publisher(JointState, 'angle_setpoint')
-    ros.wait_matched([meas, sp], ['state_estimate', 'stress_setpoint', 'wire_voltage'])
-    sp.publish(joint(0.0, 0.7, 0.0, 0.0))
-    meas.publish(joint(0.0, 0.0))
-    assert ros.spin_until(lambda: len(volts) == 1)
-    meas.publish(joint(0.0, 0.0))                  # the resend of the same sample
-    sp.publish(joint(0.0, 0.7, 0.0, 0.0))          # the set-point answers /clock again
-    assert ros.spin_until(lambda: len(volts) == 2)
-    ros.spin_for(0.2)
-    assert len(est) == 2 and len(sref) == 2 and len(volts) == 2   # once per resend
-    assert stamp(est[1]) == stamp(est[0]) == 0.0
-    assert est[1].position[0] == est[0].position[0]
-    assert sref[1].fluid_pressure == sref[0].fluid_pressure
-    assert volts[1].data == volts[0].data > 0.0
-
-
 def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
     node = ros.start(SmaStressPidNode, **{'loop.input_timeout': 0.2})
     volts = ros.listen(Float64, 'wire_voltage')

@@ -65,8 +65,8 @@ def test_run_reports_no_missed_deadline_and_no_lost_message(ros_run):
     assert stats['commands'] >= 2500
     assert set(stats['exit_codes'].values()) == {0}, stats['exit_codes']
     for topic, n in stats['recorded_messages'].items():
-        if topic.rsplit('/', 1)[-1] in CONTRACT:      # a resent sample is answered again
-            assert 2501 <= n <= 2501 + stats['resent_samples'], topic
+        if topic.rsplit('/', 1)[-1] in CONTRACT:
+            assert n == 2501, topic
 
 
 def test_bag_is_rosbag2_mcap_v9_with_the_contract_topics(ros_run):

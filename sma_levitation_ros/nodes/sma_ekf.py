@@ -94,12 +94,6 @@ class SmaEkfNode(Node):
         except InputError as exc:
             self._reject(str(exc))
             return
-        if self.loop.lockstep and self.t_last is not None and abs(t - self.t_last) <= 1e-9:
-            # a resent sample: publish its estimate again (a message after it was lost)
-            self.pub_state.publish(self._w_state.msg)
-            self.pub_stress.publish(self._w_stress.msg)
-            self.pub_temp.publish(self._w_temp.msg)
-            return
         if self.loop.lockstep and self.t_last is not None and not self._voltages_since_estimate:
             if self._pending is not None:      # the command never came: use the held one
                 pt, py = self._pending

@@ -38,8 +38,6 @@ class SmaPositionPidNode(VoltageCommandNode):
             t, theta, _, _ = read_joint(msg, self.loop.joint_name)
         except InputError as exc:
             return self._reject(f'joint_states: {exc}')
-        if self.repeat_if_done(t):
-            return
         if self.inputs.set_primary(t, theta):
             self._run()
 

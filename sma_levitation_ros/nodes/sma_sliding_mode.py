@@ -61,9 +61,6 @@ class SmaSlidingModeNode(Node):
             t, th, om, _ = read_joint(msg, self.loop.joint_name, need_velocity=True)
         except InputError as exc:
             return self._reject(str(exc))
-        if self.inputs.repeated(t):        # a resent sample: answer it again
-            self.pub.publish(self._w.msg)
-            return
         if self.inputs.set_primary(t, (th, om)):
             self._compute()
 

@@ -68,13 +68,6 @@ class VoltageCommandNode(Node):
         self.safe = False
         self.publish(v)
 
-    def repeat_if_done(self, t: float) -> bool:
-        """Lockstep: publish the last command again for a primary input already answered."""
-        if self.inputs.repeated(t):
-            self.pub.publish(self._out)
-            return True
-        return False
-
     def publish(self, v: float) -> None:
         """Publish a voltage, clamped to [0, max_voltage]; a NaN becomes 0 V."""
         if not math.isfinite(v):
@@ -123,8 +116,6 @@ class SmaStressPidNode(VoltageCommandNode):
             t, sigma_d = read_scalar(msg)
         except InputError as exc:
             return self._reject(f'stress set-point: {exc}')
-        if self.repeat_if_done(t):
-            return
         if self.inputs.set_primary(t, sigma_d):
             self._run()
 

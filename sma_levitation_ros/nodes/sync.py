@@ -51,13 +51,3 @@ class InputPair:
     def done(self) -> None:
         """Mark the current primary stamp as computed."""
         self.t_done = self.t_primary
-
-    def repeated(self, t: float) -> bool:
-        """
-        Lockstep: True if a primary input stamped ``t`` was computed already.
-
-        The simulator resends a sample whose command did not arrive; a node that has
-        computed that stamp then publishes its last output again, so a message lost
-        anywhere along the chain is recovered and the run stays deterministic.
-        """
-        return self.lockstep and self.t_done >= 0.0 and abs(t - self.t_done) <= 1e-9

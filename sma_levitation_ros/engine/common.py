@@ -118,6 +118,8 @@ def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
             raise RosRunError(f'graph incomplete after {timeout:g} s: waiting for {missing}')
 
 
+#: wall time (s) between a complete graph and the start, for the DDS matching to finish
+GRAPH_SETTLE_S = 1.0
 #: the run is drained when no message has arrived for this long (s), or after the max
 QUIET_S = 0.5
 QUIET_MAX_S = 20.0
@@ -202,6 +204,13 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         executor = make_executor(context)
         executor.add_node(node)
         wait_for_graph(node, executor, procs, need_sub, start_timeout)
+        # Endpoints are seen before every writer has matched its readers; a sample
+        # published before a reliable volatile reader matched is lost to it. Let the
+        # matching finish before the first sample.
+        settled = time.monotonic() + GRAPH_SETTLE_S
+        while time.monotonic() < settled:
+            executor.spin_once(timeout_sec=0.05)
+            check_alive(procs)
         for target in start:
             call_start(node, executor, target, start_timeout)
         counted = node.resolve_topic_name(sample_topic)

@@ -207,6 +207,32 @@ def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
     assert feed_until(driving)                                # fresh inputs: recovers
 
 
+def test_position_pid_node_is_the_core_pid_in_lockstep(ros):
+    from sma_levitation_ros.control.pid import Pid
+    from sma_levitation_ros.nodes.sma_position_pid import SmaPositionPidNode
+    from sma_levitation_ros.sma.params import PositionPidParams
+
+    node = ros.start(SmaPositionPidNode, **{'loop.lockstep': True})
+    volts = ros.listen(Float64, 'wire_voltage')
+    meas = ros.publisher(JointState, 'joint_states')
+    sp = ros.publisher(JointState, 'angle_setpoint')
+    ros.wait_matched([meas, sp], ['wire_voltage'])
+    core = Pid(PositionPidParams().pid)
+    thetas = (0.0, 0.01, 0.05, 0.2, 0.9)                  # the last one is past the target
+    for k, theta in enumerate(thetas):
+        t = k * 1e-3
+        meas.publish(joint(t, theta))
+        ros.spin_for(0.02)
+        assert len(volts) == k                            # lockstep: waits for the set-point
+        sp.publish(joint(t, 0.7, 0.0, 0.0))
+        assert ros.spin_until(lambda: len(volts) == k + 1)
+        assert volts[-1].data == pytest.approx(core.update(0.7, theta, 1e-3), abs=1e-12)
+    assert volts[-1].data == 0.0                          # clamped at the amplifier's 0 V
+    meas.publish(joint(4e-3, 0.9))                        # a resend is not computed twice
+    ros.spin_for(0.1)
+    assert len(volts) == len(thetas) and node.published == len(thetas)
+
+
 def test_setpoint_publishes_analytic_derivatives_per_clock_tick(ros):
     node = ros.start(SmaSetpointNode, reference='sine:30,10,2', use_sim_time=True,
                      **{'loop.lockstep': True})

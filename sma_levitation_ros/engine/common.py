@@ -239,9 +239,19 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
                 raise RosRunError(f'run stalled: no sample for {stall_limit:g} s at '
                                   f'{count} of {n_samples} samples')
         # drain: until nothing new arrives for a while (a loaded recorder lags), at least
-        # one diagnostics period in lockstep, at most QUIET_MAX_S
+        # one diagnostics period in lockstep, at most QUIET_MAX_S. In lockstep also until
+        # every per-sample topic has the whole run: a sample a slow recorder dropped is
+        # repaired only at the writer's next heartbeat, seconds later (measured: a run
+        # recorded under coverage ended with 473 of 1001 joint_states).
         t_end = time.monotonic()
         stats.run_wall_s = t_end - t_started
+
+        def incomplete() -> bool:
+            if not lockstep:
+                return False
+            have = recorder.counts[counted]      # samples the simulator published
+            return any(0 < c < have - 1 for t, c in recorder.counts.items()
+                       if not t.endswith('/diagnostics'))
         total, t_last = -1, t_end
         while True:
             executor.spin_once(timeout_sec=0.05)
@@ -249,8 +259,8 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
             n = sum(recorder.counts.values())
             if n != total:
                 total, t_last = n, now
-            if (now - t_last > QUIET_S and now - t_end > (1.2 if lockstep else 0.2)) \
-                    or now - t_end > QUIET_MAX_S:
+            if (now - t_last > QUIET_S and now - t_end > (1.2 if lockstep else 0.2)
+                    and not incomplete()) or now - t_end > QUIET_MAX_S:
                 break
         stats.wall_time_s = time.monotonic() - t_wall
     finally:

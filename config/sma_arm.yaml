@@ -108,7 +108,7 @@
       autostart: true
       # stop advancing at this simulated time (0: never) [s]; range [0, 1e+06]
       stop_time: 0.0
-      # real time: a command older than this is replaced by 0 V [s]; range [0.001, 10]
+      # real time: a command older than this is replaced by the simulator's safe command (arm: 0 V; plate: its fallback) [s]; range [0.001, 10]
       command_timeout: 0.1
     # joint name of the arm in JointState; range any
     joint_name: "arm"
@@ -195,6 +195,8 @@
       gate_sigma: 6.0
       # after this many gated measurements in a row the filter re-acquires (covariance inflated by the innovation); range [0, 10000]
       gate_max_consecutive: 5
+    # amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before the prediction, as the amplifier clamps it [V]; range [0, 100], read-only
+    max_voltage: 20.0
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

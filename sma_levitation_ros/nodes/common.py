@@ -31,7 +31,8 @@ from ..params import flatten, from_flat, ParamError, Params, specs
 __all__ = [
     'ParamBinding', 'Diagnostics', 'StartupError', 'qos_reliable', 'qos_publisher',
     'qos_override', 'PUBLISHER_DEPTH',
-    'stamp_to_sec', 'sec_to_stamp', 'run_node', 'make_executor', 'spin', 'OK', 'WARN', 'ERROR',
+    'stamp_to_sec', 'sec_to_stamp', 'now_sec', 'run_node', 'make_executor', 'spin', 'OK',
+    'WARN', 'ERROR',
 ]
 
 P = TypeVar('P', bound=Params)
@@ -79,6 +80,11 @@ def qos_override() -> QoSOverridingOptions:
 def stamp_to_sec(stamp: TimeMsg) -> float:
     """builtin_interfaces/Time -> seconds."""
     return stamp.sec + stamp.nanosec * 1e-9
+
+
+def now_sec(node: Node) -> float:
+    """Return the node clock's time (s): ROS time, or simulated time with use_sim_time."""
+    return node.get_clock().now().nanoseconds * 1e-9
 
 
 def sec_to_stamp(t: float, msg: TimeMsg | None = None) -> TimeMsg:

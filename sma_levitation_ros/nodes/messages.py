@@ -10,11 +10,33 @@ from sensor_msgs.msg import FluidPressure, JointState, Temperature
 
 from .common import sec_to_stamp, stamp_to_sec
 
-__all__ = ['InputError', 'read_joint', 'read_scalar', 'JointWriter', 'ScalarWriter']
+__all__ = ['InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_joint', 'read_scalar',
+           'JointWriter', 'ScalarWriter']
+
+#: a stamp further ahead of the node's clock than this (s) is refused: the clocks of one
+#: machine, or of synchronised hosts, never differ by that much (with use_sim_time, a
+#: node that receives no /clock sees every real-time stamp this far ahead)
+MAX_STAMP_LEAD_S = 1.0
 
 
 class InputError(ValueError):
     """A malformed or non-finite input message; the message says what was wrong."""
+
+
+def check_stamp(t: float, t_last: float, now: float) -> None:
+    """
+    Refuse a stamp ``t`` (s) in the future of ``now`` or before the stream's last ``t_last``.
+
+    An equal stamp (a resent sample) passes; callers decide what a repeat means.
+
+    :raises InputError: the stamp is more than MAX_STAMP_LEAD_S ahead of the node clock,
+        or it went back in time.
+    """
+    if t - now > MAX_STAMP_LEAD_S:
+        raise InputError(f'stamp {t:.6f} s is {t - now:.3g} s ahead of the node clock '
+                         '(clocks not synchronised, or use_sim_time without /clock?)')
+    if t < t_last:
+        raise InputError(f'stamp went back in time ({t:.6f} s after {t_last:.6f} s)')
 
 
 def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,

@@ -67,6 +67,8 @@ class SimulatorNode(Node):
         self._t0_wall = 0.0
         self._t0_ros = 0.0
         self.overruns = 0
+        self.stale_spells = 0
+        self.command_stale = False
         self.diag = Diagnostics(self, 'simulator')
         self.create_service(Trigger, '~/start', self._on_start)
         self._timer: Any = None
@@ -89,8 +91,8 @@ class SimulatorNode(Node):
         """Publish the current sample's measurement again, unchanged."""
         raise NotImplementedError
 
-    def hold_safe_command(self) -> bool:
-        """Replace the held command by the safe one; True if it was not safe already."""
+    def hold_safe_command(self) -> None:
+        """Replace the held command by the safe one (once per stale spell, real time)."""
         raise NotImplementedError
 
     def update_diag(self) -> None:
@@ -104,6 +106,7 @@ class SimulatorNode(Node):
         v['resent_samples'] = self.resent
         v['rejected_commands'] = self.rejected
         v['overrun_samples'] = self.overruns
+        v['stale_command_spells'] = self.stale_spells
         v['samples_answered'] = self.answered
         v['samples_answered_within_period'] = self.answered_within_period
         n = min(self.answered, LATENCY_WINDOW)
@@ -146,6 +149,7 @@ class SimulatorNode(Node):
         """
         now = self.command_wall = time.monotonic()
         self.commands += 1
+        self.command_stale = False
         if not self._answered_this:
             self._answered_this = True
             latency = now - self._waiting_since
@@ -205,8 +209,13 @@ class SimulatorNode(Node):
         self._commands_since_tick = 0
         now = time.monotonic()
         if now - self.command_wall > self.node_cfg.command_timeout:
-            if self.hold_safe_command():
+            if not self.command_stale:          # a stale spell begins
+                self.command_stale = True
+                self.stale_spells += 1
+                self.hold_safe_command()
                 self.diag.report(ERROR, 'command stale: safe command')
+                self.update_diag()              # the ERROR goes out at once, not in 1 s
+                self.diag.publish()
         else:
             self.diag.report(OK, 'running')
         behind = int((now - self._t0_wall) / self.dt) - self.k

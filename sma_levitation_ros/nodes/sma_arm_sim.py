@@ -4,8 +4,10 @@
 sma_arm_sim: the simulated SMA arm, in real time or in lockstep.
 
 Publishes the measured angle (joint_states) and the ground truth; takes the wire
-voltage. Time keeping (lockstep with resends, or real time; 0 V once the command is
-older than command_timeout) is :class:`~.simulator.SimulatorNode`'s.
+voltage (clamped to the read-only amplifier range, whoever publishes it; a non-finite
+command is refused and the last one holds; both are counted and logged). Time keeping
+(lockstep with resends, or real time; 0 V once the command is older than
+command_timeout) is :class:`~.simulator.SimulatorNode`'s.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
 from .common import (ERROR, ParamBinding, qos_override, qos_publisher, qos_reliable, run_node,
-                     sec_to_stamp)
+                     sec_to_stamp, WARN)
 from .messages import JointWriter, ScalarWriter
 from .simulator import SimulatorNode
 from ..sma.params import SmaSimConfig
@@ -60,6 +62,7 @@ class SmaArmSim(SimulatorNode):
         self._xi_msg = Float64()
         self._clock_msg = Clock()
         self.command = 0.0
+        self.clamped = 0
         self.init_time_keeping(cfg.node, 1.0 / cfg.sample_rate)
 
     def _on_command(self, msg: Float64) -> None:
@@ -67,11 +70,15 @@ class SmaArmSim(SimulatorNode):
         if not math.isfinite(v):
             self.rejected += 1
             self.diag.values['rejected_commands'] = self.rejected
+            self.diag.report(WARN, 'non-finite wire_voltage refused')
+            self.get_logger().warn('wire_voltage refused: non-finite; the last command holds',
+                                   throttle_duration_sec=1.0)
             return
         clamped = self.plant.clamp_voltage(v)
         if clamped != v:
-            self.diag.values['clamped_commands'] = self.diag.values.get(
-                'clamped_commands', 0) + 1
+            self.clamped += 1
+            self.get_logger().warn(f'wire_voltage {v:.6g} V clamped to {clamped:g} V',
+                                   throttle_duration_sec=1.0)
         self.command = clamped
         self.command_received()
 
@@ -81,11 +88,10 @@ class SmaArmSim(SimulatorNode):
         self.plant.step(self.command, self.dt)
         return False
 
-    def hold_safe_command(self) -> bool:
+    def hold_safe_command(self) -> None:
         """0 V."""
-        changed = self.command != 0.0
         self.command = 0.0
-        return changed
+        self.get_logger().error('wire_voltage stale: 0 V')
 
     def resend_sample(self) -> None:
         """Publish the current sample's clock and measurement again, unchanged."""
@@ -113,6 +119,7 @@ class SmaArmSim(SimulatorNode):
         super().update_diag()
         v = self.diag.values
         v['voltage_V'] = self.command
+        v['clamped_commands'] = self.clamped
         v['temperature_cutoffs'] = self.plant.cutoffs
         if self.plant.cut_off:
             self.diag.report(ERROR, 'wire temperature above max_temperature: 0 V')

@@ -9,6 +9,11 @@ voltage that was really applied over the interval. In real time the node keeps t
 commands with their arrival times (node clock) and predicts piecewise, each stretch of
 the interval with the command then in force: a measurement that arrives late or after a
 lost one is not predicted with a command that came after it.
+
+A command is clamped to the amplifier range [0, max_voltage] before it is used, as the
+amplifier clamps it. A non-finite value, unknown joint, stamp in the future or back in
+time is refused (counted, WARN diagnostic, throttled log line; the filter keeps its
+state); a gap longer than MAX_GAP_S resets the filter instead of predicting through it.
 """
 
 from __future__ import annotations
@@ -21,9 +26,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from .common import (Diagnostics, ERROR, OK, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable, run_node, WARN)
-from .messages import InputError, JointWriter, read_joint, ScalarWriter
+from .common import (Diagnostics, ERROR, now_sec, OK, ParamBinding, qos_override,
+                     qos_publisher, qos_reliable, run_node, WARN)
+from .messages import check_stamp, InputError, JointWriter, read_joint, ScalarWriter
 from ..sma.ekf import SmaEkf
 from ..sma.params import SmaEkfConfig
 
@@ -46,6 +51,7 @@ class SmaEkfNode(Node):
         self.params = ParamBinding(self, SmaEkfConfig)
         cfg = self.params.value
         self.loop = cfg.loop
+        self.max_voltage = cfg.max_voltage
         self.ekf = SmaEkf(cfg.model, cfg.ekf)
         qos = qos_reliable()
         pub_qos = qos_publisher()
@@ -71,6 +77,7 @@ class SmaEkfNode(Node):
         self._pending: tuple[float, float] | None = None
         self._voltages_since_estimate = 0
         self.rejected = 0
+        self.clamped = 0
         self.diag = Diagnostics(self, 'estimator')
         self.create_timer(1.0, self._update_diag)
 
@@ -79,9 +86,10 @@ class SmaEkfNode(Node):
         if not math.isfinite(v):
             self._reject('non-finite voltage')
             return
-        self.voltage = max(v, 0.0)
+        self.voltage = min(max(v, 0.0), self.max_voltage)
+        self.clamped += self.voltage != v
         if not self.loop.lockstep:
-            self._history.append((self.get_clock().now().nanoseconds * 1e-9, self.voltage))
+            self._history.append((now_sec(self), self.voltage))
         self._voltages_since_estimate += 1
         if self._pending is not None:
             t, y = self._pending
@@ -91,8 +99,9 @@ class SmaEkfNode(Node):
     def _on_measurement(self, msg: JointState) -> None:
         try:
             t, y, _, _ = read_joint(msg, self.loop.joint_name)
+            check_stamp(t, -math.inf, now_sec(self))
         except InputError as exc:
-            self._reject(str(exc))
+            self._reject(f'joint_states: {exc}')
             return
         if self.loop.lockstep and self.t_last is not None and not self._voltages_since_estimate:
             if self._pending is not None:      # the command never came: use the held one
@@ -159,6 +168,7 @@ class SmaEkfNode(Node):
         v['updates'] = h.updates
         v['gated_measurements'] = h.gated
         v['rejected_inputs'] = self.rejected + h.rejected_inputs
+        v['clamped_commands'] = self.clamped
         v['filter_resets'] = h.resets
         v['covariance_trace'] = float(self.ekf.P.trace())
         v['last_nis'] = self.ekf.last_nis

@@ -12,7 +12,7 @@ from typing import Any
 
 from sensor_msgs.msg import JointState
 
-from .common import qos_override, qos_reliable, run_node
+from .common import now_sec, qos_override, qos_reliable, run_node
 from .messages import InputError, read_joint
 from .sma_stress_pid import VoltageCommandNode
 from ..sma.params import PositionPidParams
@@ -36,17 +36,19 @@ class SmaPositionPidNode(VoltageCommandNode):
     def _on_measurement(self, msg: JointState) -> None:
         try:
             t, theta, _, _ = read_joint(msg, self.loop.joint_name)
+            ready = self.inputs.set_primary(t, theta, now_sec(self))
         except InputError as exc:
             return self._reject(f'joint_states: {exc}')
-        if self.inputs.set_primary(t, theta):
+        if ready:
             self._run()
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
             t, theta_d, _, _ = read_joint(msg, self.loop.joint_name)
+            ready = self.inputs.set_secondary(t, theta_d, now_sec(self))
         except InputError as exc:
             return self._reject(f'angle_setpoint: {exc}')
-        if self.inputs.set_secondary(t, theta_d):
+        if ready:
             self._run()
 
     def _run(self) -> None:

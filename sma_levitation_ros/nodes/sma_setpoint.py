@@ -7,12 +7,13 @@ JointState of the arm joint: position = theta_d (rad), velocity = dtheta_d/dt (r
 effort = d2theta_d/dt2 (rad/s^2, the acceleration feed-forward; JointState has no
 acceleration field). Time starts at the first publication after start (``autostart``, or a call of
 ``~/start``). Real time: a timer at ``rate``. Lockstep (use_sim_time): one set-point per
-/clock tick, stamped with it.
+/clock tick, stamped with it (a /clock that goes back in time is ignored and counted).
 The reference is live: ``ros2 param set /sma_arm/sma_setpoint reference step:30``.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from rclpy.node import Node
@@ -20,8 +21,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
-                     run_node, stamp_to_sec)
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable, run_node, stamp_to_sec)
 from .messages import JointWriter
 from ..sma.params import SmaSetpointConfig
 
@@ -44,10 +45,13 @@ class SmaSetpointNode(Node):
         self.running = self.params.value.autostart
         self.create_service(Trigger, '~/start', self._on_start)
         self.published = 0
+        self.rejected = 0
+        self.t_last = -math.inf
         self.diag = Diagnostics(self, 'set-point')
         self.create_timer(1.0, self._update_diag)
         if self.params.value.loop.lockstep:
-            self.create_subscription(Clock, '/clock', self._on_clock, qos_reliable(10))
+            self.create_subscription(Clock, '/clock', self._on_clock, qos_reliable(10),
+                                     qos_overriding_options=qos_override())
         else:
             self.create_timer(1.0 / self.params.value.rate, self._on_timer)
 
@@ -62,10 +66,17 @@ class SmaSetpointNode(Node):
         return response
 
     def _on_clock(self, msg: Clock) -> None:
-        self._publish(stamp_to_sec(msg.clock))
+        t = stamp_to_sec(msg.clock)
+        if t < self.t_last:         # a repeat (a resent sample) passes: the same set-point
+            self.rejected += 1
+            self.get_logger().warn(f'/clock went back in time ({t:.6f} s after '
+                                   f'{self.t_last:.6f} s): ignored', throttle_duration_sec=1.0)
+            return
+        self.t_last = t
+        self._publish(t)
 
     def _on_timer(self) -> None:
-        self._publish(self.get_clock().now().nanoseconds * 1e-9)
+        self._publish(now_sec(self))
 
     def _publish(self, now: float) -> None:
         if not self.running:
@@ -77,8 +88,8 @@ class SmaSetpointNode(Node):
         self.published += 1
 
     def _update_diag(self) -> None:
-        self.diag.update_counts(published=self.published, rejected_inputs=0, stale_inputs=0,
-                                reference=self.reference.spec)
+        self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
+                                stale_inputs=0, reference=self.reference.spec)
 
 
 def main(args: list[str] | None = None) -> int:

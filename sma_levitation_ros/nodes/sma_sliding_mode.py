@@ -4,19 +4,21 @@
 sma_sliding_mode: angle set-point + state estimate -> wire stress set-point (eq. 14).
 
 lambda, K and Phi are live-tunable (``ros2 param set``). A stale estimate or set-point
-stops the output (the stress PID then commands 0 V) and raises an ERROR diagnostic.
+stops the output (the stress PID then commands 0 V) and raises an ERROR diagnostic. An
+input that is non-finite, stamped in the future or back in time is refused (counted,
+WARN diagnostic, throttled log line); the last good inputs are kept.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState
 
-from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable,
-                     run_node)
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable, run_node)
 from .messages import InputError, read_joint, ScalarWriter
 from .sync import InputPair
 from ..sma.params import SmaSlidingModeConfig
@@ -59,17 +61,19 @@ class SmaSlidingModeNode(Node):
     def _on_estimate(self, msg: JointState) -> None:
         try:
             t, th, om, _ = read_joint(msg, self.loop.joint_name, need_velocity=True)
+            ready = self.inputs.set_primary(t, (th, om), now_sec(self))
         except InputError as exc:
-            return self._reject(str(exc))
-        if self.inputs.set_primary(t, (th, om)):
+            return self._reject(f'state_estimate: {exc}')
+        if ready:
             self._compute()
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
             t, th, om, acc = read_joint(msg, self.loop.joint_name)
+            ready = self.inputs.set_secondary(t, (th, om, acc), now_sec(self))
         except InputError as exc:
-            return self._reject(str(exc))
-        if self.inputs.set_secondary(t, (th, om, acc)):
+            return self._reject(f'angle_setpoint: {exc}')
+        if ready:
             self._compute()
 
     def _compute(self) -> None:
@@ -81,6 +85,8 @@ class SmaSlidingModeNode(Node):
         th, om = pair.primary
         sigma = self.law.stress_setpoint(th, om, *pair.secondary)
         pair.done()
+        if not math.isfinite(sigma):        # finite inputs cannot give this; never publish it
+            return self._reject(f'non-finite stress set-point from {pair.primary}')
         self.pub.publish(self._w.fill(t, sigma))
         self.published += 1
 

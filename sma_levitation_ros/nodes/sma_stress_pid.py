@@ -6,6 +6,9 @@ sma_stress_pid: stress set-point + stress estimate -> wire voltage (the amplifie
 The output is clamped to [0, max_voltage] (read_only) whatever the PID computed. In real
 time a watchdog commands 0 V while the set-point or the estimate is older than
 input_timeout, with an ERROR diagnostic; output resumes when fresh inputs return.
+An input that is non-finite, stamped in the future or back in time is refused (counted,
+WARN diagnostic, throttled log line; the last good state is kept); a jump forward of
+more than input_timeout between samples restarts the PID instead of integrating over it.
 PID gains are live-tunable.
 """
 
@@ -18,14 +21,17 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
-                     run_node)
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable, run_node)
 from .messages import InputError, read_scalar
 from .sync import InputPair
 from ..control.pid import Pid
 from ..sma.params import StressPidParams
 
 __all__ = ['VoltageCommandNode', 'SmaStressPidNode', 'main']
+
+#: dt of the first sample after a (re)start (s): the PID has no previous stamp
+FIRST_DT = 1e-3
 
 
 class VoltageCommandNode(Node):
@@ -47,6 +53,8 @@ class VoltageCommandNode(Node):
         self.published = 0
         self.rejected = 0
         self.stale = 0
+        self.time_jumps = 0
+        self.clamped = 0
         self.safe = False
         self.diag = Diagnostics(self, label)
         self.create_timer(1.0, self._update_diag)
@@ -58,10 +66,16 @@ class VoltageCommandNode(Node):
 
     def command(self, t: float, setpoint: float, measurement: float) -> None:
         """Run the PID for the sample stamped t and publish the clamped voltage."""
-        dt = 1e-3 if self.t_prev is None else t - self.t_prev
+        dt = FIRST_DT if self.t_prev is None else t - self.t_prev
         if dt <= 0.0:
             self._reject(f'input stamp went back or repeated (dt={dt:.3g} s)')
             return
+        if dt > self.loop.input_timeout:    # a gap in the stamps: start over, not integrate
+            self.time_jumps += 1
+            self.get_logger().warn(f'input stamps jumped {dt:.3g} s: PID restarted',
+                                   throttle_duration_sec=1.0)
+            self.pid.reset(0.0)
+            dt = FIRST_DT
         self.t_prev = t
         v = self.pid.update(setpoint, measurement, dt)
         self.inputs.done()
@@ -72,12 +86,14 @@ class VoltageCommandNode(Node):
         """Publish a voltage, clamped to [0, max_voltage]; a NaN becomes 0 V."""
         if not math.isfinite(v):
             v = 0.0
-        self._out.data = min(max(v, 0.0), self.max_voltage)
+        out = min(max(v, 0.0), self.max_voltage)
+        self.clamped += out != v
+        self._out.data = out
         self.pub.publish(self._out)
         self.published += 1
 
     def _watchdog(self) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = now_sec(self)
         oldest = min(self.inputs.t_primary, self.inputs.t_secondary)
         if now - oldest > self.loop.input_timeout:
             if not self.safe and self.published:
@@ -95,7 +111,8 @@ class VoltageCommandNode(Node):
     def _update_diag(self) -> None:
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
                                 stale_inputs=self.stale, voltage_V=self._out.data,
-                                saturated=self.pid.saturated, safe_output=self.safe)
+                                saturated=self.pid.saturated, clamped_outputs=self.clamped,
+                                time_jumps=self.time_jumps, safe_output=self.safe)
 
 
 class SmaStressPidNode(VoltageCommandNode):
@@ -114,17 +131,19 @@ class SmaStressPidNode(VoltageCommandNode):
     def _on_setpoint(self, msg: FluidPressure) -> None:
         try:
             t, sigma_d = read_scalar(msg)
+            ready = self.inputs.set_primary(t, sigma_d, now_sec(self))
         except InputError as exc:
             return self._reject(f'stress set-point: {exc}')
-        if self.inputs.set_primary(t, sigma_d):
+        if ready:
             self._run()
 
     def _on_estimate(self, msg: FluidPressure) -> None:
         try:
             t, sigma = read_scalar(msg)
+            ready = self.inputs.set_secondary(t, sigma, now_sec(self))
         except InputError as exc:
             return self._reject(f'stress estimate: {exc}')
-        if self.inputs.set_secondary(t, sigma):
+        if ready:
             self._run()
 
     def _run(self) -> None:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from .messages import check_stamp
+
 __all__ = ['InputPair']
 
 
@@ -15,7 +17,9 @@ class InputPair:
 
     Real time: the controller runs on each primary input with the latest secondary one.
     Lockstep: it runs once per stamp, when both inputs carry that same stamp, whichever
-    arrives last; this makes the loop deterministic.
+    arrives last; this makes the loop deterministic. A stamp in the future of the node
+    clock, or older than its input's last one, is refused (:func:`.messages.check_stamp`)
+    and leaves the pair as it was.
     """
 
     def __init__(self, lockstep: bool) -> None:
@@ -27,16 +31,28 @@ class InputPair:
         self.t_secondary = -1.0
         self.t_done = -1.0
 
-    def set_primary(self, t: float, value: Any) -> bool:
-        """Store; True if the controller should run now."""
+    def set_primary(self, t: float, value: Any, now: float) -> bool:
+        """
+        Store; True if the controller should run now.
+
+        :param now: the node clock (s).
+        :raises InputError: a stamp in the future or going back.
+        """
+        check_stamp(t, self.t_primary, now)
         self.primary = value
         self.t_primary = t
         if not self.lockstep:
             return self.secondary is not None
         return self._ready()
 
-    def set_secondary(self, t: float, value: Any) -> bool:
-        """Store; True if the controller should run now (lockstep only)."""
+    def set_secondary(self, t: float, value: Any, now: float) -> bool:
+        """
+        Store; True if the controller should run now (lockstep only).
+
+        :param now: the node clock (s).
+        :raises InputError: a stamp in the future or going back.
+        """
+        check_stamp(t, self.t_secondary, now)
         self.secondary = value
         self.t_secondary = t
         return self.lockstep and self._ready()

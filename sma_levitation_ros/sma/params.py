@@ -47,7 +47,8 @@ class SimNodeParams(Params):
     stop_time: float = param(0.0, unit='s', lo=0.0, hi=1e6, description=(
         'stop advancing at this simulated time (0: never)'))
     command_timeout: float = param(0.1, unit='s', lo=1e-3, hi=10.0, description=(
-        'real time: a command older than this is replaced by 0 V'))
+        "real time: a command older than this is replaced by the simulator's safe command "
+        '(arm: 0 V; plate: its fallback)'))
 
 
 @dataclass(frozen=True)
@@ -292,6 +293,9 @@ class SmaEkfConfig(Params):
     transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
     wire: WireParams = group(WireParams, 'SMA wire (estimator model)')
     ekf: EkfParams = group(EkfParams, 'filter tuning')
+    max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True, description=(
+        'amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before '
+        'the prediction, as the amplifier clamps it'))
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     @property

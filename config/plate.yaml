@@ -116,6 +116,8 @@
       seed: 3
     # sample (and control) rate: 1 kHz resolves the fastest closed-loop mode (< 30 Hz) with > 30 samples and the coil time constant with 9 [Hz]; range [1000, 10000]
     sample_rate: 1000.0
+    # real time: the amplifiers' behaviour while the command is stale: 'one-dof' holds the plate with a local 1-DOF loop per unit on its own gap and current (the baseline design, default weights) until commands return; 'bias' applies the bias currents only (the plate is unstable and touches down within about 0.1 s); range one of one-dof, bias
+    fallback: "one-dof"
     node:
       # advance one sample only when the command for the last one has arrived, and publish /clock (all other nodes use_sim_time); range any
       lockstep: false
@@ -127,8 +129,8 @@
       autostart: true
       # stop advancing at this simulated time (0: never) [s]; range [0, 1e+06]
       stop_time: 0.0
-      # real time: a command older than this is replaced by 0 V [s]; range [0.001, 10]
-      command_timeout: 0.1
+      # real time: a command older than this is replaced by the simulator's safe command (arm: 0 V; plate: its fallback) [s]; range [0.001, 10]
+      command_timeout: 0.02
 
 /**/plate_modal_lqr:
   ros__parameters:

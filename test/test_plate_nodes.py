@@ -128,19 +128,29 @@ def test_touchdown_is_an_event_that_stops_the_sim(ros):
     assert np.isfinite(sim.plant.x).all()
 
 
-def test_realtime_sim_falls_back_to_bias_currents_on_a_stale_command(ros):
-    # open loop the plate is unstable: no disturbance and a tiny command keep it up
-    sim = ros.start(PlateSimNode, **{'node.command_timeout': 0.05,
-                                     'disturbance.force_std': 0.0})
-    meas = ros.listen(JointState, 'gap_sensors')
+@pytest.mark.parametrize('fallback', ['one-dof', 'bias'])
+def test_realtime_sim_without_commands_holds_the_plate_only_with_its_fallback(ros, fallback):
+    # no controller at all, the shipped disturbance: the command is stale from the start
+    sim = ros.start(PlateSimNode, fallback=fallback)
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    assert ros.spin_until(lambda: sim.k >= 1500 or sim.finished, timeout=20.0)
+    assert sim.in_fallback and sim.stale_spells == 1
+    assert ros.spin_until(lambda: any('command stale' in st.message
+                                      for st in errors(diags, 'plate_sim')), timeout=3.0)
+    if fallback == 'bias':          # open loop the plate is unstable: it touches down
+        assert sim.finished and sim.plant.touchdown is not None
+        assert sim.plant.touchdown.time < 0.5 and sim.fallback_samples == 0
+        return
+    assert not sim.finished and sim.plant.touchdown is None
+    assert sim.fallback_samples == sim.k
+    z = sim.plant.gaps - sim.plant.model.magnet.nominal_gap
+    assert np.abs(z).max() < 0.5e-3                      # held near the equilibrium
+    # a command hands the plate back; stale again 20 ms later: a second spell
     cmd = ros.publisher(Float64MultiArray, 'coil_voltage')
-    ros.wait_matched([cmd], ['gap_sensors'])
-    n0 = len(meas)
-    assert ros.spin_until(lambda: len(meas) > n0 + 50)   # the wall timer runs
-    cmd.publish(coil_voltage_msg(np.full(5, 1e-9)))
-    assert ros.spin_until(lambda: sim.commands == 1)     # received (and applied)
-    assert ros.spin_until(lambda: not sim.command.any(), timeout=2.0)   # stale -> v = 0
-    assert sim.plant.touchdown is None and not sim.finished
+    ros.wait_matched([cmd], [])
+    cmd.publish(coil_voltage_msg(sim.command.copy()))
+    assert ros.spin_until(lambda: sim.commands == 1 and sim.stale_spells == 2, timeout=5.0)
+    assert sim.plant.touchdown is None
 
 
 @pytest.mark.parametrize('cls, cfg_cls, factory', [
@@ -188,7 +198,7 @@ def test_controller_node_is_the_core_controller(ros, cls, cfg_cls, factory):
     assert all(np.isfinite(m.data).all() for m in out)
 
 
-def test_controller_commands_bias_currents_on_stale_input_and_recovers(ros):
+def test_controller_stops_commanding_on_stale_input_and_recovers(ros):
     node = ros.start(PlateModalLqrNode, **{'loop.input_timeout': 0.2})
     out = ros.listen(Float64MultiArray, 'coil_voltage')
     diags = ros.listen(DiagnosticArray, '/diagnostics')
@@ -207,11 +217,20 @@ def test_controller_commands_bias_currents_on_stale_input_and_recovers(ros):
         return cond()
     assert feed_until(driving)
     diags.clear()                                         # (it starts safe: no input yet)
-    # input stops: stale -> zero dynamic voltage (the bias currents only) and an ERROR
-    assert ros.spin_until(lambda: node.safe and list(out[-1].data) == [0.0] * 5, timeout=5.0)
+    # input stops: stale -> no command at all (the amplifiers' timeout takes over), ERROR
+    assert ros.spin_until(lambda: node.safe, timeout=5.0)
     assert ros.spin_until(lambda: any('stale' in st.message
                                       for st in errors(diags, 'plate_modal_lqr')), timeout=3.0)
+    n = len(out)
+    ros.spin_for(0.3)
+    assert len(out) == n
     assert feed_until(driving)                            # fresh input: recovers
+    # a sample stamped in the future is refused, not computed
+    n, rejected = len(out), node.rejected
+    pub.publish(gaps(node.get_clock().now().nanoseconds * 1e-9 + 5.0, np.zeros(10)))
+    assert ros.spin_until(lambda: node.rejected == rejected + 1)
+    ros.spin_for(0.05)
+    assert len(out) == n
 
 
 def test_unknown_parameter_refuses_to_start(ros):

@@ -223,7 +223,14 @@ class PlateSimConfig(Params):
     disturbance: DisturbanceParams = group(DisturbanceParams, 'force disturbance')
     sample_rate: float = param(1000.0, unit='Hz', lo=1000.0, hi=10000.0,
                                description=_SAMPLE_RATE_TEXT)
-    node: SimNodeParams = group(SimNodeParams, 'time keeping (ROS node)')
+    fallback: str = param('one-dof', unit='', choices=('one-dof', 'bias'), description=(
+        "real time: the amplifiers' behaviour while the command is stale: 'one-dof' "
+        'holds the plate with a local 1-DOF loop per unit on its own gap and current '
+        '(the baseline design, default weights) until commands return; '
+        "'bias' applies the bias currents only (the plate is unstable and touches down "
+        'within about 0.1 s)'))
+    node: SimNodeParams = group(SimNodeParams, 'time keeping (ROS node)',
+                                command_timeout=0.02)
 
     def validate(self) -> None:
         """Points on the plate; the gap limits bracket the nominal gap."""

@@ -6,12 +6,16 @@ The plate controller node (the amplifier edge), shared by plate_modal_lqr and pl
 gap_sensors (gaps and dynamic coil currents of the five units) -> the core controller's
 ``update(y)`` -> coil_voltage (five dynamic voltages). The output is clamped to the
 read-only amplifier limit (total voltage R I0 + v within +-max_voltage) whatever the
-controller computed, and is never NaN. An input with a NaN, arrays of the wrong length
-or names other than gap_1..gap_5 is refused (counted, WARN diagnostic; the last good
-output stays). In real time a watchdog commands the safe output -- zero dynamic
-voltage, i.e. the bias currents only -- while the gap input is older than
-input_timeout, with an ERROR diagnostic; the estimator restarts from the equilibrium
-when fresh input returns. In lockstep the controller runs once per sample stamp.
+controller computed, and is never NaN. An input with a NaN, arrays of the wrong length,
+names other than gap_1..gap_5, or a stamp in the future or back in time is refused
+(counted, WARN diagnostic, throttled log line; the last good output stays). In real
+time, while the gap input is older than input_timeout, the node stops commanding and
+raises an ERROR diagnostic at once: without measurements no command is safe (zero
+dynamic voltage, the bias currents only, lets the plate touch down in about 0.1 s), so
+the amplifiers' own command timeout takes over (plate_sim: its local 1-DOF fallback).
+The estimator restarts from the equilibrium when fresh input returns. In lockstep the
+controller runs once per sample stamp; a jump of the stamps by more than input_timeout
+restarts the estimator too.
 """
 
 from __future__ import annotations
@@ -24,9 +28,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .common import (Diagnostics, ParamBinding, qos_override, qos_publisher, qos_reliable,
-                     run_node, stamp_to_sec, StartupError)
-from .messages import InputError
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable, run_node, stamp_to_sec, StartupError)
+from .messages import check_stamp, InputError
 from .plate_sim import coil_voltage_msg, GAP_NAMES
 from ..levitation.controllers import DiscreteLqg
 from ..levitation.model import ModelError, N_UNITS
@@ -87,6 +91,7 @@ class PlateControllerNode(Node):
         self.published = 0
         self.rejected = 0
         self.repeated = 0
+        self.time_jumps = 0
         self.stale = 0
         self.safe = False
         self.diag = Diagnostics(self, label)
@@ -94,25 +99,27 @@ class PlateControllerNode(Node):
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
 
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
     def _on_gaps(self, msg: JointState) -> None:
+        now = now_sec(self)
         try:
             t, y = read_gap_sensors(msg)
+            check_stamp(t, self.t_done, now)
         except InputError as exc:
             return self._reject(f'gap_sensors: {exc}')
-        if t <= self.t_done:
-            if t == self.t_done:        # a resent sample: computed already
-                self.repeated += 1
-                return
-            return self._reject(f'stamp went back ({t:.6f} s after {self.t_done:.6f} s)')
-        self.t_input = t
-        if not self.loop.lockstep and self._now() - t > self.loop.input_timeout:
-            return                      # stale on arrival: the watchdog holds 0 V
+        if t == self.t_done:            # a resent sample: computed already
+            self.repeated += 1
+            return
+        if not self.loop.lockstep and now - t > self.loop.input_timeout:
+            return                      # stale on arrival: the watchdog's business
         if self.safe:                   # fresh input after a stale spell: start over
             self.ctrl.reset()
             self.safe = False
+        elif t - self.t_done > self.loop.input_timeout and self.published:
+            self.time_jumps += 1        # a gap in the stamps: the estimate is stale
+            self.get_logger().warn(f'gap_sensors stamps jumped {t - self.t_done:.3g} s: '
+                                   'estimator restarted', throttle_duration_sec=1.0)
+            self.ctrl.reset()
+        self.t_input = t
         self.t_done = t
         self.publish(self.ctrl.update(y))
 
@@ -127,14 +134,13 @@ class PlateControllerNode(Node):
         self.published += 1
 
     def _watchdog(self) -> None:
-        if self._now() - self.t_input > self.loop.input_timeout:
+        if now_sec(self) - self.t_input > self.loop.input_timeout:
             self.stale += 1
-            self.publish(np.zeros(N_UNITS))
             if not self.safe:
                 self.safe = True
-                if self.published > 1:
-                    self.get_logger().error('gap input stale: zero dynamic voltage '
-                                            '(bias currents only)')
+                if self.published:
+                    self.get_logger().error("gap input stale: no command (the amplifiers' "
+                                            'command timeout takes over)')
                 self._update_diag()         # the ERROR goes out at once, not in 1 s
                 self.diag.publish()
 
@@ -145,6 +151,7 @@ class PlateControllerNode(Node):
     def _update_diag(self) -> None:
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
                                 stale_inputs=self.stale, repeated_inputs=self.repeated,
+                                time_jumps=self.time_jumps,
                                 max_abs_voltage_V=float(np.max(np.abs(self.v))),
                                 saturated=self.ctrl.saturated, safe_output=self.safe)
 

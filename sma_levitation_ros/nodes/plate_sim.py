@@ -7,9 +7,15 @@ Publishes the measured gaps and dynamic coil currents (``gap_sensors``) and the 
 truth (``modal_state``: modal coordinates W_n and rates, and in ``effort`` the true
 dynamic coil current of unit n, so a recording holds what the core engine tabulates);
 takes the five dynamic coil voltages
-(``coil_voltage``, clamped to the amplifier limit here as on the rig). Real time: a
-wall-clock timer steps the plant at its sample rate with the last command (zero dynamic
-voltage, i.e. the bias currents only, once it is older than command_timeout). Lockstep:
+(``coil_voltage``, clamped to the amplifier limit here as on the rig, whoever publishes
+it; a malformed command is refused, counted and logged, and the last one holds). Real
+time: a wall-clock timer steps the plant at its sample rate with the last command. A
+command older than command_timeout (default 20 ms: without control the plate touches
+down about 0.1 s after its controller died) hands the plate to the amplifiers'
+``fallback``: by default a local 1-DOF loop per unit on its own gap and current (the
+baseline design with default weights) that holds the plate until fresh commands return,
+with an ERROR diagnostic published at once; ``fallback: bias`` applies the bias currents
+only. Lockstep:
 publishes /clock and advances one sample per command (after lockstep_timeout of wall
 time it resends the same sample up to lockstep_resends times, then advances with the
 last command). A touchdown is an event: the plant stops advancing and an ERROR
@@ -32,8 +38,9 @@ from .common import (ERROR, ParamBinding, qos_override, qos_publisher, qos_relia
                      sec_to_stamp, StartupError, WARN)
 from .messages import InputError
 from .simulator import SimulatorNode
+from ..levitation.controllers import DiscreteLqg, one_dof
 from ..levitation.model import ModelError, N_UNITS, PlateModel, PlateSim
-from ..levitation.params import PlateSimConfig
+from ..levitation.params import PlateOneDofConfig, PlateSimConfig
 
 __all__ = ['GAP_NAMES', 'MODE_NAMES', 'COIL_LABEL', 'PlateSimNode', 'read_coil_voltage',
            'coil_voltage_msg', 'main']
@@ -126,6 +133,15 @@ class PlateSimNode(SimulatorNode):
         self._clock_msg = Clock()
         self.command = np.zeros(N_UNITS)
         self.clamped = 0
+        self.fallback: DiscreteLqg | None = None
+        if cfg.fallback == 'one-dof':
+            self.fallback = one_dof(PlateOneDofConfig(
+                plate=cfg.plate, units=cfg.units, magnet=cfg.magnet,
+                sample_rate=cfg.sample_rate, max_voltage=cfg.amplifier.max_voltage), model)
+        self.in_fallback = False
+        self.fallback_samples = 0
+        self._y = np.zeros(2 * N_UNITS)     # the current sample's measurement
+        self._y_k = -1                      # ... and its sample index
         self.init_time_keeping(cfg.node, self.plant.sample_period)
 
     def _on_command(self, msg: Float64MultiArray) -> None:
@@ -140,12 +156,27 @@ class PlateSimNode(SimulatorNode):
         applied = self.plant.clamp_voltage(v) - self.plant.model.op.bias_voltage
         if np.any(np.abs(applied - v) > 1e-9 * (1.0 + np.abs(v))):   # the step clamps
             self.clamped += 1
+            self.get_logger().warn(f'coil_voltage {np.round(v, 3).tolist()} V clamped to '
+                                   'the amplifier limit', throttle_duration_sec=1.0)
+        if self.in_fallback:
+            self.in_fallback = False
+            self.get_logger().info('coil_voltage commands back: fallback off')
         self.command[:] = v
         self.command_received()
 
     # ------------------------------------------------------------ plant hooks
     def step_plant(self) -> bool:
-        """One sample with the held dynamic voltages; True at a touchdown (run over)."""
+        """
+        One sample with the held dynamic voltages; True at a touchdown (run over).
+
+        In fallback, the local loops compute the voltages from this sample's measurement.
+        """
+        if self.in_fallback and self.fallback is not None:
+            if self._y_k != self.k:     # a caught-up sample nobody saw: measure it now
+                self._y[:] = self.plant.measure()
+                self._y_k = self.k
+            self.command[:] = self.fallback.update(self._y)
+            self.fallback_samples += 1
         td = self.plant.step(self.command)
         if td is None:
             return False
@@ -153,11 +184,15 @@ class PlateSimNode(SimulatorNode):
                                 f't = {td.time:.4f} s, gap {td.gap * 1e3:.3f} mm')
         return True
 
-    def hold_safe_command(self) -> bool:
-        """Zero dynamic voltage: the bias currents only."""
-        changed = bool(np.any(self.command != 0.0))
+    def hold_safe_command(self) -> None:
+        """Hand the plate to the fallback (or the bias currents)."""
+        self.in_fallback = True
         self.command[:] = 0.0
-        return changed
+        if self.fallback is not None:
+            self.fallback.reset()
+        self.get_logger().error(
+            'coil_voltage stale: ' + ('local 1-DOF fallback holds the plate'
+                                      if self.fallback is not None else 'bias currents only'))
 
     def resend_sample(self) -> None:
         """Publish the current sample's clock and measurement again, unchanged."""
@@ -172,6 +207,8 @@ class PlateSimNode(SimulatorNode):
             self.pub_clock.publish(self._clock_msg)
         p = self.plant
         y = p.measure()                 # once per sample: the core engine's noise sequence
+        self._y[:] = y
+        self._y_k = self.k
         m = N_UNITS
         truth = p.truth()               # [z, i, W - W_s]
         self.pub_modal.publish(self._w_modal.fill(t, truth[2 * m:], p.x[m:2 * m],
@@ -183,6 +220,8 @@ class PlateSimNode(SimulatorNode):
         super().update_diag()
         v = self.diag.values
         v['clamped_commands'] = self.clamped
+        v['fallback_active'] = self.in_fallback
+        v['fallback_samples'] = self.fallback_samples
         td = self.plant.touchdown
         v['touchdowns'] = 0 if td is None else 1
         if td is not None:

@@ -14,7 +14,7 @@ from typing import Any, Callable, Mapping, Sequence
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from .processes import NodeProcess
+from .processes import NodeProcess, Placement
 
 __all__ = ['RosRunError', 'RosRunStats', 'free_domain_id', 'history_args', 'call_start',
            'check_alive', 'wait_for_graph', 'run_loop', 'read_bag', 'fill_stats', 'stamp_ns',
@@ -151,7 +151,8 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
              topics: Sequence[tuple[str, Any]], need_sub: Mapping[str, int],
              start: Sequence[str], sample_topic: str, n_samples: int, duration: float,
              lockstep: bool, domain: int, stats: RosRunStats, start_timeout: float,
-             setup: Callable[[Node], Callable[[], bool] | None] | None = None) -> None:
+             setup: Callable[[Node], Callable[[], bool] | None] | None = None,
+             placement: Mapping[str, Placement] | None = None) -> None:
     """
     Start ``nodes`` as processes, record ``topics`` to ``out/bag``, run, stop.
 
@@ -163,13 +164,21 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     :param n_samples: samples of a complete lockstep run.
     :param setup: called with the runner's node before the start; may return a callable
         that ends the run early when it returns True (e.g. at a touchdown).
+    :param placement: per node name, a command prefix and environment additions (e.g.
+        ``ip netns exec`` into another network namespace with its own discovery
+        settings); nodes not named start as the runner's children in its environment.
 
     Fills ``stats.wall_time_s`` (all of it), ``run_wall_s`` (start service to the last
     sample), ``exit_codes`` and ``recorded``; every process is
     ended, whatever happens.
 
-    :raises RosRunError: a node died, the graph did not form, or the run stalled.
+    :raises RosRunError: a node died, the graph did not form, the run stalled, or
+        ``placement`` names a node that is not in ``nodes``.
     """
+    placement = dict(placement or {})
+    unknown = sorted(set(placement) - set(nodes))
+    if unknown:
+        raise RosRunError(f'placement for nodes not in this run: {unknown}')
     from ..nodes.common import make_executor
     from .processes import ros_env, stop_all
     from .recorder import BagRecorder
@@ -194,7 +203,9 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         for name in nodes:
             extra = ['-p', 'use_sim_time:=true'] if lockstep and name != sim else []
             extra += history_args(publishes[name], namespace, n_samples + 100)
-            procs.append(NodeProcess(name, common + extra, env, logs))
+            where = placement.get(name, Placement())
+            procs.append(NodeProcess(name, common + extra, {**env, **where.env}, logs,
+                                     prefix=where.prefix))
         if not lockstep:      # after the nodes started: they keep the normal priority
             old_priority = _lower_priority(RECORDER_NICENESS)
         node = Node(f'{sim}_recorder', namespace=namespace, context=context,

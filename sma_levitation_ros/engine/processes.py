@@ -4,15 +4,16 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from typing import Sequence
+from typing import Mapping, Sequence
 
-__all__ = ['NodeProcess', 'ros_env', 'stop_all']
+__all__ = ['NodeProcess', 'Placement', 'ros_env', 'stop_all']
 
 _PR_SET_PDEATHSIG = 1
 
@@ -38,17 +39,36 @@ def ros_env(domain_id: int, extra: dict[str, str] | None = None) -> dict[str, st
     return env
 
 
+@dataclass(frozen=True)
+class Placement:
+    """
+    Where one node process runs: a command prefix and additions to its environment.
+
+    ``Placement(('ip', 'netns', 'exec', 'ns_b'), {'ROS_STATIC_PEERS': '10.0.0.1'})`` runs
+    the node in network namespace ``ns_b`` with its own static peers. The prefix must
+    exec the command (as ``ip netns exec`` does), so that the process started is the node
+    and the runner's signals reach it.
+    """
+
+    prefix: tuple[str, ...] = ()
+    env: Mapping[str, str] = field(default_factory=dict)
+
+
 class NodeProcess:
     """One node executable (``python -m sma_levitation_ros.nodes.NAME``) and its log."""
 
     def __init__(self, name: str, ros_args: Sequence[str], env: dict[str, str],
-                 log_dir: Path) -> None:
-        """Start the node; its stdout and stderr go to ``log_dir/NAME.log``."""
+                 log_dir: Path, prefix: Sequence[str] = ()) -> None:
+        """
+        Start the node; its stdout and stderr go to ``log_dir/NAME.log``.
+
+        :param prefix: command words put before the interpreter (see :class:`Placement`).
+        """
         self.name = name
         self.log_path = Path(log_dir) / f'{name}.log'
         self._log = open(self.log_path, 'wb')
-        cmd = [sys.executable, '-m', f'sma_levitation_ros.nodes.{name}', '--ros-args',
-               *ros_args]
+        cmd = [*prefix, sys.executable, '-m', f'sma_levitation_ros.nodes.{name}',
+               '--ros-args', *ros_args]
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True,
                                      preexec_fn=_die_with_parent)

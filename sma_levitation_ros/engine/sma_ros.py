@@ -11,7 +11,7 @@ node uses sim time and pairs inputs by stamp, so a run is deterministic. Real ti
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
@@ -21,6 +21,7 @@ from std_msgs.msg import Float64
 
 from .common import (fill_stats, free_domain_id, read_bag, RosRunError, RosRunStats, run_loop,
                      stamp_ns, unique_samples)
+from .processes import Placement
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
@@ -70,7 +71,8 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
 
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
                 realtime: bool = False, domain_id: int | None = None,
-                start_timeout: float = 30.0) -> tuple[dict[str, np.ndarray], RosRunStats]:
+                start_timeout: float = 30.0, placement: Mapping[str, Placement] | None = None
+                ) -> tuple[dict[str, np.ndarray], RosRunStats]:
     """
     Run the loop as ROS processes, record ``out/bag``, return the table and stats.
 
@@ -82,6 +84,9 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     :param realtime: wall-clock timers instead of lockstep.
     :param domain_id: ROS_DOMAIN_ID for the run (default: a random one in 1..101).
     :param start_timeout: seconds to wait for every node to appear in the graph.
+    :param placement: where node processes run, per node name (see
+        :func:`~sma_levitation_ros.engine.common.run_loop`); the runner and its recorder
+        stay in this process.
 
     :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
@@ -104,7 +109,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
              need_sub=_graph_needs(controller, lockstep, len(names)),
              start=('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)),
              sample_topic='true_state', n_samples=n_samples, duration=duration,
-             lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout)
+             lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout,
+             placement=placement)
     table, sim_diag = bag_to_table(out / 'bag', lockstep=lockstep,
                                    n_samples=n_samples if lockstep else None)
     fill_stats(stats, sim_diag, len(table['t']))

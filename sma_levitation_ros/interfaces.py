@@ -1,0 +1,707 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The package's ROS interfaces as data, and the generator of their documentation.
+
+One table (:data:`EXECUTABLES`) names every node executable with its module, node class,
+parameter class, node name, default namespace, the topics it publishes and subscribes
+(with the QoS profile of each endpoint and when it exists) and its services; one
+catalogue per system (:data:`TOPICS`) says what each topic carries, in which units;
+:data:`TOOLS` lists the console scripts whose topics are chosen on the command line.
+Parameters are not listed here: they come from the Params classes through
+:func:`~sma_levitation_ros.params.specs`, the nodes' own source.
+
+``python -m sma_levitation_ros.interfaces`` prints ``docs/INTERFACES.md``; ``--write``
+rewrites it and the generated blocks of ``README.md`` (between ``<!-- BEGIN GENERATED:
+NAME ... -->`` and ``<!-- END GENERATED -->``); ``--check`` exits with status 1 when
+either is out of date. ``test/test_interfaces.py`` checks the files against this
+generator and this table against the running nodes.
+
+No rclpy here: the table is plain data, so the documentation builds without ROS.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+import re
+import sys
+from typing import Any, Sequence
+
+from .levitation.params import PlateModalLqrConfig, PlateOneDofConfig, PlateSimConfig
+from .params import Params, ParamSpec, specs
+from .sma.params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, SmaSimConfig,
+                         SmaSlidingModeConfig, StressPidParams)
+
+__all__ = [
+    'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'SIM_TIME', 'QosProfile', 'QOS', 'QOS_POLICIES',
+    'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service', 'Executable', 'EXECUTABLES',
+    'Tool', 'TOOLS',
+    'BUILTIN_PARAMETERS', 'InterfacesError', 'resolve', 'endpoints', 'qos_override_keys',
+    'parameter_names', 'qos_yaml_example', 'render_interfaces', 'render_readme_block',
+    'update_readme', 'main',
+]
+
+PUB = 'publishes'
+SUB = 'subscribes'
+
+#: when an endpoint exists: always, with the node's lockstep parameter true, or with
+#: use_sim_time true (rclpy's own /clock subscription)
+ALWAYS = 'always'
+LOCKSTEP = 'lockstep'
+SIM_TIME = 'use_sim_time'
+
+#: the QoS policies QoSOverridingOptions.with_default_policies() declares a parameter for
+QOS_POLICIES = ('history', 'depth', 'reliability')
+
+#: parameters rclpy declares on every node, besides the Params class's and the QoS ones
+BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+INTERFACES_MD = Path('docs') / 'INTERFACES.md'
+README_MD = Path('README.md')
+REGENERATE = 'python -m sma_levitation_ros.interfaces --write'
+
+
+class InterfacesError(RuntimeError):
+    """A documentation file cannot be generated or updated; the message says why."""
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """QoS of one kind of endpoint, in the words of ``ros2 topic info -v``."""
+
+    reliability: str
+    durability: str
+    history: str
+    depth: int
+    overridable: bool
+    where: str
+    why: str
+
+    def summary(self) -> str:
+        """Return e.g. ``reliable, transient_local, keep_last 100``."""
+        return f'{self.reliability}, {self.durability}, {self.history} {self.depth}'
+
+
+#: every QoS profile the nodes use (nodes/common.py and rclpy's time source)
+QOS: dict[str, QosProfile] = {
+    'sample': QosProfile(
+        'reliable', 'transient_local', 'keep_last', 100, True,
+        'nodes/common.py `qos_publisher()`',
+        'every data publisher: a reader that is slow or matched late (a recorder) still '
+        'gets every sample; volatile and best-effort readers match it too'),
+    'control': QosProfile(
+        'reliable', 'volatile', 'keep_last', 1, True,
+        'nodes/common.py `qos_reliable()`',
+        'control inputs: a node acts on the newest sample'),
+    'clock': QosProfile(
+        'reliable', 'volatile', 'keep_last', 10, True,
+        'nodes/common.py `qos_reliable(10)`',
+        "sma_setpoint's own /clock input: one set-point per simulated sample"),
+    'diagnostics': QosProfile(
+        'reliable', 'volatile', 'keep_last', 10, False,
+        'nodes/common.py `Diagnostics`',
+        'one status per node and period'),
+    'time_source': QosProfile(
+        'best_effort', 'volatile', 'keep_last', 1, False,
+        "rclpy's time source",
+        'created by rclpy itself when use_sim_time is true; drives the node clock'),
+}
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """What a topic carries."""
+
+    name: str
+    type: str  # noqa: A003 - ROS's word, e.g. 'sensor_msgs/msg/JointState'
+    content: str
+    source_note: str = ''
+    sink_note: str = ''
+
+
+@dataclass(frozen=True)
+class Endpoint:
+    """One publisher or subscription of a node."""
+
+    topic: str
+    direction: str
+    qos: str
+    when: str = ALWAYS
+
+
+@dataclass(frozen=True)
+class Service:
+    """One service a node offers."""
+
+    name: str
+    type: str  # noqa: A003 - ROS's word, e.g. 'std_srvs/srv/Trigger'
+    description: str
+
+
+@dataclass(frozen=True)
+class Executable:
+    """One console script: a node and its interfaces."""
+
+    name: str
+    system: str
+    module: str
+    node_class: str
+    config: type[Params]
+    node_name: str
+    role: str
+    lockstep_parameter: str
+    lockstep_uses_sim_time: bool
+    live: tuple[str, ...]
+    endpoints: tuple[Endpoint, ...]
+    services: tuple[Service, ...] = ()
+
+    @property
+    def namespace(self) -> str:
+        """Return the default namespace: the runner's."""
+        return NAMESPACES[self.system]
+
+    def is_live(self, name: str) -> bool:
+        """Return whether parameter ``name`` may change while the node runs."""
+        return any(name == k or (k.endswith('.') and name.startswith(k)) for k in self.live)
+
+
+@dataclass(frozen=True)
+class Tool:
+    """A console script that is a command-line tool, not a node with a Params class."""
+
+    name: str
+    module: str
+    node_name: str
+    role: str
+    interfaces: str
+
+
+#: system -> (title, default namespace the runner uses, params file)
+SYSTEMS = {
+    'sma': ('SMA arm', '/sma_arm', 'config/sma_arm.yaml'),
+    'plate': ('Levitated plate', '/plate', 'config/plate.yaml'),
+}
+NAMESPACES = {system: ns for system, (_, ns, _) in SYSTEMS.items()}
+
+_JS = 'sensor_msgs/msg/JointState'
+_FP = 'sensor_msgs/msg/FluidPressure'
+_TEMP = 'sensor_msgs/msg/Temperature'
+_F64 = 'std_msgs/msg/Float64'
+_F64A = 'std_msgs/msg/Float64MultiArray'
+_CLOCK = 'rosgraph_msgs/msg/Clock'
+_DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
+_TRIGGER = 'std_srvs/srv/Trigger'
+
+#: system -> its topics, in the order the documentation lists them
+TOPICS: dict[str, tuple[TopicInfo, ...]] = {
+    'sma': (
+        TopicInfo('joint_states', _JS,
+                  'joint `arm`: position = measured θ (rad); stamp = sample time',
+                  source_note='or an encoder'),
+        TopicInfo('wire_voltage', _F64, 'wire voltage (V), clamped to [0, max_voltage]',
+                  sink_note='or an amplifier'),
+        TopicInfo('angle_setpoint', _JS,
+                  'position θ_d (rad), velocity θ̇_d (rad/s), **effort = θ̈_d (rad/s²)**'),
+        TopicInfo('state_estimate', _JS, 'θ̂ (rad), ω̂ (rad/s)'),
+        TopicInfo('stress_estimate', _FP, 'σ̂ (Pa), variance (Pa²)'),
+        TopicInfo('temperature_estimate', _TEMP, 'T̂ (°C), variance (°C²)'),
+        TopicInfo('stress_setpoint', _FP, 'σ_d (Pa)'),
+        TopicInfo('true_state', _JS, 'true θ (rad), ω (rad/s)'),
+        TopicInfo('true_stress', _FP, 'true σ (Pa)'),
+        TopicInfo('true_temperature', _TEMP, 'true T (°C)'),
+        TopicInfo('true_martensite_fraction', _F64, 'true ξ (0…1)'),
+        TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
+        TopicInfo('/diagnostics', _DIAG,
+                  'per node: counters, stale inputs (ERROR), rejected inputs (WARN), '
+                  'deadline misses, filter health'),
+    ),
+    'plate': (
+        TopicInfo('gap_sensors', _JS,
+                  'names `gap_1`…`gap_5`: position = gap displacement from equilibrium (m), '
+                  'effort = dynamic coil current (A); stamp = sample time',
+                  source_note='or the rig'),
+        TopicInfo('coil_voltage', _F64A,
+                  'layout label `coil`, size 5: dynamic coil voltages (V), clamped to the '
+                  'read-only amplifier limit; none while the gap input is stale (plate_sim '
+                  'then applies its `fallback`)',
+                  sink_note='or the amplifiers'),
+        TopicInfo('modal_state', _JS,
+                  'names `mode_1`…`mode_5`: position W_i (m), velocity Ẇ_i (m/s), '
+                  'effort = true dynamic coil current of unit i (A); ground truth'),
+        TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
+        TopicInfo('/diagnostics', _DIAG,
+                  'per node: counters, stale inputs, rejected inputs, deadline misses; a '
+                  'touchdown is an ERROR event (the simulator stops)'),
+    ),
+}
+
+_START_SIM = Service('~/start', _TRIGGER,
+                     'start stepping (success false if already running); used with '
+                     '`node.autostart: false`')
+_START_SETPOINT = Service('~/start', _TRIGGER,
+                          'start the trajectory (t = 0 at the next publication); used '
+                          'with `autostart: false`')
+
+
+def _pubs(*topics: str, qos: str = 'sample') -> tuple[Endpoint, ...]:
+    return tuple(Endpoint(t, PUB, qos) for t in topics)
+
+
+def _subs(*topics: str, qos: str = 'control') -> tuple[Endpoint, ...]:
+    return tuple(Endpoint(t, SUB, qos) for t in topics)
+
+
+_DIAG_PUB = Endpoint('/diagnostics', PUB, 'diagnostics')
+_CLOCK_PUB = Endpoint('/clock', PUB, 'sample', LOCKSTEP)
+_TIME_SOURCE = Endpoint('/clock', SUB, 'time_source', SIM_TIME)
+
+
+def _exe(name: str, system: str, module: str, node_class: str, config: type[Params],
+         role: str, endpoints: Sequence[Endpoint], *, live: Sequence[str] = (),
+         services: Sequence[Service] = (), sim: bool = False) -> Executable:
+    return Executable(
+        name=name, system=system, module=f'sma_levitation_ros.nodes.{module}',
+        node_class=node_class, config=config, node_name=name, role=role,
+        lockstep_parameter='node.lockstep' if sim else 'loop.lockstep',
+        lockstep_uses_sim_time=not sim, live=tuple(live),
+        endpoints=tuple(endpoints) + (() if sim else (_TIME_SOURCE,)),
+        services=tuple(services))
+
+
+#: every node executable (setup.py console_scripts), in the README's order
+EXECUTABLES: tuple[Executable, ...] = (
+    _exe('sma_arm_sim', 'sma', 'sma_arm_sim', 'SmaArmSim', SmaSimConfig,
+         'plant: integrates the arm, wire and heat equations; measured angle with noise; '
+         'ground truth',
+         _pubs('joint_states', 'true_state', 'true_stress', 'true_temperature',
+               'true_martensite_fraction') + (_CLOCK_PUB, _DIAG_PUB) + _subs('wire_voltage'),
+         live=('sensor.angle_noise_std',), services=(_START_SIM,), sim=True),
+    _exe('sma_ekf', 'sma', 'sma_ekf', 'SmaEkfNode', SmaEkfConfig,
+         'EKF on θ, ω, σ, T, ξ from the angle and the applied voltage',
+         _pubs('state_estimate', 'stress_estimate', 'temperature_estimate') + (_DIAG_PUB,)
+         + _subs('joint_states', 'wire_voltage')),
+    _exe('sma_sliding_mode', 'sma', 'sma_sliding_mode', 'SmaSlidingModeNode',
+         SmaSlidingModeConfig,
+         'eq. 14: angle set-point + estimate → stress set-point',
+         _pubs('stress_setpoint') + (_DIAG_PUB,) + _subs('state_estimate', 'angle_setpoint'),
+         live=('smc.',)),
+    _exe('sma_stress_pid', 'sma', 'sma_stress_pid', 'SmaStressPidNode', StressPidParams,
+         'stress set-point + estimate → wire voltage, clamped to `[0, max_voltage]`',
+         _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('stress_setpoint', 'stress_estimate'),
+         live=('pid.',)),
+    _exe('sma_setpoint', 'sma', 'sma_setpoint', 'SmaSetpointNode', SmaSetpointConfig,
+         'step / repeating step / ramp / sine with analytic derivatives',
+         _pubs('angle_setpoint') + (_DIAG_PUB, Endpoint('/clock', SUB, 'clock', LOCKSTEP)),
+         live=('reference',), services=(_START_SETPOINT,)),
+    _exe('sma_position_pid', 'sma', 'sma_position_pid', 'SmaPositionPidNode',
+         PositionPidParams,
+         'baseline: angle error → wire voltage',
+         _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('joint_states', 'angle_setpoint'),
+         live=('pid.',)),
+    _exe('plate_sim', 'plate', 'plate_sim', 'PlateSimNode', PlateSimConfig,
+         'plate plant: five gap sensors and coil currents, five coil voltages in; modal '
+         'ground truth',
+         _pubs('gap_sensors', 'modal_state') + (_CLOCK_PUB, _DIAG_PUB) + _subs('coil_voltage'),
+         services=(_START_SIM,), sim=True),
+    _exe('plate_modal_lqr', 'plate', 'plate_modal_lqr', 'PlateModalLqrNode',
+         PlateModalLqrConfig,
+         '15-state discrete LQR with a current estimator → five coil voltages',
+         _pubs('coil_voltage') + (_DIAG_PUB,) + _subs('gap_sensors')),
+    _exe('plate_one_dof', 'plate', 'plate_one_dof', 'PlateOneDofNode', PlateOneDofConfig,
+         'baseline: each unit on its own sensor → five coil voltages',
+         _pubs('coil_voltage') + (_DIAG_PUB,) + _subs('gap_sensors')),
+)
+
+
+#: console scripts that are tools: their topics are chosen on the command line
+TOOLS: tuple[Tool, ...] = (
+    Tool('sma_record', 'sma_levitation_ros.nodes.sma_record', 'sma_record',
+         'records topics to a rosbag2 (MCAP), like `ros2 bag record`; `--reindex DIR` '
+         'repairs a bag whose recorder was killed',
+         'subscribes to the topics named on the command line (or every visible one with '
+         '`--all`), each with its type and a QoS that matches every offer, taken from the '
+         "graph; no parameters besides rclpy's (`--use-sim-time` sets `use_sim_time`), "
+         'no services besides the parameter services; `sma_record --help` lists the '
+         'options'),
+)
+
+
+# ------------------------------------------------------------------------ queries
+def resolve(name: str, namespace: str, node_name: str = '') -> str:
+    """Return the fully qualified name of a relative, absolute or private (``~/``) name."""
+    if name.startswith('/'):
+        return name
+    if name.startswith('~/'):
+        return f'{namespace.rstrip("/")}/{node_name}/{name[2:]}'
+    return f'{namespace.rstrip("/")}/{name}'
+
+
+def _applies(when: str, lockstep: bool, use_sim_time: bool) -> bool:
+    return (when == ALWAYS or (when == LOCKSTEP and lockstep)
+            or (when == SIM_TIME and use_sim_time))
+
+
+def endpoints(exe: Executable, *, lockstep: bool, use_sim_time: bool) -> list[Endpoint]:
+    """Return the endpoints the node has with these settings, in table order."""
+    return [e for e in exe.endpoints if _applies(e.when, lockstep, use_sim_time)]
+
+
+def qos_override_keys(exe: Executable, namespace: str, *, lockstep: bool,
+                      use_sim_time: bool) -> list[str]:
+    """Return the ``qos_overrides.*`` parameters the node declares with these settings."""
+    keys = []
+    for e in endpoints(exe, lockstep=lockstep, use_sim_time=use_sim_time):
+        if QOS[e.qos].overridable:
+            kind = 'publisher' if e.direction == PUB else 'subscription'
+            keys += [f'qos_overrides.{resolve(e.topic, namespace)}.{kind}.{policy}'
+                     for policy in QOS_POLICIES]
+    return keys
+
+
+def parameter_names(exe: Executable, namespace: str, *, lockstep: bool,
+                    use_sim_time: bool) -> set[str]:
+    """Return every parameter the node declares: rclpy's, the Params class's, the QoS ones."""
+    return (set(BUILTIN_PARAMETERS) | {s.name for s in specs(exe.config)}
+            | set(qos_override_keys(exe, namespace, lockstep=lockstep,
+                                    use_sim_time=use_sim_time)))
+
+
+def qos_yaml_example(namespace: str = NAMESPACES['sma']) -> str:
+    """
+    Return a params file that overrides QoS of two SMA endpoints in ``namespace``.
+
+    sma_ekf takes the angle best-effort with a depth of 5; sma_stress_pid keeps 10
+    voltage commands instead of 100 for late-joining readers.
+    """
+    return (
+        '/**/sma_ekf:\n'
+        '  ros__parameters:\n'
+        '    qos_overrides:\n'
+        f'      {resolve("joint_states", namespace)}:\n'
+        '        subscription:\n'
+        '          reliability: best_effort\n'
+        '          depth: 5\n'
+        '/**/sma_stress_pid:\n'
+        '  ros__parameters:\n'
+        '    qos_overrides:\n'
+        f'      {resolve("wire_voltage", namespace)}:\n'
+        '        publisher:\n'
+        '          depth: 10\n')
+
+
+def _topic(system: str, name: str) -> TopicInfo:
+    for info in TOPICS[system]:
+        if info.name == name:
+            return info
+    raise KeyError(f'{system}: topic {name!r} is not in TOPICS')
+
+
+# ------------------------------------------------------------------------ markdown
+def _cell(text: Any) -> str:
+    return str(text).replace('\n', ' ').replace('|', '\\|')
+
+
+def _row(*cells: Any) -> str:
+    return '| ' + ' | '.join(_cell(c) for c in cells) + ' |'
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
+    return [_row(*header), '|' + '---|' * len(header)] + [_row(*r) for r in rows]
+
+
+def _code(text: str) -> str:
+    return f'`{text}`'
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, float):
+        if v == 0.0 or 1e-4 <= abs(v) < 1e5:
+            return repr(v)
+        for digits in range(1, 18):        # the shortest exponent form that reads back
+            text = f'{v:.{digits}g}'
+            if float(text) == v:
+                return text
+        return repr(v)
+    if isinstance(v, str):
+        return f'"{v}"'
+    return str(v)
+
+
+def _when(when: str) -> str:
+    return {ALWAYS: 'always', LOCKSTEP: 'lockstep only',
+            SIM_TIME: 'with `use_sim_time: true`'}[when]
+
+
+def _names(exes: Sequence[Executable]) -> str:
+    return ', '.join(_code(e.name) for e in exes)
+
+
+def _from_to(system: str, info: TopicInfo) -> str:
+    members = [e for e in EXECUTABLES if e.system == system]
+    pubs = [e for e in members if any(p.topic == info.name and p.direction == PUB
+                                      for p in e.endpoints)]
+    subs = [e for e in members if any(s.topic == info.name and s.direction == SUB
+                                      and s.qos != 'time_source' for s in e.endpoints)]
+    clock_readers = [e for e in members if any(s.topic == info.name and s.qos == 'time_source'
+                                               for s in e.endpoints)]
+    src = 'every node' if pubs == members else _names(pubs)
+    if info.source_note:
+        src += f' ({info.source_note})'
+    if clock_readers:
+        dst = 'every other node (`use_sim_time`)'
+    elif subs:
+        dst = _names(subs)
+    else:
+        dst = 'recorders, monitors'
+    if info.sink_note:
+        dst += f' ({info.sink_note})'
+    return f'{src} → {dst}'
+
+
+def render_readme_block(name: str) -> str:
+    """
+    Return the text of README's generated block ``name`` (``topics sma``, ``topics plate``).
+
+    :raises InterfacesError: an unknown block name.
+    """
+    kind, _, system = name.partition(' ')
+    if kind != 'topics' or system not in TOPICS:
+        raise InterfacesError(f'README.md: unknown generated block {name!r} (known: '
+                              + ', '.join(f'topics {s}' for s in TOPICS) + ')')
+    rows = [(_code(t.name), t.type, t.content, _from_to(system, t)) for t in TOPICS[system]]
+    return '\n'.join(_table(('topic', 'type', 'content, units', 'from → to'), rows)) + '\n'
+
+
+def _parameter_rows(exe: Executable) -> list[tuple[str, ...]]:
+    rows: list[tuple[str, ...]] = []
+    for s in specs(exe.config):
+        rows.append((_code(s.name), s.type.__name__, _code(_value(s.default)), s.unit or '–',
+                     _range(s), 'yes' if s.read_only else '', 'yes' if exe.is_live(s.name)
+                     else '', s.description))
+    return rows
+
+
+def _range(s: ParamSpec) -> str:
+    if s.choices:
+        return 'one of ' + ', '.join(_code(c) for c in s.choices)
+    return s.range_text()
+
+
+def _endpoint_rows(exe: Executable, direction: str) -> list[tuple[str, ...]]:
+    rows: list[tuple[str, ...]] = []
+    kind = 'publisher' if direction == PUB else 'subscription'
+    for e in exe.endpoints:
+        if e.direction != direction:
+            continue
+        q = QOS[e.qos]
+        override = (_code(f'qos_overrides.{resolve(e.topic, exe.namespace)}.{kind}.<policy>')
+                    if q.overridable else 'none')
+        rows.append((_code(e.topic), _topic(exe.system, e.topic).type, q.summary(),
+                     _when(e.when), override))
+    return rows
+
+
+def _executable_section(exe: Executable) -> list[str]:
+    _, ns, params_file = SYSTEMS[exe.system]
+    out = [f'### `{exe.name}`', '',
+           f'{exe.role}. Node `{exe.node_name}`, class `{exe.module}.{exe.node_class}`, '
+           f'default namespace `{ns}`:', '',
+           '```sh',
+           f'ros2 run sma_levitation_ros {exe.name} --ros-args -r __ns:={ns} \\',
+           f'    --params-file install/sma_levitation_ros/share/sma_levitation_ros/'
+           f'{params_file}',
+           '```', '',
+           f'Lockstep: `{exe.lockstep_parameter}: true`'
+           + (' and `use_sim_time: true`.' if exe.lockstep_uses_sim_time
+              else ' (it keeps wall time and publishes `/clock`).'), '']
+    for direction, label in ((PUB, 'Publishes'), (SUB, 'Subscribes')):
+        rows = _endpoint_rows(exe, direction)
+        out += [f'{label}:', ''] + _table(('topic', 'type', 'QoS', 'when', 'QoS override'),
+                                          rows) + ['']
+    if exe.services:
+        out += ['Services:', '']
+        out += _table(('service', 'full name', 'type', 'what it does'),
+                      [(_code(s.name), _code(resolve(s.name, ns, exe.node_name)), s.type,
+                        s.description) for s in exe.services]) + ['']
+    else:
+        out += ['Services: none besides the parameter services every node has.', '']
+    n = len(specs(exe.config))
+    out += [f'Parameters ({n}, class `{exe.config.__module__}.{exe.config.__name__}`, '
+            f'section `/**/{exe.node_name}` of `{params_file}`, which holds these defaults):',
+            '']
+    out += _table(('name', 'type', 'default', 'unit', 'range', 'read-only', 'live',
+                   'description'), _parameter_rows(exe)) + ['']
+    return out
+
+
+def render_interfaces() -> str:
+    """Return the text of docs/INTERFACES.md."""
+    out = [
+        '<!-- Copyright 2026 sma_levitation_ros developers -->',
+        '<!-- SPDX-License-Identifier: Apache-2.0 -->',
+        f'<!-- Generated by `{REGENERATE}` from sma_levitation_ros/interfaces.py and the '
+        'Params classes: edit those, not this file. test/test_interfaces.py fails when it '
+        'is out of date, or when the table differs from what the nodes create. -->',
+        '',
+        '# Interfaces of sma_levitation_ros',
+        '',
+        'Every executable with its topics, services and parameters. Topic names are '
+        "relative to the node's namespace unless they start with `/`; the runner "
+        '(`sma-levitation run`) uses the default namespaces below, and '
+        '`-r __ns:=/other` moves a node. SI units and radians everywhere (REP 103); '
+        'temperatures in °C. Types are as `ros2 topic type` prints them.',
+        '',
+        'Two ways to run: **real time** (the default: wall-clock timers) and **lockstep** '
+        '(the simulator advances one sample per command and publishes `/clock`; every '
+        'other node sets `use_sim_time: true` and its lockstep parameter). Endpoints '
+        'marked "lockstep only" or "with `use_sim_time: true`" exist only then.',
+        '',
+        '## Executables',
+        '',
+    ]
+    out += _table(('executable', 'node', 'default namespace', 'parameters', 'role'),
+                  [(_code(e.name), _code(e.node_name), _code(e.namespace),
+                    _code(e.config.__name__), e.role) for e in EXECUTABLES])
+    out += ['', 'Tools (console scripts whose topics are chosen on the command line):', '']
+    out += _table(('executable', 'node', 'role', 'interfaces'),
+                  [(_code(t.name), _code(t.node_name), t.role, t.interfaces) for t in TOOLS])
+    out += ['', '## Topics', '']
+    for system, (title, ns, _) in SYSTEMS.items():
+        out += [f'### {title} (namespace `{ns}`)', '', render_readme_block(f'topics {system}')]
+    out += ['## QoS profiles', '',
+            'Every endpoint uses one of these. "Overridable" ones declare the standard '
+            'rclpy QoS parameters (see "Overriding QoS" below).', '']
+    out += _table(('profile', 'reliability', 'durability', 'history, depth', 'overridable',
+                   'defined in', 'what for'),
+                  [(_code(k), q.reliability, q.durability, f'{q.history} {q.depth}',
+                    'yes' if q.overridable else 'no', q.where, q.why)
+                   for k, q in QOS.items()])
+    out += ['', '## Nodes', '',
+            "Besides the parameters listed, every node has rclpy's "
+            + ', '.join(_code(p) for p in BUILTIN_PARAMETERS)
+            + ' and its parameter services (`~/describe_parameters`, `~/get_parameters`, '
+            '`~/set_parameters`, …). "live" parameters may change while the node runs '
+            '(`ros2 param set`); every other change is refused with a reason. A value '
+            'outside its range is refused; an unknown key stops the node at start-up.', '']
+    for exe in EXECUTABLES:
+        out += _executable_section(exe)
+    ex_ns = NAMESPACES['sma']
+    out += [
+        '## Overriding QoS', '',
+        'Each overridable endpoint declares three read-only parameters, '
+        '`qos_overrides.<fully qualified topic>.<publisher|subscription>.<policy>` with '
+        '`<policy>` one of ' + ', '.join(_code(p) for p in QOS_POLICIES) + ' '
+        "(rclpy's `QoSOverridingOptions.with_default_policies()`); the topic is the "
+        'resolved name, namespace included. Values: `reliability`: `reliable`, '
+        '`best_effort` or `system_default`; `history`: `keep_last`, `keep_all` or '
+        '`system_default`; `depth`: an integer. Durability is not overridable. They are '
+        'read once, when the endpoint is created: set them in a params file or with `-p`, '
+        'not with `ros2 param set`.', '',
+        'A params file (here for namespace `' + ex_ns + '`):', '',
+        '```yaml',
+        qos_yaml_example(ex_ns).rstrip('\n'),
+        '```', '',
+        'or on the command line:', '',
+        '```sh',
+        f'ros2 run sma_levitation_ros sma_stress_pid --ros-args -r __ns:={ex_ns} \\',
+        f'    -p qos_overrides.{ex_ns}/wire_voltage.publisher.reliability:=best_effort',
+        '```', '',
+        'A best-effort publisher does not match a reliable subscription: make the '
+        "readers (the other nodes' control subscriptions are reliable) best-effort too. "
+        'The runner (`sma-levitation run --engine ros`) sets '
+        "`qos_overrides.<topic>.publisher.depth` itself to the run's length so that its "
+        "recorder loses nothing. `/diagnostics` and rclpy's own `/clock` subscription "
+        'have no override parameters.', '',
+        'Unlike the other parameters, a `qos_overrides.*` key that names no endpoint of '
+        'the node (a misspelled topic) is ignored, not refused: check with '
+        "`ros2 param list` that the node declared it. The runner's `--params` file "
+        'takes the parameters of the Params classes only and refuses `qos_overrides` '
+        'keys as unknown; give them to `ros2 run` (or a launch file) instead.', '',
+    ]
+    return '\n'.join(out)
+
+
+# ------------------------------------------------------------------------ README blocks
+_BLOCK = re.compile(
+    r'(?P<begin>^<!-- BEGIN GENERATED: (?P<name>[a-z]+ [a-z]+)\b[^\n]*-->\n)'
+    r'(?P<body>.*?)'
+    r'(?P<end>^<!-- END GENERATED -->$)', re.S | re.M)
+
+#: the blocks README.md must hold
+README_BLOCKS = tuple(f'topics {system}' for system in TOPICS)
+
+
+def update_readme(text: str) -> str:
+    """
+    Return README text with every generated block rewritten.
+
+    :raises InterfacesError: an unknown block, or a block of README_BLOCKS missing.
+    """
+    found = [m.group('name') for m in _BLOCK.finditer(text)]
+    missing = [b for b in README_BLOCKS if b not in found]
+    if missing:
+        raise InterfacesError(f'README.md has no generated block {missing[0]!r}: add '
+                              f'"<!-- BEGIN GENERATED: {missing[0]} -->" and '
+                              '"<!-- END GENERATED -->" lines where it belongs')
+    return _BLOCK.sub(lambda m: m.group('begin') + render_readme_block(m.group('name'))
+                      + m.group('end'), text)
+
+
+def _root() -> Path:
+    return Path(__file__).resolve().parents[1]
+
+
+def _outputs(root: Path) -> dict[Path, str]:
+    readme = root / README_MD
+    if not readme.is_file() or not (root / 'package.xml').is_file():
+        raise InterfacesError(f'{root} is not the source tree (no README.md and '
+                              'package.xml): pass --root')
+    return {root / INTERFACES_MD: render_interfaces(),
+            readme: update_readme(readme.read_text(encoding='utf-8'))}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """
+    Print docs/INTERFACES.md, or write / check it and README's generated blocks.
+
+    :param argv: command-line arguments (default: ``sys.argv[1:]``).
+    :return: exit status: 0, 1 when ``--check`` finds a file out of date, 2 on an error.
+    """
+    parser = argparse.ArgumentParser(
+        prog='python -m sma_levitation_ros.interfaces',
+        description='Generate the interface documentation from the code.')
+    mode = parser.add_mutually_exclusive_group()
+    mode.add_argument('--write', action='store_true',
+                      help='rewrite docs/INTERFACES.md and the generated README.md blocks')
+    mode.add_argument('--check', action='store_true',
+                      help='exit 1 if docs/INTERFACES.md or README.md is out of date')
+    parser.add_argument('--root', type=Path, default=None,
+                        help='source tree (default: the one this module is in)')
+    args = parser.parse_args(argv)
+    if not (args.write or args.check):
+        sys.stdout.write(render_interfaces())
+        return 0
+    try:
+        outputs = _outputs(args.root or _root())
+    except InterfacesError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    stale = [p for p, text in outputs.items()
+             if not p.is_file() or p.read_text(encoding='utf-8') != text]
+    if args.check:
+        for p in stale:
+            print(f'{p} is out of date: run {REGENERATE}', file=sys.stderr)
+        return 1 if stale else 0
+    for p in stale:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(outputs[p], encoding='utf-8')
+        print(f'wrote {p}', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

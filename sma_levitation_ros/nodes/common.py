@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from typing import Any, Callable, Generic, Iterable, Sequence, TypeVar
 
 from builtin_interfaces.msg import Time as TimeMsg
@@ -29,7 +30,8 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from ..params import flatten, from_flat, ParamError, Params, specs
 
 __all__ = [
-    'ParamBinding', 'Diagnostics', 'StartupError', 'qos_reliable', 'qos_publisher',
+    'ParamBinding', 'Diagnostics', 'ThrottledWarnings', 'StartupError', 'qos_reliable',
+    'qos_publisher',
     'qos_override', 'PUBLISHER_DEPTH',
     'stamp_to_sec', 'sec_to_stamp', 'now_sec', 'run_node', 'make_executor', 'spin', 'OK',
     'WARN', 'ERROR',
@@ -239,6 +241,33 @@ class Diagnostics:
         st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in self.values.items()]
         arr.status = [st]
         self._pub.publish(arr)
+
+
+class ThrottledWarnings:
+    """
+    At most one warning line per key and period, with the count of the ones held back.
+
+    rclpy's ``throttle_duration_sec`` inspects the caller's frame on every call, even
+    when it suppresses the line (measured: about 3 ms per call), so a flood of bad
+    messages would eat a node's loop; this checks the clock first (about 1 us).
+    """
+
+    def __init__(self, node: Node, period: float = 1.0) -> None:
+        """Warn through ``node``'s logger, once per ``period`` (s) per key."""
+        self._logger = node.get_logger()
+        self._period = period
+        self._last: dict[str, float] = {}
+        self._held: dict[str, int] = {}
+
+    def __call__(self, key: str, text: str) -> None:
+        """Log ``text`` unless a line of ``key`` went out less than a period ago."""
+        now = time.monotonic()
+        if now - self._last.get(key, -math.inf) < self._period:
+            self._held[key] = self._held.get(key, 0) + 1
+            return
+        held = self._held.pop(key, 0)
+        self._last[key] = now
+        self._logger.warning(text + (f' ({held} more like it held back)' if held else ''))
 
 
 def _fmt(v: Any) -> str:

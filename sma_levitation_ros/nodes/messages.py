@@ -6,12 +6,19 @@ from __future__ import annotations
 
 import math
 
+from builtin_interfaces.msg import Time as TimeMsg
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 
 from .common import sec_to_stamp, stamp_to_sec
 
-__all__ = ['InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_joint', 'read_scalar',
-           'JointWriter', 'ScalarWriter']
+__all__ = ['InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_stamp', 'read_joint',
+           'read_scalar', 'JointWriter', 'ScalarWriter']
+
+#: finite values beyond these are not readings of this arm: refused as malformed
+ANGLE_BOUND = 2.0 * math.pi         # rad (a full turn)
+RATE_BOUND = 1e3                    # rad/s
+ACCELERATION_BOUND = 1e6            # rad/s^2
+STRESS_BOUND = 1e10                 # Pa (ten times any wire's strength)
 
 #: a stamp further ahead of the node's clock than this (s) is refused: the clocks of one
 #: machine, or of synchronised hosts, never differ by that much (with use_sim_time, a
@@ -39,14 +46,27 @@ def check_stamp(t: float, t_last: float, now: float) -> None:
         raise InputError(f'stamp went back in time ({t:.6f} s after {t_last:.6f} s)')
 
 
+def read_stamp(stamp: TimeMsg) -> float:
+    """
+    Seconds of a header stamp.
+
+    :raises InputError: nanosec >= 1e9 (not a normalised builtin_interfaces/Time).
+    """
+    if stamp.nanosec >= 1_000_000_000:
+        raise InputError(f'stamp nanosec={stamp.nanosec} is not below 1e9')
+    return stamp_to_sec(stamp)
+
+
 def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,
                need_effort: bool = False) -> tuple[float, float, float, float]:
     """
     (stamp s, position, velocity, effort) of joint ``name`` in a JointState.
 
-    Missing velocity/effort read as 0 unless required.
+    Missing velocity/effort read as 0 unless required. Position is an angle (rad),
+    velocity its rate, effort an angular acceleration (the set-point's feed-forward).
 
-    :raises InputError: unknown joint, arrays of the wrong length, or a non-finite value.
+    :raises InputError: unknown joint, arrays of the wrong length, a malformed stamp, or
+        a non-finite value or one beyond ANGLE_BOUND, RATE_BOUND, ACCELERATION_BOUND.
     """
     try:
         i = list(msg.name).index(name)
@@ -69,9 +89,12 @@ def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,
     elif need_effort:
         raise InputError('no effort')
     pos = msg.position[i]
-    t = stamp_to_sec(msg.header.stamp)
+    t = read_stamp(msg.header.stamp)
     if not (math.isfinite(pos) and math.isfinite(vel) and math.isfinite(eff)):
         raise InputError(f'non-finite value in joint {name!r}')
+    if abs(pos) > ANGLE_BOUND or abs(vel) > RATE_BOUND or abs(eff) > ACCELERATION_BOUND:
+        raise InputError(f'joint {name!r} value beyond its physical bound '
+                         f'(position {pos:.3g}, velocity {vel:.3g}, effort {eff:.3g})')
     return t, float(pos), float(vel), float(eff)
 
 
@@ -79,12 +102,16 @@ def read_scalar(msg: FluidPressure | Temperature) -> tuple[float, float]:
     """
     (stamp s, value) of a FluidPressure (Pa) or Temperature (degC) message.
 
-    :raises InputError: a non-finite value.
+    :raises InputError: a non-finite value, a stress beyond STRESS_BOUND, or a
+        malformed stamp.
     """
-    value = msg.fluid_pressure if isinstance(msg, FluidPressure) else msg.temperature
+    pressure = isinstance(msg, FluidPressure)
+    value = msg.fluid_pressure if pressure else msg.temperature
     if not math.isfinite(value):
         raise InputError('non-finite value')
-    return stamp_to_sec(msg.header.stamp), float(value)
+    if pressure and abs(value) > STRESS_BOUND:
+        raise InputError(f'stress {value:.3g} Pa beyond {STRESS_BOUND:g} Pa')
+    return read_stamp(msg.header.stamp), float(value)
 
 
 class JointWriter:

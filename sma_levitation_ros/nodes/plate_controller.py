@@ -28,22 +28,26 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable, run_node, stamp_to_sec, StartupError)
-from .messages import check_stamp, InputError
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node, StartupError, ThrottledWarnings)
+from .messages import check_stamp, InputError, read_stamp
 from .plate_sim import coil_voltage_msg, GAP_NAMES
 from ..levitation.controllers import DiscreteLqg
 from ..levitation.model import ModelError, N_UNITS
 
 __all__ = ['read_gap_sensors', 'PlateControllerNode', 'controller_main']
 
+#: finite readings beyond these are not gaps or coil currents of a rig: refused
+GAP_BOUND = 1.0          # m
+CURRENT_BOUND = 1e3      # A
+
 
 def read_gap_sensors(msg: JointState) -> tuple[float, np.ndarray]:
     """
     (stamp s, y = [z_1..5 (m), i_1..5 (A)]) of a gap_sensors message, in unit order.
 
-    :raises InputError: names other than gap_1..gap_5, arrays of the wrong length, or a
-        non-finite value.
+    :raises InputError: names other than gap_1..gap_5, arrays of the wrong length, a
+        malformed stamp, or a non-finite value or one beyond GAP_BOUND / CURRENT_BOUND.
     """
     names = list(msg.name)
     if sorted(names) != sorted(GAP_NAMES) or len(names) != N_UNITS:
@@ -62,7 +66,9 @@ def read_gap_sensors(msg: JointState) -> tuple[float, np.ndarray]:
         y[N_UNITS:] = [eff[j] for j in order]
     if not np.all(np.isfinite(y)):
         raise InputError('non-finite gap or current')
-    return stamp_to_sec(msg.header.stamp), y
+    if np.abs(y[:N_UNITS]).max() > GAP_BOUND or np.abs(y[N_UNITS:]).max() > CURRENT_BOUND:
+        raise InputError(f'gap or current beyond {GAP_BOUND:g} m / {CURRENT_BOUND:g} A')
+    return read_stamp(msg.header.stamp), y
 
 
 class PlateControllerNode(Node):
@@ -95,6 +101,7 @@ class PlateControllerNode(Node):
         self.stale = 0
         self.safe = False
         self.diag = Diagnostics(self, label)
+        self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
@@ -116,8 +123,8 @@ class PlateControllerNode(Node):
             self.safe = False
         elif t - self.t_done > self.loop.input_timeout and self.published:
             self.time_jumps += 1        # a gap in the stamps: the estimate is stale
-            self.get_logger().warn(f'gap_sensors stamps jumped {t - self.t_done:.3g} s: '
-                                   'estimator restarted', throttle_duration_sec=1.0)
+            self.warn('gap_sensors', f'gap_sensors stamps jumped {t - self.t_done:.3g} s: '
+                      'estimator restarted')
             self.ctrl.reset()
         self.t_input = t
         self.t_done = t
@@ -146,7 +153,7 @@ class PlateControllerNode(Node):
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1
-        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+        self.warn('rejected', f'rejected input: {reason}')
 
     def _update_diag(self) -> None:
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,

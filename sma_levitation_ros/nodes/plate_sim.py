@@ -151,13 +151,13 @@ class PlateSimNode(SimulatorNode):
             self.rejected += 1
             self.diag.values['rejected_commands'] = self.rejected
             self.diag.report(WARN, f'command refused: {exc}')
-            self.get_logger().warn(f'coil_voltage refused: {exc}', throttle_duration_sec=1.0)
+            self.warn('coil_voltage', f'coil_voltage refused: {exc}')
             return
         applied = self.plant.clamp_voltage(v) - self.plant.model.op.bias_voltage
         if np.any(np.abs(applied - v) > 1e-9 * (1.0 + np.abs(v))):   # the step clamps
             self.clamped += 1
-            self.get_logger().warn(f'coil_voltage {np.round(v, 3).tolist()} V clamped to '
-                                   'the amplifier limit', throttle_duration_sec=1.0)
+            self.warn('coil_voltage', 'coil_voltage [' + ', '.join(f'{x:.4g}' for x in v)
+                      + '] V clamped to the amplifier limit')
         if self.in_fallback:
             self.in_fallback = False
             self.get_logger().info('coil_voltage commands back: fallback off')

@@ -25,7 +25,7 @@ import numpy as np
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
-from .common import Diagnostics, ERROR, OK, WARN
+from .common import Diagnostics, ERROR, OK, ThrottledWarnings, WARN
 from ..sma.params import SimNodeParams
 
 __all__ = ['SimulatorNode']
@@ -70,6 +70,7 @@ class SimulatorNode(Node):
         self.stale_spells = 0
         self.command_stale = False
         self.diag = Diagnostics(self, 'simulator')
+        self.warn = ThrottledWarnings(self)
         self.create_service(Trigger, '~/start', self._on_start)
         self._timer: Any = None
         if node_cfg.lockstep:

@@ -71,14 +71,12 @@ class SmaArmSim(SimulatorNode):
             self.rejected += 1
             self.diag.values['rejected_commands'] = self.rejected
             self.diag.report(WARN, 'non-finite wire_voltage refused')
-            self.get_logger().warn('wire_voltage refused: non-finite; the last command holds',
-                                   throttle_duration_sec=1.0)
+            self.warn('wire_voltage', 'wire_voltage refused: non-finite; the last command holds')
             return
         clamped = self.plant.clamp_voltage(v)
         if clamped != v:
             self.clamped += 1
-            self.get_logger().warn(f'wire_voltage {v:.6g} V clamped to {clamped:g} V',
-                                   throttle_duration_sec=1.0)
+            self.warn('wire_voltage', f'wire_voltage {v:.6g} V clamped to {clamped:g} V')
         self.command = clamped
         self.command_received()
 

@@ -26,8 +26,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from .common import (Diagnostics, ERROR, now_sec, OK, ParamBinding, qos_override,
-                     qos_publisher, qos_reliable, run_node, WARN)
+from .common import (Diagnostics, ERROR, now_sec, OK, ParamBinding, qos_override, qos_publisher,
+                     qos_reliable, run_node, ThrottledWarnings, WARN)
 from .messages import check_stamp, InputError, JointWriter, read_joint, ScalarWriter
 from ..sma.ekf import SmaEkf
 from ..sma.params import SmaEkfConfig
@@ -79,6 +79,7 @@ class SmaEkfNode(Node):
         self.rejected = 0
         self.clamped = 0
         self.diag = Diagnostics(self, 'estimator')
+        self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
 
     def _on_voltage(self, msg: Float64) -> None:
@@ -160,7 +161,7 @@ class SmaEkfNode(Node):
     def _reject(self, reason: str) -> None:
         self.rejected += 1
         self.diag.report(WARN, f'rejected input: {reason}')
-        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+        self.warn('rejected', f'rejected input: {reason}')
 
     def _update_diag(self) -> None:
         h = self.ekf.health

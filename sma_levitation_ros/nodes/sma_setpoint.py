@@ -21,9 +21,9 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable, run_node, stamp_to_sec)
-from .messages import JointWriter
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node, ThrottledWarnings)
+from .messages import InputError, JointWriter, read_stamp
 from ..sma.params import SmaSetpointConfig
 
 __all__ = ['SmaSetpointNode', 'main']
@@ -48,6 +48,7 @@ class SmaSetpointNode(Node):
         self.rejected = 0
         self.t_last = -math.inf
         self.diag = Diagnostics(self, 'set-point')
+        self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
         if self.params.value.loop.lockstep:
             self.create_subscription(Clock, '/clock', self._on_clock, qos_reliable(10),
@@ -66,11 +67,16 @@ class SmaSetpointNode(Node):
         return response
 
     def _on_clock(self, msg: Clock) -> None:
-        t = stamp_to_sec(msg.clock)
+        try:
+            t = read_stamp(msg.clock)
+        except InputError as exc:
+            self.rejected += 1
+            self.warn('/clock', f'/clock refused: {exc}')
+            return
         if t < self.t_last:         # a repeat (a resent sample) passes: the same set-point
             self.rejected += 1
-            self.get_logger().warn(f'/clock went back in time ({t:.6f} s after '
-                                   f'{self.t_last:.6f} s): ignored', throttle_duration_sec=1.0)
+            self.warn('/clock', f'/clock went back in time ({t:.6f} s after '
+                      f'{self.t_last:.6f} s): ignored')
             return
         self.t_last = t
         self._publish(t)

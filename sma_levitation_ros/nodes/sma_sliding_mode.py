@@ -17,8 +17,8 @@ from typing import Any
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable, run_node)
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node, ThrottledWarnings)
 from .messages import InputError, read_joint, ScalarWriter
 from .sync import InputPair
 from ..sma.params import SmaSlidingModeConfig
@@ -53,6 +53,7 @@ class SmaSlidingModeNode(Node):
         self.stale = 0
         self.published = 0
         self.diag = Diagnostics(self, 'sliding mode')
+        self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
 
     def _retune(self, cfg: SmaSlidingModeConfig) -> None:
@@ -92,7 +93,7 @@ class SmaSlidingModeNode(Node):
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1
-        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+        self.warn('rejected', f'rejected input: {reason}')
 
     def _update_diag(self) -> None:
         v = self.diag.values

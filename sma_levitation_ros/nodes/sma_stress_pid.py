@@ -21,8 +21,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable, run_node)
+from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+                     run_node, ThrottledWarnings)
 from .messages import InputError, read_scalar
 from .sync import InputPair
 from ..control.pid import Pid
@@ -57,6 +57,7 @@ class VoltageCommandNode(Node):
         self.clamped = 0
         self.safe = False
         self.diag = Diagnostics(self, label)
+        self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
@@ -72,8 +73,7 @@ class VoltageCommandNode(Node):
             return
         if dt > self.loop.input_timeout:    # a gap in the stamps: start over, not integrate
             self.time_jumps += 1
-            self.get_logger().warn(f'input stamps jumped {dt:.3g} s: PID restarted',
-                                   throttle_duration_sec=1.0)
+            self.warn('input', f'input stamps jumped {dt:.3g} s: PID restarted')
             self.pid.reset(0.0)
             dt = FIRST_DT
         self.t_prev = t
@@ -106,7 +106,7 @@ class VoltageCommandNode(Node):
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1
-        self.get_logger().warn(f'rejected input: {reason}', throttle_duration_sec=1.0)
+        self.warn('rejected', f'rejected input: {reason}')
 
     def _update_diag(self) -> None:
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,

@@ -111,8 +111,13 @@ class SmaEkf:
         return False
 
     def update(self, theta_measured: float) -> bool:
-        """Fuse one angle measurement (rad); False if refused or gated."""
-        if not math.isfinite(theta_measured):
+        """
+        Fuse one angle measurement (rad); False if refused or gated.
+
+        A non-finite angle, or one beyond a full turn (not an angle of this arm), is
+        refused.
+        """
+        if not (math.isfinite(theta_measured) and abs(theta_measured) <= 2.0 * math.pi):
             self.health.rejected_inputs += 1
             return False
         p00 = float(self.P[0, 0])

@@ -616,9 +616,9 @@ def render_interfaces() -> str:
         "`qos_overrides.<topic>.publisher.depth` itself to the run's length so that its "
         "recorder loses nothing. `/diagnostics` and rclpy's own `/clock` subscription "
         'have no override parameters.', '',
-        'Unlike the other parameters, a `qos_overrides.*` key that names no endpoint of '
-        'the node (a misspelled topic) is ignored, not refused: check with '
-        "`ros2 param list` that the node declared it. The runner's `--params` file "
+        'A `qos_overrides.*` key that names no endpoint or policy of the node (a '
+        'misspelled topic) is refused at start-up by name, like any unknown parameter. '
+        "The runner's `--params` file "
         'takes the parameters of the Params classes only and refuses `qos_overrides` '
         'keys as unknown; give them to `ros2 run` (or a launch file) instead.', '',
     ]

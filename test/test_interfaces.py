@@ -248,15 +248,20 @@ def test_documented_qos_yaml_example_works(ros, tmp_path):
 
 
 def test_documented_limits_of_qos_overrides(ros, tmp_path):
-    """INTERFACES.md: a misspelled override is ignored, and the runner refuses them."""
+    """INTERFACES.md: a misspelled override is refused by name; the runner refuses them."""
+    from sma_levitation_ros.nodes.common import check_qos_overrides, StartupError
     from sma_levitation_ros.nodes.sma_ekf import SmaEkfNode
     from sma_levitation_ros.params import ParamError
     from sma_levitation_ros.sma.config import load_sma_config
     key = f'qos_overrides.{NS}/joint_statez.subscription.depth'
     node = ros.start(SmaEkfNode, **{key: 5})
     assert not node.has_parameter(key)
+    with pytest.raises(StartupError, match='unknown QoS override .*joint_statez'):
+        check_qos_overrides(node)           # what run_node does after construction
+    good = ros.start(SmaEkfNode, **{f'qos_overrides.{NS}/joint_states.subscription.depth': 5})
+    check_qos_overrides(good)
     text = itf.render_interfaces()
-    assert 'is ignored, not refused' in text and 'refuses `qos_overrides`' in text
+    assert 'is refused at start-up by name' in text and 'refuses `qos_overrides`' in text
     params = tmp_path / 'qos.yaml'
     params.write_text(itf.qos_yaml_example())
     with pytest.raises(ParamError, match="sma_ekf: unknown parameter 'qos_overrides"):

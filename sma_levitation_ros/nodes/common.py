@@ -32,7 +32,7 @@ from ..params import flatten, from_flat, ParamError, Params, specs
 __all__ = [
     'ParamBinding', 'Diagnostics', 'ThrottledWarnings', 'StartupError', 'qos_reliable',
     'qos_publisher',
-    'qos_override', 'PUBLISHER_DEPTH',
+    'qos_override', 'check_qos_overrides', 'PUBLISHER_DEPTH',
     'stamp_to_sec', 'sec_to_stamp', 'now_sec', 'run_node', 'make_executor', 'spin', 'OK',
     'WARN', 'ERROR',
 ]
@@ -298,6 +298,25 @@ def spin(executor: Any, context: Any = None) -> None:
         executor.spin_once(timeout_sec=0.1)
 
 
+def check_qos_overrides(node: Node) -> None:
+    """
+    Refuse ``qos_overrides.*`` keys of the params file that match no endpoint of the node.
+
+    rclpy declares the override parameters of each publisher and subscription created
+    with QoSOverridingOptions and silently ignores any other key; a misspelled topic or
+    policy would leave the QoS unchanged without a word.
+
+    :raises StartupError: naming the first unknown key.
+    """
+    overrides = getattr(node, '_parameter_overrides', {})
+    unknown = sorted(k for k in overrides
+                     if k.startswith('qos_overrides.') and not node.has_parameter(k))
+    if unknown:
+        raise StartupError(f'{node.get_name()}: unknown QoS override {unknown[0]!r} (no such '
+                           'topic, endpoint kind or policy; the overridable ones are '
+                           'declared as parameters: history, depth, reliability)')
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """
     Init rclpy, build the node, spin until Ctrl-C or shutdown; returns exit status.
@@ -309,6 +328,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     executor = None
     try:
         node = factory()
+        check_qos_overrides(node)
         executor = make_executor()
         executor.add_node(node)
         spin(executor)

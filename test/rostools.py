@@ -4,9 +4,11 @@
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, Callable
 
+import numpy as np
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -81,3 +83,20 @@ class RosHarness:
 def set_param(node: Node, name: str, value: Any) -> Any:
     """Set one parameter through the node's own API; returns the SetParametersResult."""
     return node.set_parameters([Parameter(name, value=value)])[0]
+
+
+def non_finite(value: Any, path: str, bad: list[str]) -> None:
+    """Append to ``bad`` the path of each non-finite float (or 'nan'/'inf' text) in a message."""
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            bad.append(path)
+    elif isinstance(value, str):
+        if value.strip().lower() in ('nan', 'inf', '-inf', '+inf'):
+            bad.append(f'{path}={value!r}')
+    elif hasattr(value, 'get_fields_and_field_types'):
+        for name in value.get_fields_and_field_types():
+            non_finite(getattr(value, name), f'{path}.{name}', bad)
+    elif isinstance(value, (list, tuple, np.ndarray)) or type(value).__name__ == 'array':
+        for i, v in enumerate(value):
+            non_finite(float(v) if isinstance(v, (np.floating, float)) else v,
+                       f'{path}[{i}]', bad)

@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 from rosgraph_msgs.msg import Clock
-from rostools import RosHarness
+from rostools import non_finite, RosHarness
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
 from sma_levitation_ros.nodes.plate_one_dof import PlateOneDofNode
@@ -48,22 +48,6 @@ def ros():
 
 
 # ------------------------------------------------------------------ checking outputs
-def _finite(value: Any, path: str, bad: list[str]) -> None:
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            bad.append(path)
-    elif isinstance(value, str):
-        if value.strip().lower() in ('nan', 'inf', '-inf', '+inf'):
-            bad.append(f'{path}={value!r}')
-    elif hasattr(value, 'get_fields_and_field_types'):
-        for name in value.get_fields_and_field_types():
-            _finite(getattr(value, name), f'{path}.{name}', bad)
-    elif isinstance(value, (list, tuple, np.ndarray)) or type(value).__name__ == 'array':
-        for i, v in enumerate(value):
-            _finite(float(v) if isinstance(v, (np.floating, float)) else v, f'{path}[{i}]',
-                    bad)
-
-
 class Outputs:
     """Wraps a node's publishers: each message is checked when the node publishes it."""
 
@@ -80,7 +64,7 @@ class Outputs:
         def publish(msg: Any) -> None:
             self.counts[topic] += 1
             bad: list[str] = []
-            _finite(msg, topic, bad)
+            non_finite(msg, topic, bad)
             if bad:
                 self.violations.append(f'non-finite {bad[:3]}')
             elif limit is not None and not limit(msg):
@@ -433,8 +417,8 @@ def test_generator_makes_every_kind_of_malformed_message():
 def test_checker_catches_a_nan_anywhere():
     bad: list[str] = []
     m = DiagnosticArray()
-    _finite(m, 'd', bad)
+    non_finite(m, 'd', bad)
     assert not bad
     js = JointState(name=['a'], position=[0.0], velocity=[math.nan])
-    _finite(js, 'j', bad)
+    non_finite(js, 'j', bad)
     assert bad == ['j.velocity[0]']

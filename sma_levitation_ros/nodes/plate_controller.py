@@ -121,8 +121,9 @@ class PlateControllerNode(Node):
         if self.safe:                   # fresh input after a stale spell: start over
             self.ctrl.reset()
             self.safe = False
-        elif t - self.t_done > self.loop.input_timeout and self.published:
-            self.time_jumps += 1        # a gap in the stamps: the estimate is stale
+        elif (self.loop.lockstep and self.published
+              and t - self.t_done > self.loop.input_timeout):
+            self.time_jumps += 1        # a jump of the sample stamps: the estimate is stale
             self.warn('gap_sensors', f'gap_sensors stamps jumped {t - self.t_done:.3g} s: '
                       'estimator restarted')
             self.ctrl.reset()

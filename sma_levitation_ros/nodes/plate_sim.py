@@ -140,6 +140,7 @@ class PlateSimNode(SimulatorNode):
                 sample_rate=cfg.sample_rate, max_voltage=cfg.amplifier.max_voltage), model)
         self.in_fallback = False
         self.fallback_samples = 0
+        self.max_abs_gap = 0.0              # largest true |z| published (m)
         self._y = np.zeros(2 * N_UNITS)     # the current sample's measurement
         self._y_k = -1                      # ... and its sample index
         self.init_time_keeping(cfg.node, self.plant.sample_period)
@@ -211,6 +212,7 @@ class PlateSimNode(SimulatorNode):
         self._y_k = self.k
         m = N_UNITS
         truth = p.truth()               # [z, i, W - W_s]
+        self.max_abs_gap = max(self.max_abs_gap, float(np.abs(truth[:m]).max()))
         self.pub_modal.publish(self._w_modal.fill(t, truth[2 * m:], p.x[m:2 * m],
                                                   truth[m:2 * m]))
         self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
@@ -222,6 +224,7 @@ class PlateSimNode(SimulatorNode):
         v['clamped_commands'] = self.clamped
         v['fallback_active'] = self.in_fallback
         v['fallback_samples'] = self.fallback_samples
+        v['max_abs_gap_deviation_m'] = self.max_abs_gap
         td = self.plant.touchdown
         v['touchdowns'] = 0 if td is None else 1
         if td is not None:

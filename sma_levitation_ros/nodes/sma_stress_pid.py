@@ -8,7 +8,7 @@ time a watchdog commands 0 V while the set-point or the estimate is older than
 input_timeout, with an ERROR diagnostic; output resumes when fresh inputs return.
 An input that is non-finite, stamped in the future or back in time is refused (counted,
 WARN diagnostic, throttled log line; the last good state is kept); a jump forward of
-more than input_timeout between samples restarts the PID instead of integrating over it.
+more than input_timeout between samples is integrated over input_timeout only.
 PID gains are live-tunable.
 """
 
@@ -71,11 +71,11 @@ class VoltageCommandNode(Node):
         if dt <= 0.0:
             self._reject(f'input stamp went back or repeated (dt={dt:.3g} s)')
             return
-        if dt > self.loop.input_timeout:    # a gap in the stamps: start over, not integrate
+        if dt > self.loop.input_timeout:    # a gap in the stamps: do not integrate over it
             self.time_jumps += 1
-            self.warn('input', f'input stamps jumped {dt:.3g} s: PID restarted')
-            self.pid.reset(0.0)
-            dt = FIRST_DT
+            self.warn('input', f'input stamps jumped {dt:.3g} s: integrated over '
+                      f'{self.loop.input_timeout:g} s only')
+            dt = self.loop.input_timeout
         self.t_prev = t
         v = self.pid.update(setpoint, measurement, dt)
         self.inputs.done()

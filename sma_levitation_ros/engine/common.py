@@ -152,7 +152,8 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
              start: Sequence[str], sample_topic: str, n_samples: int, duration: float,
              lockstep: bool, domain: int, stats: RosRunStats, start_timeout: float,
              setup: Callable[[Node], Callable[[], bool] | None] | None = None,
-             placement: Mapping[str, Placement] | None = None) -> None:
+             placement: Mapping[str, Placement] | None = None,
+             graph_settle_s: float = GRAPH_SETTLE_S) -> None:
     """
     Start ``nodes`` as processes, record ``topics`` to ``out/bag``, run, stop.
 
@@ -167,6 +168,11 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     :param placement: per node name, a command prefix and environment additions (e.g.
         ``ip netns exec`` into another network namespace with its own discovery
         settings); nodes not named start as the runner's children in its environment.
+    :param graph_settle_s: wall time (s) between a complete graph and the start. The
+        nodes' endpoints match each other later than the runner sees them, more so on a
+        loaded machine or across hosts (measured on 2 cores at load 4-10, two network
+        namespaces: 1 s lost the first sample's command in 3 of 6 runs, 4 s in none of 6;
+        one host, load 6: 1 s in 1 of 3, 4 s in none of 3).
 
     Fills ``stats.wall_time_s`` (all of it), ``run_wall_s`` (start service to the last
     sample), ``exit_codes`` and ``recorded``; every process is
@@ -218,7 +224,7 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         # Endpoints are seen before every writer has matched its readers; a sample
         # published before a reliable volatile reader matched is lost to it. Let the
         # matching finish before the first sample.
-        settled = time.monotonic() + GRAPH_SETTLE_S
+        settled = time.monotonic() + graph_settle_s
         while time.monotonic() < settled:
             executor.spin_once(timeout_sec=0.05)
             check_alive(procs)

@@ -19,8 +19,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from .common import (fill_stats, free_domain_id, read_bag, RosRunError, RosRunStats, run_loop,
-                     stamp_ns, unique_samples)
+from .common import (fill_stats, free_domain_id, GRAPH_SETTLE_S, read_bag, RosRunError,
+                     RosRunStats, run_loop, stamp_ns, unique_samples)
 from .processes import Placement
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
@@ -71,7 +71,8 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
 
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
                 realtime: bool = False, domain_id: int | None = None,
-                start_timeout: float = 30.0, placement: Mapping[str, Placement] | None = None
+                start_timeout: float = 30.0, placement: Mapping[str, Placement] | None = None,
+                graph_settle_s: float = GRAPH_SETTLE_S
                 ) -> tuple[dict[str, np.ndarray], RosRunStats]:
     """
     Run the loop as ROS processes, record ``out/bag``, return the table and stats.
@@ -87,6 +88,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     :param placement: where node processes run, per node name (see
         :func:`~sma_levitation_ros.engine.common.run_loop`); the runner and its recorder
         stay in this process.
+    :param graph_settle_s: wall time (s) from a complete graph to the start (longer across
+        hosts; see :func:`~sma_levitation_ros.engine.common.run_loop`).
 
     :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
@@ -110,7 +113,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
              start=('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)),
              sample_topic='true_state', n_samples=n_samples, duration=duration,
              lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout,
-             placement=placement)
+             placement=placement, graph_settle_s=graph_settle_s)
     table, sim_diag = bag_to_table(out / 'bag', lockstep=lockstep,
                                    n_samples=n_samples if lockstep else None)
     fill_stats(stats, sim_diag, len(table['t']))

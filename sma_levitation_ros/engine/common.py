@@ -118,8 +118,13 @@ def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
             raise RosRunError(f'graph incomplete after {timeout:g} s: waiting for {missing}')
 
 
-#: wall time (s) between a complete graph and the start, for the DDS matching to finish
-GRAPH_SETTLE_S = 1.0
+#: wall time (s) between a complete graph and the start, for the DDS matching to finish:
+#: a complete graph (every topic has its publishers and subscribers) does not mean every
+#: writer has matched every reader, and a lockstep sample lost to a reader still matching
+#: is lost for good (nodes do not answer a resent sample). Measured on 2 cores at load
+#: 4-10: 1 s lost the first command in 3 of 6 two-host runs and 1 of 3 on one host, 4 s
+#: in none of 6; an idle machine never lost it at 1 s.
+GRAPH_SETTLE_S = 3.0
 #: the run is drained when no message has arrived for this long (s), or after the max
 QUIET_S = 0.5
 QUIET_MAX_S = 20.0
@@ -208,7 +213,9 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     try:
         for name in nodes:
             extra = ['-p', 'use_sim_time:=true'] if lockstep and name != sim else []
-            extra += history_args(publishes[name], namespace, n_samples + 100)
+            # /clock exists in lockstep only (an override of an absent endpoint is refused)
+            extra += history_args([t for t in publishes[name] if lockstep or t != '/clock'],
+                                  namespace, n_samples + 100)
             where = placement.get(name, Placement())
             procs.append(NodeProcess(name, common + extra, {**env, **where.env}, logs,
                                      prefix=where.prefix))
@@ -283,8 +290,8 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     finally:
         stats.exit_codes = stop_all(procs)
         if recorder is not None:
+            recorder.close()                # takes what DDS acknowledged but not yet handed over
             stats.recorded = dict(recorder.counts)
-            recorder.close()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)

@@ -295,7 +295,14 @@ def spin(executor: Any, context: Any = None) -> None:
     """
     ok = rclpy.ok if context is None else context.ok
     while ok():
-        executor.spin_once(timeout_sec=0.1)
+        try:
+            executor.spin_once(timeout_sec=0.1)
+        except RuntimeError:
+            # a signal inside the executor's wait surfaces as pybind11's "Unable to
+            # convert call argument" once the context is shut down: that is a shutdown
+            if ok():
+                raise
+            break
 
 
 def check_qos_overrides(node: Node) -> None:

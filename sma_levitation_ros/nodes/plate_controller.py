@@ -116,8 +116,9 @@ class PlateControllerNode(Node):
         if t == self.t_done:            # a resent sample: computed already
             self.repeated += 1
             return
+        self.t_input = t                # (a late sample still shows the sensor is alive)
         if not self.loop.lockstep and now - t > self.loop.input_timeout:
-            return                      # stale on arrival: the watchdog's business
+            return                      # stale on arrival: not computed
         if self.safe:                   # fresh input after a stale spell: start over
             self.ctrl.reset()
             self.safe = False
@@ -127,7 +128,6 @@ class PlateControllerNode(Node):
             self.warn('gap_sensors', f'gap_sensors stamps jumped {t - self.t_done:.3g} s: '
                       'estimator restarted')
             self.ctrl.reset()
-        self.t_input = t
         self.t_done = t
         self.publish(self.ctrl.update(y))
 

@@ -170,7 +170,9 @@ class PlateSimNode(SimulatorNode):
         """
         One sample with the held dynamic voltages; True at a touchdown (run over).
 
-        In fallback, the local loops compute the voltages from this sample's measurement.
+        In fallback, the local loops compute the voltages from this sample's measurement
+        (they start from the equilibrium: measured, a 1-DOF estimate kept warm under the
+        modal LQR's voltages took over no better, 0.8 vs 0.7 mm after a 50 ms hold).
         """
         if self.in_fallback and self.fallback is not None:
             if self._y_k != self.k:     # a caught-up sample nobody saw: measure it now

@@ -8,10 +8,12 @@ for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed d
 and publishes the same sample again (``lockstep_resends`` times) before advancing with
 the last command. Real time: a wall-clock timer steps the plant at its rate, catching up
 after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall is skipped and
-counted as an overrun), and a command older than ``command_timeout`` is replaced by the
-plant's safe command. A real-time sample is stamped with the time it represents, the
-start time plus k periods (ROS clock), not the time it happened to be published: an
-estimator integrating over stamp differences then integrates exactly the plant's time.
+counted as an overrun), and from the first sample whose time is more than
+``command_timeout`` after the last command's arrival the plant's safe command holds
+(also inside a catch-up: a stall of the simulator does not stretch the timeout). A
+real-time sample is stamped with the time it represents, the start time plus k periods
+(ROS clock), not the time it happened to be published: an estimator integrating over
+stamp differences then integrates exactly the plant's time.
 Both stop at ``stop_time``; ``~/start`` starts.
 """
 
@@ -209,15 +211,7 @@ class SimulatorNode(Node):
             self.on_time += 1
         self._commands_since_tick = 0
         now = time.monotonic()
-        if now - self.command_wall > self.node_cfg.command_timeout:
-            if not self.command_stale:          # a stale spell begins
-                self.command_stale = True
-                self.stale_spells += 1
-                self.hold_safe_command()
-                self.diag.report(ERROR, 'command stale: safe command')
-                self.update_diag()              # the ERROR goes out at once, not in 1 s
-                self.diag.publish()
-        else:
+        if now - self.command_wall <= self.node_cfg.command_timeout:
             self.diag.report(OK, 'running')
         behind = int((now - self._t0_wall) / self.dt) - self.k
         if behind > MAX_CATCH_UP:       # a stall longer than the catch-up: skip it
@@ -228,7 +222,13 @@ class SimulatorNode(Node):
             behind = MAX_CATCH_UP
         if behind < 1:                  # an early tick: the plant is not behind
             return
+        timeout = self.node_cfg.command_timeout
         for _ in range(behind):
+            # the sample's own wall time: after a stall of this process the catch-up
+            # goes safe where the amplifier's timeout would have, not at the next tick
+            if (not self.command_stale
+                    and self._t0_wall + self.k * self.dt - self.command_wall > timeout):
+                self._go_safe()
             if self.step_plant():
                 return self._end_run()
             self.k += 1
@@ -238,6 +238,15 @@ class SimulatorNode(Node):
         self._publish()
         if self.finished or self.samples % 100 == 0:
             self.update_diag()
+
+    def _go_safe(self) -> None:
+        """Begin a stale spell: the safe command, an ERROR published at once."""
+        self.command_stale = True
+        self.stale_spells += 1
+        self.hold_safe_command()
+        self.diag.report(ERROR, 'command stale: safe command')
+        self.update_diag()
+        self.diag.publish()
 
     def _publish(self) -> None:
         t = self.sim_time if self.node_cfg.lockstep else self._t0_ros + self.sim_time

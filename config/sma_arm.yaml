@@ -197,6 +197,8 @@
       gate_max_consecutive: 5
     # amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before the prediction, as the amplifier clamps it [V]; range [0, 100], read-only
     max_voltage: 20.0
+    # real time: a command older than this is predicted as 0 V, as the amplifier (sma_arm_sim's node.command_timeout) applies it [s]; range [0.001, 10]
+    command_timeout: 0.1
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

@@ -139,18 +139,26 @@ def test_realtime_ekf_predicts_each_stretch_with_the_command_then_in_force(ros):
     node = ros.start(SmaEkfNode)
     calls = []
     node._predict = lambda v, dt: calls.append((v, round(dt, 9)))
-    node._v_at_last = 3.0
+    node._v_at_last = (0.99, 3.0)
     node._history.extend([(0.999, 5.0), (1.001, 7.0), (1.0025, 9.0), (1.004, 11.0)])
     node._predict_piecewise(1.0, 1.003)
     # 5 V arrived before the interval and is in force at its start; 11 V comes after it
     assert calls == [(5.0, 0.001), (7.0, 0.0015), (9.0, 0.0005)]
-    assert node._v_at_last == 9.0 and list(node._history) == [(1.004, 11.0)]
+    assert node._v_at_last == (1.0025, 9.0) and list(node._history) == [(1.004, 11.0)]
     calls.clear()
     node._predict_piecewise(1.003, 1.005)
     assert calls == [(9.0, 0.001), (11.0, 0.001)] and not node._history
     calls.clear()
     node._predict_piecewise(1.005, 1.006)                     # no new command
     assert calls == [(11.0, 0.001)]
+    # the controller died: 11 V arrived at 1.004 s, stale after command_timeout (0.1 s),
+    # from then on 0 V, as the amplifier applies it
+    calls.clear()
+    node._predict_piecewise(1.006, 1.2)
+    assert calls == [(11.0, 0.098), (0.0, 0.096)]
+    calls.clear()
+    node._predict_piecewise(1.2, 1.3)
+    assert calls == [(0.0, 0.1)]
 
 
 def test_sliding_mode_node_is_the_core_law(ros):

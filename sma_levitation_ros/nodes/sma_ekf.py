@@ -8,7 +8,8 @@ command that answered the previous estimate has arrived, so the prediction uses 
 voltage that was really applied over the interval. In real time the node keeps the
 commands with their arrival times (node clock) and predicts piecewise, each stretch of
 the interval with the command then in force: a measurement that arrives late or after a
-lost one is not predicted with a command that came after it.
+lost one is not predicted with a command that came after it, and a command older than
+command_timeout is taken as 0 V, as the amplifier takes it.
 
 A command is clamped to the amplifier range [0, max_voltage] before it is used, as the
 amplifier clamps it. A non-finite value, unknown joint, stamp in the future or back in
@@ -72,7 +73,7 @@ class SmaEkfNode(Node):
         self.voltage = 0.0
         #: real time: (arrival time s, voltage) of recent commands, oldest first
         self._history: deque[tuple[float, float]] = deque(maxlen=HISTORY)
-        self._v_at_last = 0.0          # the command in force at t_last
+        self._v_at_last = (-math.inf, 0.0)    # (arrival s, V) of the command in force
         self.t_last: float | None = None
         self._pending: tuple[float, float] | None = None
         self._voltages_since_estimate = 0
@@ -146,17 +147,33 @@ class SmaEkfNode(Node):
         Then forget the commands that are no longer needed.
         """
         hist = self._history
-        v, start = self._v_at_last, t0
+        t_v, v = self._v_at_last
+        start = t0
         while hist and hist[0][0] <= t0:      # arrived before the interval: in force
-            v = hist.popleft()[1]
+            t_v, v = hist.popleft()
         while hist and hist[0][0] < t1:
             t_cmd, v_next = hist.popleft()
             if t_cmd > start:
-                self._predict(v, t_cmd - start)
+                self._predict_held(t_v, v, start, t_cmd)
                 start = t_cmd
-            v = v_next
-        self._predict(v, t1 - start)
-        self._v_at_last = v
+            t_v, v = t_cmd, v_next
+        self._predict_held(t_v, v, start, t1)
+        self._v_at_last = (t_v, v)
+
+    def _predict_held(self, t_v: float, v: float, start: float, stop: float) -> None:
+        """
+        Predict from start to stop with the command v that arrived at t_v.
+
+        From t_v + command_timeout on with 0 V, as the amplifier does when its command
+        goes stale (a dead controller): the estimate keeps tracking a cooling wire.
+        """
+        expiry = t_v + self.params.value.command_timeout
+        if expiry < stop:
+            if expiry > start:
+                self._predict(v, expiry - start)
+            start, v = max(start, expiry), 0.0
+        if stop > start:
+            self._predict(v, stop - start)
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1

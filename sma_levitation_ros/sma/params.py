@@ -296,6 +296,9 @@ class SmaEkfConfig(Params):
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True, description=(
         'amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before '
         'the prediction, as the amplifier clamps it'))
+    command_timeout: float = param(0.1, unit='s', lo=1e-3, hi=10.0, description=(
+        'real time: a command older than this is predicted as 0 V, as the amplifier '
+        "(sma_arm_sim's node.command_timeout) applies it"))
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     @property

@@ -9,7 +9,9 @@ parameter class, node name, default namespace, the topics it publishes and subsc
 catalogue per system (:data:`TOPICS`) says what each topic carries, in which units;
 :data:`TOOLS` lists the console scripts whose topics are chosen on the command line.
 Parameters are not listed here: they come from the Params classes through
-:func:`~sma_levitation_ros.params.specs`, the nodes' own source.
+:func:`~sma_levitation_ros.params.specs`, the nodes' own source; a lifecycle executable
+(``lifecycle=True``) adds the lifecycle services and the ``autostart`` parameter of
+:mod:`sma_levitation_ros.nodes.lifecycle`.
 
 ``python -m sma_levitation_ros.interfaces`` prints ``docs/INTERFACES.md``; ``--write``
 rewrites it and the generated blocks of ``README.md`` (between ``<!-- BEGIN GENERATED:
@@ -38,9 +40,10 @@ __all__ = [
     'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'SIM_TIME', 'QosProfile', 'QOS', 'QOS_POLICIES',
     'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service', 'Executable', 'EXECUTABLES',
     'Tool', 'TOOLS',
-    'BUILTIN_PARAMETERS', 'InterfacesError', 'resolve', 'endpoints', 'qos_override_keys',
-    'parameter_names', 'qos_yaml_example', 'render_interfaces', 'render_readme_block',
-    'update_readme', 'main',
+    'BUILTIN_PARAMETERS', 'LIFECYCLE_PARAMETER', 'LIFECYCLE_SERVICES', 'InterfacesError',
+    'resolve', 'endpoints', 'qos_override_keys', 'parameter_names',
+    'lifecycle_parameter_names', 'qos_yaml_example', 'render_interfaces',
+    'render_readme_block', 'update_readme', 'main',
 ]
 
 PUB = 'publishes'
@@ -57,6 +60,12 @@ QOS_POLICIES = ('history', 'depth', 'reliability')
 
 #: parameters rclpy declares on every node, besides the Params class's and the QoS ones
 BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+#: the parameter every lifecycle node declares (nodes/lifecycle.py): name, default,
+#: description (the node's read-only descriptor says the same)
+LIFECYCLE_PARAMETER = ('autostart', True,
+                       'configure and activate at start-up (false: wait unconfigured for a '
+                       'lifecycle manager or `ros2 lifecycle set`)')
 
 INTERFACES_MD = Path('docs') / 'INTERFACES.md'
 README_MD = Path('README.md')
@@ -156,6 +165,13 @@ class Executable:
     live: tuple[str, ...]
     endpoints: tuple[Endpoint, ...]
     services: tuple[Service, ...] = ()
+    #: what deactivate does, for a lifecycle node (nodes/lifecycle.py); '' for a plain node
+    deactivate: str = ''
+
+    @property
+    def lifecycle(self) -> bool:
+        """Say whether the node is a managed node (rclpy lifecycle)."""
+        return bool(self.deactivate)
 
     @property
     def namespace(self) -> str:
@@ -193,6 +209,7 @@ _F64A = 'std_msgs/msg/Float64MultiArray'
 _CLOCK = 'rosgraph_msgs/msg/Clock'
 _DIAG = 'diagnostic_msgs/msg/DiagnosticArray'
 _TRIGGER = 'std_srvs/srv/Trigger'
+_LC = 'lifecycle_msgs/srv/'
 
 #: system -> its topics, in the order the documentation lists them
 TOPICS: dict[str, tuple[TopicInfo, ...]] = {
@@ -245,6 +262,25 @@ _START_SETPOINT = Service('~/start', _TRIGGER,
                           'with `autostart: false`')
 
 
+#: the services of every lifecycle node (rclpy's LifecycleNode)
+LIFECYCLE_SERVICES: tuple[Service, ...] = (
+    Service('~/change_state', _LC + 'ChangeState',
+            'trigger a transition (`configure`, `activate`, `deactivate`, `cleanup`, '
+            '`shutdown`); `ros2 lifecycle set`'),
+    Service('~/get_state', _LC + 'GetState', 'the current state; `ros2 lifecycle get`'),
+    Service('~/get_available_states', _LC + 'GetAvailableStates', 'every state'),
+    Service('~/get_available_transitions', _LC + 'GetAvailableTransitions',
+            'the transitions possible from the current state; `ros2 lifecycle list`'),
+    Service('~/get_transition_graph', _LC + 'GetAvailableTransitions', 'every transition'),
+)
+
+_STOP_OUTPUT = ('stops publishing: the nodes downstream go stale and the stress PID '
+                'commands 0 V')
+_ZERO_VOLT = 'publishes 0 V on `wire_voltage` once, then nothing until activated again'
+_NO_COMMAND = ("stops commanding (the amplifiers' command timeout takes over: plate_sim's "
+               '`fallback`), as on stale input')
+
+
 def _pubs(*topics: str, qos: str = 'sample') -> tuple[Endpoint, ...]:
     return tuple(Endpoint(t, PUB, qos) for t in topics)
 
@@ -260,14 +296,16 @@ _TIME_SOURCE = Endpoint('/clock', SUB, 'time_source', SIM_TIME)
 
 def _exe(name: str, system: str, module: str, node_class: str, config: type[Params],
          role: str, endpoints: Sequence[Endpoint], *, live: Sequence[str] = (),
-         services: Sequence[Service] = (), sim: bool = False) -> Executable:
+         services: Sequence[Service] = (), sim: bool = False,
+         deactivate: str = '') -> Executable:
     return Executable(
         name=name, system=system, module=f'sma_levitation_ros.nodes.{module}',
         node_class=node_class, config=config, node_name=name, role=role,
         lockstep_parameter='node.lockstep' if sim else 'loop.lockstep',
         lockstep_uses_sim_time=not sim, live=tuple(live),
         endpoints=tuple(endpoints) + (() if sim else (_TIME_SOURCE,)),
-        services=tuple(services))
+        services=tuple(services) + (LIFECYCLE_SERVICES if deactivate else ()),
+        deactivate=deactivate)
 
 
 #: every node executable (setup.py console_scripts), in the README's order
@@ -281,16 +319,16 @@ EXECUTABLES: tuple[Executable, ...] = (
     _exe('sma_ekf', 'sma', 'sma_ekf', 'SmaEkfNode', SmaEkfConfig,
          'EKF on θ, ω, σ, T, ξ from the angle and the applied voltage',
          _pubs('state_estimate', 'stress_estimate', 'temperature_estimate') + (_DIAG_PUB,)
-         + _subs('joint_states', 'wire_voltage')),
+         + _subs('joint_states', 'wire_voltage'), deactivate=_STOP_OUTPUT),
     _exe('sma_sliding_mode', 'sma', 'sma_sliding_mode', 'SmaSlidingModeNode',
          SmaSlidingModeConfig,
          'eq. 14: angle set-point + estimate → stress set-point',
          _pubs('stress_setpoint') + (_DIAG_PUB,) + _subs('state_estimate', 'angle_setpoint'),
-         live=('smc.',)),
+         live=('smc.',), deactivate=_STOP_OUTPUT),
     _exe('sma_stress_pid', 'sma', 'sma_stress_pid', 'SmaStressPidNode', StressPidParams,
          'stress set-point + estimate → wire voltage, clamped to `[0, max_voltage]`',
          _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('stress_setpoint', 'stress_estimate'),
-         live=('pid.',)),
+         live=('pid.',), deactivate=_ZERO_VOLT),
     _exe('sma_setpoint', 'sma', 'sma_setpoint', 'SmaSetpointNode', SmaSetpointConfig,
          'step / repeating step / ramp / sine with analytic derivatives',
          _pubs('angle_setpoint') + (_DIAG_PUB, Endpoint('/clock', SUB, 'clock', LOCKSTEP)),
@@ -299,7 +337,7 @@ EXECUTABLES: tuple[Executable, ...] = (
          PositionPidParams,
          'baseline: angle error → wire voltage',
          _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('joint_states', 'angle_setpoint'),
-         live=('pid.',)),
+         live=('pid.',), deactivate=_ZERO_VOLT),
     _exe('plate_sim', 'plate', 'plate_sim', 'PlateSimNode', PlateSimConfig,
          'plate plant: five gap sensors and coil currents, five coil voltages in; modal '
          'ground truth',
@@ -308,10 +346,12 @@ EXECUTABLES: tuple[Executable, ...] = (
     _exe('plate_modal_lqr', 'plate', 'plate_modal_lqr', 'PlateModalLqrNode',
          PlateModalLqrConfig,
          '15-state discrete LQR with a current estimator → five coil voltages',
-         _pubs('coil_voltage') + (_DIAG_PUB,) + _subs('gap_sensors')),
+         _pubs('coil_voltage') + (_DIAG_PUB,) + _subs('gap_sensors'),
+         deactivate=_NO_COMMAND),
     _exe('plate_one_dof', 'plate', 'plate_one_dof', 'PlateOneDofNode', PlateOneDofConfig,
          'baseline: each unit on its own sensor → five coil voltages',
-         _pubs('coil_voltage') + (_DIAG_PUB,) + _subs('gap_sensors')),
+         _pubs('coil_voltage') + (_DIAG_PUB,) + _subs('gap_sensors'),
+         deactivate=_NO_COMMAND),
 )
 
 
@@ -362,10 +402,20 @@ def qos_override_keys(exe: Executable, namespace: str, *, lockstep: bool,
 
 def parameter_names(exe: Executable, namespace: str, *, lockstep: bool,
                     use_sim_time: bool) -> set[str]:
-    """Return every parameter the node declares: rclpy's, the Params class's, the QoS ones."""
-    return (set(BUILTIN_PARAMETERS) | {s.name for s in specs(exe.config)}
+    """
+    Return every parameter the node declares once configured.
+
+    rclpy's, the lifecycle node's ``autostart``, the Params class's and the QoS ones.
+    """
+    return (set(BUILTIN_PARAMETERS) | lifecycle_parameter_names(exe)
+            | {s.name for s in specs(exe.config)}
             | set(qos_override_keys(exe, namespace, lockstep=lockstep,
                                     use_sim_time=use_sim_time)))
+
+
+def lifecycle_parameter_names(exe: Executable) -> set[str]:
+    """Return the parameters a node has before it is configured, besides rclpy's."""
+    return {LIFECYCLE_PARAMETER[0]} if exe.lifecycle else set()
 
 
 def qos_yaml_example(namespace: str = NAMESPACES['sma']) -> str:
@@ -529,6 +579,11 @@ def _executable_section(exe: Executable) -> list[str]:
                         s.description) for s in exe.services]) + ['']
     else:
         out += ['Services: none besides the parameter services every node has.', '']
+    if exe.lifecycle:
+        name, default, description = LIFECYCLE_PARAMETER
+        out += [f'Lifecycle: a managed node (see "Lifecycle" above), parameter `{name}` '
+                f'(bool, default `{_value(default)}`, read-only: {description}). '
+                f'Deactivate {exe.deactivate}.', '']
     n = len(specs(exe.config))
     out += [f'Parameters ({n}, class `{exe.config.__module__}.{exe.config.__name__}`, '
             f'section `/**/{exe.node_name}` of `{params_file}`, which holds these defaults):',
@@ -536,6 +591,44 @@ def _executable_section(exe: Executable) -> list[str]:
     out += _table(('name', 'type', 'default', 'unit', 'range', 'read-only', 'live',
                    'description'), _parameter_rows(exe)) + ['']
     return out
+
+
+def _lifecycle_section() -> list[str]:
+    managed = [e for e in EXECUTABLES if e.lifecycle]
+    plain = [e for e in EXECUTABLES if not e.lifecycle]
+    name, _, _ = LIFECYCLE_PARAMETER
+    ns = NAMESPACES['sma']
+    return [
+        '### Lifecycle', '',
+        f'{_names(managed)} are lifecycle (managed) nodes; {_names(plain)} are plain '
+        f'nodes. With `{name}: true` (the default) a lifecycle node configures and '
+        'activates itself at start-up, so `ros2 run` behaves as for a plain node and a bad '
+        'params file stops it with one line (exit status 2). With '
+        f'`{name}: false` it waits unconfigured, with no parameters but `{name}` and '
+        "rclpy's, and no topics, for a lifecycle manager or `ros2 lifecycle set`:", '',
+        '```sh',
+        f'ros2 run sma_levitation_ros sma_stress_pid --ros-args -r __ns:={ns} '
+        f'-p {name}:=false &',
+        f'ros2 lifecycle set {ns}/sma_stress_pid configure   # parameters, topics',
+        f'ros2 lifecycle set {ns}/sma_stress_pid activate    # output on',
+        f'ros2 lifecycle set {ns}/sma_stress_pid deactivate  # 0 V once, then nothing',
+        f'ros2 lifecycle set {ns}/sma_stress_pid cleanup     # topics, parameters gone',
+        '```', '',
+        '- **configure** declares the parameters (from the params file and `-p`, read '
+        'anew each time), validates them, builds the controller or filter and creates '
+        'the topics and timers. A bad value or unknown key fails the transition, with the '
+        'reason in the log, and the node stays unconfigured.',
+        '- **activate** starts fresh (PID, estimator and input pairing reset) and turns '
+        'the output on.',
+        "- **deactivate** commands the node's safe output (below, per node); inputs are "
+        'then ignored and counted (`ignored_inputs` in the diagnostics) and nothing is '
+        'published on the output topics. `/diagnostics` keeps reporting, with the '
+        'lifecycle state (`lifecycle_state`).',
+        '- **cleanup** destroys the topics and timers and undeclares the parameters; '
+        '**shutdown** does the same, after a deactivate when active.', '',
+        'Besides the services listed, rclpy publishes each transition on '
+        '`~/transition_event` (`lifecycle_msgs/msg/TransitionEvent`).', '',
+    ]
 
 
 def render_interfaces() -> str:
@@ -587,6 +680,7 @@ def render_interfaces() -> str:
             '`~/set_parameters`, …). "live" parameters may change while the node runs '
             '(`ros2 param set`); every other change is refused with a reason. A value '
             'outside its range is refused; an unknown key stops the node at start-up.', '']
+    out += _lifecycle_section()
     for exe in EXECUTABLES:
         out += _executable_section(exe)
     ex_ns = NAMESPACES['sma']

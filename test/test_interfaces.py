@@ -253,13 +253,17 @@ def test_documented_limits_of_qos_overrides(ros, tmp_path):
     from sma_levitation_ros.nodes.sma_ekf import SmaEkfNode
     from sma_levitation_ros.params import ParamError
     from sma_levitation_ros.sma.config import load_sma_config
+    from sma_levitation_ros.nodes.sma_setpoint import SmaSetpointNode
     key = f'qos_overrides.{NS}/joint_statez.subscription.depth'
-    node = ros.start(SmaEkfNode, **{key: 5})
-    assert not node.has_parameter(key)
     with pytest.raises(StartupError, match='unknown QoS override .*joint_statez'):
-        check_qos_overrides(node)           # what run_node does after construction
+        ros.start(SmaEkfNode, **{key: 5})   # a lifecycle node checks when it configures
     good = ros.start(SmaEkfNode, **{f'qos_overrides.{NS}/joint_states.subscription.depth': 5})
     check_qos_overrides(good)
+    plain_key = f'qos_overrides.{NS}/angle_setpoin.publisher.depth'
+    plain = ros.start(SmaSetpointNode, **{plain_key: 5})
+    assert not plain.has_parameter(plain_key)
+    with pytest.raises(StartupError, match='unknown QoS override .*angle_setpoin'):
+        check_qos_overrides(plain)          # what run_node does after building a plain node
     text = itf.render_interfaces()
     assert 'is refused at start-up by name' in text and 'refuses `qos_overrides`' in text
     params = tmp_path / 'qos.yaml'

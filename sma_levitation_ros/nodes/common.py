@@ -130,7 +130,8 @@ class ParamBinding(Generic[P]):
     :param live: flattened names that may change while running (prefix match with a
         trailing dot, e.g. ``'smc.'``); every other change is refused with a reason.
     :param on_change: called with the new validated object after an accepted change.
-    :param extra: names of other parameters the node declares itself (not unknown).
+    :param extra: names of other parameters the node declares itself (not unknown); one
+        it declared before the binding (a lifecycle node's ``autostart``) is known too.
     """
 
     def __init__(self, node: Node, cls: type[P], *, live: Sequence[str] = (),
@@ -145,7 +146,8 @@ class ParamBinding(Generic[P]):
         overrides = dict(getattr(node, '_parameter_overrides', {}))
         known = set(self._specs) | set(extra) | set(_BUILTIN)
         unknown = sorted(k for k in overrides
-                         if k not in known and not k.startswith('qos_overrides.'))
+                         if k not in known and not k.startswith('qos_overrides.')
+                         and not node.has_parameter(k))
         if unknown:
             raise StartupError(f'{node.get_name()}: unknown parameter {unknown[0]!r}'
                                + (f' (and {len(unknown) - 1} more: '
@@ -192,7 +194,9 @@ class Diagnostics:
     One DiagnosticStatus of a node on /diagnostics, published once per period.
 
     Callers set ``level`` / ``message`` through :meth:`report` (cheap: no message is
-    built until the timer fires) and keep their counters in ``values``.
+    built until the timer fires) and keep their counters in ``values``. Of a lifecycle
+    node (one with a ``lifecycle_state``) the status also carries ``lifecycle_state`` and
+    ``ignored_inputs``; while it is not active the level is OK and the message says so.
     """
 
     def __init__(self, node: Node, name: str, period: float = 1.0) -> None:
@@ -234,11 +238,19 @@ class Diagnostics:
 
     def publish(self) -> None:
         """Send the status now."""
+        node = self._node
         arr = DiagnosticArray()
-        arr.header.stamp = self._node.get_clock().now().to_msg()
-        st = DiagnosticStatus(level=self.level, name=self.name, message=self.message,
-                              hardware_id=self._node.get_name())
-        st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in self.values.items()]
+        arr.header.stamp = node.get_clock().now().to_msg()
+        level, message, values = self.level, self.message, self.values
+        state = getattr(node, 'lifecycle_state', None)
+        if state is not None:
+            values = {**values, 'lifecycle_state': state,
+                      'ignored_inputs': getattr(node, 'ignored_inputs', 0)}
+            if state != 'active':
+                level, message = OK, f'{state}: no output (lifecycle)'
+        st = DiagnosticStatus(level=level, name=self.name, message=message,
+                              hardware_id=node.get_name())
+        st.values = [KeyValue(key=k, value=_fmt(v)) for k, v in values.items()]
         arr.status = [st]
         self._pub.publish(arr)
 
@@ -321,14 +333,18 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     """
     Init rclpy, build the node, spin until Ctrl-C or shutdown; returns exit status.
 
-    A StartupError is logged as one line and gives exit status 2.
+    A StartupError is logged as one line and gives exit status 2. The ``qos_overrides.*``
+    keys of a plain node are checked here; a lifecycle node checks them when it
+    configures (in its constructor with autostart).
     """
+    from .lifecycle import ManagedNode     # here: lifecycle imports this module
     rclpy.init(args=list(args) if args is not None else None)
     node = None
     executor = None
     try:
         node = factory()
-        check_qos_overrides(node)
+        if not isinstance(node, ManagedNode):
+            check_qos_overrides(node)
         executor = make_executor()
         executor.add_node(node)
         spin(executor)

@@ -16,6 +16,12 @@ the amplifiers' own command timeout takes over (plate_sim: its local 1-DOF fallb
 The estimator restarts from the equilibrium when fresh input returns. In lockstep the
 controller runs once per sample stamp; a jump of the stamps by more than input_timeout
 restarts the estimator too.
+
+A lifecycle node (:class:`~.lifecycle.ManagedNode`; ``autostart: true`` configures and
+activates it at start-up): configure reads the parameters and builds the controller and
+the topics; activate restarts the estimator from the equilibrium; deactivate stops
+commanding, the documented safe behaviour (the amplifiers' command timeout takes over),
+and the inputs are then ignored; cleanup and shutdown release the topics and parameters.
 """
 
 from __future__ import annotations
@@ -24,12 +30,12 @@ import math
 from typing import Any, Callable
 
 import numpy as np
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
                      run_node, StartupError, ThrottledWarnings)
+from .lifecycle import ManagedNode
 from .messages import check_stamp, InputError, read_stamp
 from .plate_sim import coil_voltage_msg, GAP_NAMES
 from ..levitation.controllers import DiscreteLqg
@@ -71,19 +77,25 @@ def read_gap_sensors(msg: JointState) -> tuple[float, np.ndarray]:
     return read_stamp(msg.header.stamp), y
 
 
-class PlateControllerNode(Node):
+class PlateControllerNode(ManagedNode):
     """Gap sensors -> dynamic coil voltages, through a core DiscreteLqg."""
 
     def __init__(self, name: str, cls: type, factory: Callable[[Any], DiscreteLqg],
                  label: str, **node_kwargs: Any) -> None:
-        """Declare parameters of ``cls`` (all start-up only), build ``factory(cfg)``."""
+        """Create the lifecycle node that builds ``factory(cfg)`` from ``cls`` parameters."""
+        self._params_cls = cls
+        self._factory = factory
+        self._label = label
         super().__init__(name, **node_kwargs)
-        self.params = ParamBinding(self, cls)
+
+    def configure_node(self) -> None:
+        """Declare parameters (all start-up only), build the controller, create topics."""
+        self.params = ParamBinding(self, self._params_cls)
         cfg = self.params.value
         try:
-            self.ctrl = factory(cfg)
+            self.ctrl = self._factory(cfg)
         except ModelError as exc:
-            raise StartupError(f'{name}: {exc}') from None
+            raise StartupError(f'{self.get_name()}: {exc}') from None
         self.loop = cfg.loop
         self.max_voltage = cfg.max_voltage
         self.pub = self.create_publisher(Float64MultiArray, 'coil_voltage', qos_publisher(),
@@ -100,11 +112,23 @@ class PlateControllerNode(Node):
         self.time_jumps = 0
         self.stale = 0
         self.safe = False
-        self.diag = Diagnostics(self, label)
+        self.diag = Diagnostics(self, self._label)
         self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
+
+    def activate_node(self) -> None:
+        """Restart the estimator from the equilibrium; wait for a fresh input."""
+        self.ctrl.reset()
+        self.t_input = -math.inf
+        self.t_done = -math.inf
+
+    def deactivate_node(self) -> None:
+        """Stop commanding: the amplifiers' command timeout takes over."""
+        self.safe = True
+        self.get_logger().info("deactivated: no command (the amplifiers' command timeout "
+                               'takes over)')
 
     def _on_gaps(self, msg: JointState) -> None:
         now = now_sec(self)
@@ -142,6 +166,8 @@ class PlateControllerNode(Node):
         self.published += 1
 
     def _watchdog(self) -> None:
+        if not self.active:
+            return
         if now_sec(self) - self.t_input > self.loop.input_timeout:
             self.stale += 1
             if not self.safe:
@@ -164,6 +190,6 @@ class PlateControllerNode(Node):
                                 saturated=self.ctrl.saturated, safe_output=self.safe)
 
 
-def controller_main(cls: type[Node], args: list[str] | None = None) -> int:
+def controller_main(cls: type[PlateControllerNode], args: list[str] | None = None) -> int:
     """Console entry point of a controller node class."""
     return run_node(cls, args)

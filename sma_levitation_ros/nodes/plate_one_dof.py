@@ -3,7 +3,8 @@
 """
 plate_one_dof: the 1-DOF baseline (each unit on its own lumped model), as a node.
 
-gap_sensors -> coil_voltage; clamp, input checks and stale-input watchdog are those of
+gap_sensors -> coil_voltage; clamp, input checks, stale-input watchdog and lifecycle
+(``autostart``, safe deactivation) are those of
 :class:`.plate_controller.PlateControllerNode`.
 """
 

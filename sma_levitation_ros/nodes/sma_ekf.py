@@ -22,12 +22,12 @@ from collections import deque
 import math
 from typing import Any
 
-from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
 from .common import (Diagnostics, ERROR, now_sec, OK, ParamBinding, qos_override, qos_publisher,
                      qos_reliable, run_node, ThrottledWarnings, WARN)
+from .lifecycle import ManagedNode
 from .messages import check_stamp, InputError, JointWriter, read_joint, ScalarWriter
 from ..sma.ekf import SmaEkf
 from ..sma.params import SmaEkfConfig
@@ -42,12 +42,15 @@ MAX_STEP_S = 1e-3
 HISTORY = 256
 
 
-class SmaEkfNode(Node):
+class SmaEkfNode(ManagedNode):
     """EKF node."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        """Declare parameters, build the filter, create topics."""
+        """Create the lifecycle node (configured and active with autostart)."""
         super().__init__('sma_ekf', **node_kwargs)
+
+    def configure_node(self) -> None:
+        """Declare parameters, build the filter, create topics."""
         self.params = ParamBinding(self, SmaEkfConfig)
         cfg = self.params.value
         self.loop = cfg.loop
@@ -81,6 +84,16 @@ class SmaEkfNode(Node):
         self.diag = Diagnostics(self, 'estimator')
         self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
+
+    def activate_node(self) -> None:
+        """Restart the filter from rest: the arm moved while the node was inactive."""
+        self.ekf.reset()
+        self.voltage = 0.0
+        self._history.clear()
+        self._v_at_last = 0.0
+        self.t_last = None
+        self._pending = None
+        self._voltages_since_estimate = 0
 
     def _on_voltage(self, msg: Float64) -> None:
         v = msg.data

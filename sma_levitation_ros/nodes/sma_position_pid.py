@@ -3,7 +3,8 @@
 """
 sma_position_pid: the baseline, angle set-point + measured angle -> wire voltage.
 
-Same amplifier edge as sma_stress_pid: clamp to [0, max_voltage], 0 V on stale inputs.
+Same amplifier edge as sma_stress_pid: clamp to [0, max_voltage], 0 V on stale inputs,
+and the same lifecycle: deactivate commands 0 V once, then nothing until activated again.
 """
 
 from __future__ import annotations
@@ -24,8 +25,12 @@ class SmaPositionPidNode(VoltageCommandNode):
     """Position PID baseline."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        """Create the PID node with its measurement and set-point inputs."""
+        """Create the lifecycle node (configured and active with autostart)."""
         super().__init__('sma_position_pid', PositionPidParams, 'position PID', **node_kwargs)
+
+    def configure_node(self) -> None:
+        """Create the PID node's output with its measurement and set-point inputs."""
+        super().configure_node()
         qos = qos_reliable()
         opts = qos_override()
         self.create_subscription(JointState, 'joint_states', self._on_measurement, qos,

@@ -7,6 +7,12 @@ lambda, K and Phi are live-tunable (``ros2 param set``). A stale estimate or set
 stops the output (the stress PID then commands 0 V) and raises an ERROR diagnostic. An
 input that is non-finite, stamped in the future or back in time is refused (counted,
 WARN diagnostic, throttled log line); the last good inputs are kept.
+
+A lifecycle node (:class:`~.lifecycle.ManagedNode`; ``autostart: true`` configures and
+activates it at start-up): configure reads the parameters and builds the law and the
+topics; activate forgets the inputs seen before; while inactive the inputs are ignored
+and no set-point is published (the stress PID goes stale and commands 0 V); cleanup and
+shutdown release the topics and parameters.
 """
 
 from __future__ import annotations
@@ -14,11 +20,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, JointState
 
 from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
                      run_node, ThrottledWarnings)
+from .lifecycle import ManagedNode
 from .messages import InputError, read_joint, ScalarWriter
 from .sync import InputPair
 from ..sma.params import SmaSlidingModeConfig
@@ -27,12 +33,15 @@ from ..sma.sliding_mode import SlidingModeController
 __all__ = ['SmaSlidingModeNode', 'main']
 
 
-class SmaSlidingModeNode(Node):
+class SmaSlidingModeNode(ManagedNode):
     """Sliding-mode outer loop node."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        """Declare parameters, build the law, create topics."""
+        """Create the lifecycle node (configured and active with autostart)."""
         super().__init__('sma_sliding_mode', **node_kwargs)
+
+    def configure_node(self) -> None:
+        """Declare parameters, build the law, create topics."""
         self.params = ParamBinding(self, SmaSlidingModeConfig, live=('smc.',),
                                    on_change=self._retune)
         cfg = self.params.value
@@ -55,6 +64,10 @@ class SmaSlidingModeNode(Node):
         self.diag = Diagnostics(self, 'sliding mode')
         self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
+
+    def activate_node(self) -> None:
+        """Forget the inputs seen before: act on fresh ones only."""
+        self.inputs = InputPair(self.loop.lockstep)
 
     def _retune(self, cfg: SmaSlidingModeConfig) -> None:
         self.law.set_params(cfg.smc)

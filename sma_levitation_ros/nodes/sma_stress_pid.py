@@ -10,6 +10,12 @@ An input that is non-finite, stamped in the future or back in time is refused (c
 WARN diagnostic, throttled log line; the last good state is kept); a jump forward of
 more than input_timeout between samples is integrated over input_timeout only.
 PID gains are live-tunable.
+
+A lifecycle node (:class:`~.lifecycle.ManagedNode`; ``autostart: true`` configures and
+activates it at start-up): configure reads the parameters and builds the PID and the
+topics; activate starts the PID afresh; deactivate commands 0 V once, after which the
+inputs are ignored and nothing is published (the watchdog too is off); cleanup and
+shutdown (from active: 0 V first) release the topics and parameters.
 """
 
 from __future__ import annotations
@@ -17,12 +23,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
 from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
                      run_node, ThrottledWarnings)
+from .lifecycle import ManagedNode
 from .messages import InputError, read_scalar
 from .sync import InputPair
 from ..control.pid import Pid
@@ -34,13 +40,23 @@ __all__ = ['VoltageCommandNode', 'SmaStressPidNode', 'main']
 FIRST_DT = 1e-3
 
 
-class VoltageCommandNode(Node):
-    """Base of the nodes that command the wire amplifier: clamp, watchdog, diagnostics."""
+class VoltageCommandNode(ManagedNode):
+    """
+    Base of the nodes that command the wire amplifier: clamp, watchdog, diagnostics.
+
+    Subclasses extend :meth:`configure_node` with their input subscriptions.
+    """
 
     def __init__(self, name: str, cls: type, label: str, **node_kwargs: Any) -> None:
-        """Declare parameters of ``cls`` (gains live), create output and watchdog."""
+        """Create the lifecycle node with parameters of ``cls`` (gains live)."""
+        self._params_cls = cls
+        self._label = label
         super().__init__(name, **node_kwargs)
-        self.params = ParamBinding(self, cls, live=('pid.',), on_change=self._retune)
+
+    def configure_node(self) -> None:
+        """Declare parameters (gains live), build the PID, create output and watchdog."""
+        self.params = ParamBinding(self, self._params_cls, live=('pid.',),
+                                   on_change=self._retune)
         cfg = self.params.value
         self.loop = cfg.loop
         self.max_voltage = cfg.max_voltage
@@ -56,11 +72,25 @@ class VoltageCommandNode(Node):
         self.time_jumps = 0
         self.clamped = 0
         self.safe = False
-        self.diag = Diagnostics(self, label)
+        self.diag = Diagnostics(self, self._label)
         self.warn = ThrottledWarnings(self)
         self.create_timer(1.0, self._update_diag)
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
+
+    def activate_node(self) -> None:
+        """Start the PID afresh, forget the inputs seen before."""
+        self.pid.reset(0.0)
+        self.t_prev = None
+        self.inputs = InputPair(self.loop.lockstep)
+
+    def deactivate_node(self) -> None:
+        """Command 0 V once (the safe output) and reset the PID."""
+        self.pid.reset(0.0)
+        self.t_prev = None
+        self.safe = True
+        self.publish(0.0)
+        self.get_logger().info('deactivated: commanded 0 V')
 
     def _retune(self, cfg: StressPidParams) -> None:
         self.pid.set_params(cfg.pid)
@@ -93,6 +123,8 @@ class VoltageCommandNode(Node):
         self.published += 1
 
     def _watchdog(self) -> None:
+        if not self.active:
+            return
         now = now_sec(self)
         oldest = min(self.inputs.t_primary, self.inputs.t_secondary)
         if now - oldest > self.loop.input_timeout:
@@ -119,8 +151,12 @@ class SmaStressPidNode(VoltageCommandNode):
     """Inner loop: stress PID."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        """Create the PID node and its two stress inputs."""
+        """Create the lifecycle node (configured and active with autostart)."""
         super().__init__('sma_stress_pid', StressPidParams, 'stress PID', **node_kwargs)
+
+    def configure_node(self) -> None:
+        """Create the PID node's output and its two stress inputs."""
+        super().configure_node()
         qos = qos_reliable()
         opts = qos_override()
         self.create_subscription(FluidPressure, 'stress_setpoint', self._on_setpoint, qos,

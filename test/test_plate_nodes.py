@@ -225,6 +225,7 @@ def test_controller_stops_commanding_on_stale_input_and_recovers(ros):
     ros.spin_for(0.3)
     assert len(out) == n
     assert feed_until(driving)                            # fresh input: recovers
+    ros.spin_for(0.1)                   # the samples still in flight land (< input_timeout)
     # a sample stamped in the future is refused, not computed
     n, rejected = len(out), node.rejected
     pub.publish(gaps(node.get_clock().now().nanoseconds * 1e-9 + 5.0, np.zeros(10)))

@@ -91,7 +91,7 @@ class SmaEkfNode(ManagedNode):
         self.ekf.reset()
         self.voltage = 0.0
         self._history.clear()
-        self._v_at_last = 0.0
+        self._v_at_last = (-math.inf, 0.0)
         self.t_last = None
         self._pending = None
         self._voltages_since_estimate = 0

@@ -159,6 +159,11 @@ def test_realtime_ekf_predicts_each_stretch_with_the_command_then_in_force(ros):
     calls.clear()
     node._predict_piecewise(1.2, 1.3)
     assert calls == [(0.0, 0.1)]
+    # a re-activated filter starts from no command at all (0 V)
+    node.activate_node()
+    calls.clear()
+    node._predict_piecewise(2.0, 2.001)
+    assert calls == [(0.0, 0.001)]
 
 
 def test_sliding_mode_node_is_the_core_law(ros):

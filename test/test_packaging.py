@@ -134,7 +134,8 @@ def test_changelog_reads_as_catkin_pkg_reads_it():
 
     changelog = get_changelog_from_path(str(ROOT / 'CHANGELOG.rst'), PKG)
     assert changelog is not None and changelog.package_name == PKG
-    versions = [version for version, _, _ in changelog.foreach_version()]
+    # catkin_pkg keeps the versions oldest first; the file lists them newest first
+    versions = [version for version, _, _ in changelog.foreach_version(reverse=True)]
     ours = ['.'.join(map(str, v)) for v, _, _ in
             changelog_sections((ROOT / 'CHANGELOG.rst').read_text(encoding='utf-8'))]
     assert versions == ours

@@ -162,9 +162,15 @@ def wait_settled(probe: Probe, loop: Loop, timeout: float, hold: float = 1.0) ->
         if len(recent) > 10 and angle_error_deg(probe, now - hold).max() < SETTLED_DEG:
             return now
     recent_err = angle_error_deg(probe, time.monotonic() - hold)
+    latest = {}
+    for _, d in probe.got['/diagnostics']:
+        for st in d.status:
+            latest[st.hardware_id] = (st.message,
+                                      {kv.key: kv.value for kv in st.values})
     raise AssertionError(f'not settled within {timeout} s: error '
                          f'{recent_err.min() if recent_err.size else math.nan:.2f}..'
-                         f'{recent_err.max() if recent_err.size else math.nan:.2f} deg')
+                         f'{recent_err.max() if recent_err.size else math.nan:.2f} deg; '
+                         f'latest diagnostics: {latest}')
 
 
 #: the truth and each node's output (fewer topics: less load next to the loop)

@@ -281,3 +281,23 @@ def test_hardware_limit_is_read_only_and_gains_are_checked_together(ros):
     assert not res.successful and 'amplifier range [0, 20] V' in res.reason
     assert set_param(node, 'pid.kp', 1e-6).successful
     assert node.pid.params.kp == 1e-6
+
+
+@pytest.mark.parametrize('cls', ['arm', 'plate'])
+def test_lockstep_sim_without_any_controller_counts_missed_deadlines_and_finishes(ros, cls):
+    from sma_levitation_ros.nodes.plate_sim import PlateSimNode
+    node_cls = SmaArmSim if cls == 'arm' else PlateSimNode
+    resends, samples = 2, 10
+    sim = ros.start(node_cls, **{'node.lockstep': True, 'node.lockstep_timeout': 0.05,
+                                 'node.lockstep_resends': resends,
+                                 'node.stop_time': samples * 1e-3})
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    assert ros.spin_until(lambda: sim.finished, timeout=30.0), 'the simulator hung'
+    # every sample: resent `resends` times, then advanced with the held command
+    assert sim.k == samples and sim.commands == 0
+    assert sim.missed == samples * (resends + 1) and sim.resent == samples * resends
+    sim.update_diag()
+    sim.diag.publish()
+    assert ros.spin_until(lambda: any(
+        kv.key == 'missed_deadlines' and int(kv.value) == sim.missed
+        for d in diags for st in d.status for kv in st.values), timeout=3.0)

@@ -298,3 +298,29 @@ def test_plate_controller_restarts_its_estimator_on_activate(ros):
     assert node.trigger_deactivate() == SUCCESS and node.safe
     assert node.trigger_activate() == SUCCESS
     assert np.abs(node.ctrl.x_est).max() == 0 and node.t_done == -math.inf
+
+
+def test_diagnostics_carry_input_rates_and_warn_below_the_expected_rate(ros):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sensor_msgs.msg import JointState
+    from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
+    from sma_levitation_ros.nodes.plate_sim import GAP_NAMES
+    node = ros.start(PlateModalLqrNode, **{'loop.input_timeout': 1.0})
+    assert node.expected_input_rate == 1000.0
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    pub = ros.publisher(JointState, 'gap_sensors')
+    ros.wait_matched([pub], [])
+    node.diag.publish()                  # the rate window starts here
+    for _ in range(20):                  # about 100 Hz, far below the expected 1 kHz
+        m = JointState(name=list(GAP_NAMES), position=[0.0] * 5, effort=[0.0] * 5)
+        m.header.stamp = node.get_clock().now().to_msg()
+        pub.publish(m)
+        ros.spin_for(0.01)
+    diags.clear()
+    node.diag.publish()
+    assert ros.spin_until(lambda: bool(diags))
+    (st,) = [s for d in diags for s in d.status if s.hardware_id == 'plate_modal_lqr']
+    values = {kv.key: kv.value for kv in st.values}
+    rate = float(values['input_rate_hz.gap_sensors'])
+    assert 0.0 < rate < 200.0
+    assert st.level == DiagnosticStatus.WARN and 'expected 1000 Hz' in st.message

@@ -195,8 +195,10 @@ class Diagnostics:
 
     Callers set ``level`` / ``message`` through :meth:`report` (cheap: no message is
     built until the timer fires) and keep their counters in ``values``. Of a lifecycle
-    node (one with a ``lifecycle_state``) the status also carries ``lifecycle_state`` and
-    ``ignored_inputs``; while it is not active the level is OK and the message says so.
+    node (one with a ``lifecycle_state``) the status also carries ``lifecycle_state``,
+    ``ignored_inputs`` and the rate of each input (``input_rate_hz.TOPIC``), WARN when
+    one is below 90 % of the node's ``expected_input_rate``; while it is not active the
+    level is OK and the message says so.
     """
 
     def __init__(self, node: Node, name: str, period: float = 1.0) -> None:
@@ -231,6 +233,16 @@ class Diagnostics:
         else:
             self.report(OK, 'running')
 
+    def _input_rates(self, counts: dict[str, int]) -> dict[str, float]:
+        """Messages per second of each input since the previous status (wall clock)."""
+        now = time.monotonic()
+        last = getattr(self, '_rate_last', None)
+        self._rate_last = (now, dict(counts))
+        if last is None or now <= last[0]:
+            return {}
+        dt = now - last[0]
+        return {t: (c - last[1].get(t, 0)) / dt for t, c in counts.items()}
+
     def report(self, level: int, message: str) -> None:
         """Set the current level and message."""
         self.level = level
@@ -246,6 +258,16 @@ class Diagnostics:
         if state is not None:
             values = {**values, 'lifecycle_state': state,
                       'ignored_inputs': getattr(node, 'ignored_inputs', 0)}
+            rates = self._input_rates(getattr(node, 'input_counts', {}))
+            expected = getattr(node, 'expected_input_rate', None)
+            for topic, rate in rates.items():
+                values[f'input_rate_hz.{topic}'] = rate
+            if expected:
+                values['expected_input_rate_hz'] = expected
+                slow = [t for t, r in rates.items() if r < 0.9 * expected]
+                if slow and state == 'active' and level == OK:
+                    level, message = WARN, (f'{slow[0]} at {rates[slow[0]]:.4g} Hz, '
+                                            f'expected {expected:g} Hz')
             if state != 'active':
                 level, message = OK, f'{state}: no output (lifecycle)'
         st = DiagnosticStatus(level=level, name=self.name, message=message,

@@ -94,6 +94,10 @@ class ManagedNode(LifecycleNode):
         """
         super().__init__(name, **node_kwargs)
         self.ignored_inputs = 0
+        #: messages received per input topic (rates on /diagnostics)
+        self.input_counts: dict[str, int] = {}
+        #: the rate each input should arrive at (Hz), where the node knows it
+        self.expected_input_rate: float | None = None
         #: the reason the last configure failed (None: it did not)
         self.configure_error: str | None = None
         self._failure: BaseException | None = None
@@ -206,7 +210,7 @@ class ManagedNode(LifecycleNode):
                             *args: Any, **kwargs: Any) -> Any:
         """Create a subscription; one created by configure_node delivers only while active."""
         if self._configuring:
-            callback = self._gated(callback)
+            callback = self._gated(callback, topic)
         return super().create_subscription(msg_type, topic, callback, *args, **kwargs)
 
     def add_on_set_parameters_callback(self, callback: Callable[..., Any]) -> None:
@@ -215,8 +219,12 @@ class ManagedNode(LifecycleNode):
         if self._configuring and self._owned is not None:
             self._owned.callbacks.append(callback)
 
-    def _gated(self, callback: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    def _gated(self, callback: Callable[[Any], Any], topic: str) -> Callable[[Any], Any]:
+        counts = self.input_counts
+        counts.setdefault(topic, 0)
+
         def gated(msg: Any) -> Any:
+            counts[topic] += 1          # the input rate on /diagnostics
             if self.active:
                 return callback(msg)
             self.ignored_inputs += 1

@@ -98,6 +98,8 @@ class PlateControllerNode(ManagedNode):
             raise StartupError(f'{self.get_name()}: {exc}') from None
         self.loop = cfg.loop
         self.max_voltage = cfg.max_voltage
+        # real time: one gap sample per period (lockstep runs at the speed it can)
+        self.expected_input_rate = None if cfg.loop.lockstep else cfg.sample_rate
         self.pub = self.create_publisher(Float64MultiArray, 'coil_voltage', qos_publisher(),
                                          qos_overriding_options=qos_override())
         self.create_subscription(JointState, 'gap_sensors', self._on_gaps, qos_reliable(),

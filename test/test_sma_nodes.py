@@ -218,6 +218,16 @@ def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
         st.level == DiagnosticStatus.ERROR and 'sma_stress_pid' in st.name
         for d in diags for st in d.status), timeout=3.0)
     assert feed_until(driving)                                # fresh inputs: recovers
+    # a pair that waited 0.5 s in a queue (a stalled process) is not acted on
+    ros.spin_for(0.1)                   # (the last fresh inputs land first)
+    n, late = len(volts), node.late
+    t_old = node.get_clock().now().nanoseconds * 1e-9 - 0.5
+    node.inputs.t_primary = node.inputs.t_secondary = t_old - 1.0   # (older still)
+    est.publish(pressure(t_old, 170e6))
+    assert ros.spin_until(lambda: abs(node.inputs.t_secondary - t_old) < 1e-6)
+    sp.publish(pressure(t_old, 200e6))
+    assert ros.spin_until(lambda: node.late == late + 1)
+    assert all(v.data == 0.0 for v in volts[n:]) or len(volts) == n
 
 
 def test_position_pid_node_is_the_core_pid_in_lockstep(ros):

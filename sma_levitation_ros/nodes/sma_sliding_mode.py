@@ -59,6 +59,7 @@ class SmaSlidingModeNode(ManagedNode):
         self.inputs = InputPair(cfg.loop.lockstep)
         self._w = ScalarWriter(FluidPressure)
         self.rejected = 0
+        self.late = 0
         self.stale = 0
         self.published = 0
         self.diag = Diagnostics(self, 'sliding mode')
@@ -96,6 +97,9 @@ class SmaSlidingModeNode(ManagedNode):
         if not pair.lockstep and t - pair.t_secondary > self.loop.input_timeout:
             self.stale += 1
             return
+        if not pair.lockstep and now_sec(self) - t > self.loop.input_timeout:
+            self.late += 1              # waited in a queue past the timeout: not acted on
+            return
         th, om = pair.primary
         sigma = self.law.stress_setpoint(th, om, *pair.secondary)
         pair.done()
@@ -113,7 +117,7 @@ class SmaSlidingModeNode(ManagedNode):
         v['surface'] = self.law.surface
         v['saturated'] = self.law.saturated
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
-                                stale_inputs=self.stale)
+                                stale_inputs=self.stale, late_inputs=self.late)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -70,6 +70,7 @@ class VoltageCommandNode(ManagedNode):
         self.rejected = 0
         self.stale = 0
         self.time_jumps = 0
+        self.late = 0
         self.clamped = 0
         self.safe = False
         self.diag = Diagnostics(self, self._label)
@@ -96,7 +97,15 @@ class VoltageCommandNode(ManagedNode):
         self.pid.set_params(cfg.pid)
 
     def command(self, t: float, setpoint: float, measurement: float) -> None:
-        """Run the PID for the sample stamped t and publish the clamped voltage."""
+        """
+        Run the PID for the sample stamped t and publish the clamped voltage.
+
+        Real time: an input older than input_timeout when it is handled (it waited in a
+        queue while this process stalled) is not acted on, counted as a late input.
+        """
+        if not self.loop.lockstep and now_sec(self) - t > self.loop.input_timeout:
+            self.late += 1
+            return
         dt = FIRST_DT if self.t_prev is None else t - self.t_prev
         if dt <= 0.0:
             self._reject(f'input stamp went back or repeated (dt={dt:.3g} s)')
@@ -144,7 +153,8 @@ class VoltageCommandNode(ManagedNode):
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
                                 stale_inputs=self.stale, voltage_V=self._out.data,
                                 saturated=self.pid.saturated, clamped_outputs=self.clamped,
-                                time_jumps=self.time_jumps, safe_output=self.safe)
+                                time_jumps=self.time_jumps, late_inputs=self.late,
+                                safe_output=self.safe)
 
 
 class SmaStressPidNode(VoltageCommandNode):

@@ -35,8 +35,8 @@ from sma_levitation_ros.resources import config_file
 from std_msgs.msg import Float64, Float64MultiArray
 
 #: real time depends on the machine's speed, so these run on request only (the default
-#: suite stays deterministic): measured on 2 cores, the SMA scenario passed 8 of 11 runs
-#: and the plate scenario 5 of 6 (failures: not settled 60 s after a restart, the plate
+#: suite stays deterministic): measured on 2 cores, the SMA scenario passed 10 of 13 runs
+#: and the plate scenario 6 of 8 (failures: not settled 60 s after a restart, the plate
 #: dropped by the modal LQR over DDS before any fault, a 1 s stall of the stress PID)
 pytestmark = pytest.mark.skipif(
     os.environ.get('SMA_LEVITATION_REALTIME_TESTS') != '1',

@@ -204,6 +204,8 @@
       lockstep: false
       # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
       input_timeout: 0.05
+      # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
+      expected_rate: 1000.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 
@@ -243,6 +245,8 @@
       lockstep: false
       # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
       input_timeout: 0.05
+      # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
+      expected_rate: 1000.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 
@@ -270,6 +274,8 @@
       lockstep: false
       # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
       input_timeout: 0.05
+      # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
+      expected_rate: 1000.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 
@@ -297,6 +303,8 @@
       lockstep: false
       # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
       input_timeout: 0.05
+      # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
+      expected_rate: 1000.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 
@@ -315,5 +323,7 @@
       lockstep: false
       # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
       input_timeout: 0.05
+      # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
+      expected_rate: 1000.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"

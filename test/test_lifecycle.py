@@ -324,3 +324,29 @@ def test_diagnostics_carry_input_rates_and_warn_below_the_expected_rate(ros):
     rate = float(values['input_rate_hz.gap_sensors'])
     assert 0.0 < rate < 200.0
     assert st.level == DiagnosticStatus.WARN and 'expected 1000 Hz' in st.message
+
+
+def test_sma_nodes_check_the_rate_of_their_per_sample_input_only(ros):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from sensor_msgs.msg import JointState
+    from sma_levitation_ros.nodes.sma_sliding_mode import SmaSlidingModeNode
+    node = ros.start(SmaSlidingModeNode, **{'loop.expected_rate': 500.0})
+    assert node.expected_input_rate == 500.0
+    assert node.expected_rate_topics == ('state_estimate',)
+    diags = ros.listen(DiagnosticArray, '/diagnostics')
+    est = ros.publisher(JointState, 'state_estimate')
+    ros.wait_matched([est], [])
+    node.diag.publish()
+    for _ in range(10):                  # about 100 Hz, below 90 % of 500 Hz
+        m = JointState(name=['arm'], position=[0.1], velocity=[0.0])
+        m.header.stamp = node.get_clock().now().to_msg()
+        est.publish(m)
+        ros.spin_for(0.01)
+    diags.clear()
+    node.diag.publish()
+    assert ros.spin_until(lambda: bool(diags))
+    (st,) = [s for d in diags for s in d.status if s.hardware_id == 'sma_sliding_mode']
+    assert st.level == DiagnosticStatus.WARN and 'state_estimate' in st.message
+    # lockstep runs as fast as it can: no expected rate
+    lock = ros.start(SmaSlidingModeNode, **{'loop.lockstep': True})
+    assert lock.expected_input_rate is None

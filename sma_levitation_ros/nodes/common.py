@@ -264,7 +264,8 @@ class Diagnostics:
                 values[f'input_rate_hz.{topic}'] = rate
             if expected:
                 values['expected_input_rate_hz'] = expected
-                slow = [t for t, r in rates.items() if r < 0.9 * expected]
+                checked = getattr(node, 'expected_rate_topics', None) or tuple(rates)
+                slow = [t for t, r in rates.items() if t in checked and r < 0.9 * expected]
                 if slow and state == 'active' and level == OK:
                     level, message = WARN, (f'{slow[0]} at {rates[slow[0]]:.4g} Hz, '
                                             f'expected {expected:g} Hz')

@@ -55,6 +55,10 @@ class SmaEkfNode(ManagedNode):
         self.params = ParamBinding(self, SmaEkfConfig)
         cfg = self.params.value
         self.loop = cfg.loop
+        # real time: one joint_states per sample (diagnostics WARN below 90 % of it)
+        self.expected_input_rate = (None if cfg.loop.lockstep
+                                    else cfg.loop.expected_rate or None)
+        self.expected_rate_topics = ('joint_states',)
         self.max_voltage = cfg.max_voltage
         self.ekf = SmaEkf(cfg.model, cfg.ekf)
         qos = qos_reliable()

@@ -24,6 +24,8 @@ __all__ = ['SmaPositionPidNode', 'main']
 class SmaPositionPidNode(VoltageCommandNode):
     """Position PID baseline."""
 
+    SAMPLE_INPUT = 'joint_states'
+
     def __init__(self, **node_kwargs: Any) -> None:
         """Create the lifecycle node (configured and active with autostart)."""
         super().__init__('sma_position_pid', PositionPidParams, 'position PID', **node_kwargs)

@@ -46,6 +46,10 @@ class SmaSlidingModeNode(ManagedNode):
                                    on_change=self._retune)
         cfg = self.params.value
         self.loop = cfg.loop
+        # real time: one state_estimate per sample (diagnostics WARN below 90 % of it)
+        self.expected_input_rate = (None if cfg.loop.lockstep
+                                    else cfg.loop.expected_rate or None)
+        self.expected_rate_topics = ('state_estimate',)
         self.law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
         qos = qos_reliable()
         pub_qos = qos_publisher()

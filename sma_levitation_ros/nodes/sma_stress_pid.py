@@ -47,6 +47,9 @@ class VoltageCommandNode(ManagedNode):
     Subclasses extend :meth:`configure_node` with their input subscriptions.
     """
 
+    #: the input that arrives once per sample (its rate is checked on /diagnostics)
+    SAMPLE_INPUT = 'stress_estimate'
+
     def __init__(self, name: str, cls: type, label: str, **node_kwargs: Any) -> None:
         """Create the lifecycle node with parameters of ``cls`` (gains live)."""
         self._params_cls = cls
@@ -59,6 +62,10 @@ class VoltageCommandNode(ManagedNode):
                                    on_change=self._retune)
         cfg = self.params.value
         self.loop = cfg.loop
+        # real time: one per-sample input per sample (diagnostics WARN below 90 % of it)
+        self.expected_input_rate = (None if cfg.loop.lockstep
+                                    else cfg.loop.expected_rate or None)
+        self.expected_rate_topics = (self.SAMPLE_INPUT,)
         self.max_voltage = cfg.max_voltage
         self.pid = Pid(cfg.pid)
         self.inputs = InputPair(cfg.loop.lockstep)

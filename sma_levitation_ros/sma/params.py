@@ -60,6 +60,9 @@ class LoopParams(Params):
         'lockstep simulator)'))
     input_timeout: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description=(
         'an input older than this is stale: safe output and an ERROR diagnostic'))
+    expected_rate: float = param(1000.0, unit='Hz', lo=0.0, hi=100000.0, description=(
+        "real time: the rate of the node's per-sample input (the simulator's sample_rate); "
+        'below 90 % of it the diagnostics WARN; 0: not checked'))
     joint_name: str = param('arm', unit='', description='joint name of the arm in JointState')
 
 

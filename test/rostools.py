@@ -50,12 +50,7 @@ class RosHarness:
 
     def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0) -> bool:
         """Spin until ``cond()`` holds or ``timeout`` (s) passes; returns ``cond()``."""
-        deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.01)
-        return True
+        return spin_until(self.executor, cond, timeout)
 
     def spin_for(self, seconds: float) -> None:
         """Spin for a while (to show that something does NOT happen)."""
@@ -78,6 +73,16 @@ class RosHarness:
             node.destroy_node()
         self.probe.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def spin_until(executor: Any, cond: Callable[[], bool], timeout: float) -> bool:
+    """Spin ``executor`` until ``cond()`` holds or ``timeout`` (s) passes; return ``cond()``."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            return False
+        executor.spin_once(timeout_sec=0.01)
+    return True
 
 
 def set_param(node: Node, name: str, value: Any) -> Any:

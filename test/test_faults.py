@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.node import Node
-from rostools import non_finite
+from rostools import non_finite, spin_until
 from sensor_msgs.msg import FluidPressure, JointState
 from sma_levitation_ros.engine.processes import NodeProcess, ros_env, stop_all
 from sma_levitation_ros.nodes.common import qos_reliable
@@ -84,12 +84,7 @@ class Probe:
 
     def spin_until(self, cond: Any, timeout: float) -> bool:
         """Spin until ``cond()`` or ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not cond():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.01)
-        return True
+        return spin_until(self.executor, cond, timeout)
 
     def since(self, name: str, t: float) -> list[tuple[float, Any]]:
         """Messages of ``name`` that arrived after wall time ``t``."""

@@ -24,6 +24,7 @@ import pytest
 from rosgraph_msgs.msg import Clock
 from rostools import non_finite, RosHarness
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
+from sma_levitation_ros.nodes.common import now_sec, sec_to_stamp
 from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
 from sma_levitation_ros.nodes.plate_one_dof import PlateOneDofNode
 from sma_levitation_ros.nodes.plate_sim import GAP_NAMES, PlateSimNode
@@ -247,10 +248,6 @@ def fuzz(ros: RosHarness, node: Any, inputs: dict[str, Callable[[], Any]],
     return out
 
 
-def now(node: Any) -> float:
-    return node.get_clock().now().nanoseconds * 1e-9
-
-
 def in_range(lo: float, hi: float, get: Callable[[Any], Any]) -> Callable[[Any], bool]:
     return lambda m: bool(np.all((np.asarray(get(m)) >= lo) & (np.asarray(get(m)) <= hi)))
 
@@ -261,23 +258,21 @@ WIRE = {'wire_voltage': in_range(0.0, V_MAX, lambda m: m.data)}
 
 def valid_joint(t: float, value: float, velocity: float = 0.0) -> JointState:
     m = JointState()
-    m.header.stamp.sec = int(math.floor(t))
-    m.header.stamp.nanosec = int((t - math.floor(t)) * 1e9)
+    sec_to_stamp(t, m.header.stamp)
     m.name, m.position, m.velocity = ['arm'], [value], [velocity]
     return m
 
 
 def valid_pressure(t: float, value: float) -> FluidPressure:
     m = FluidPressure(fluid_pressure=value)
-    m.header.stamp.sec = int(math.floor(t))
-    m.header.stamp.nanosec = int((t - math.floor(t)) * 1e9)
+    sec_to_stamp(t, m.header.stamp)
     return m
 
 
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_arm_sim(ros, lockstep):
     sim = ros.start(SmaArmSim, **{'node.lockstep': lockstep})
-    f = Fuzzer(1, lambda: now(sim), not lockstep)
+    f = Fuzzer(1, lambda: now_sec(sim), not lockstep)
     t_max = SensorParams().max_temperature
     out = fuzz(ros, sim, {'wire_voltage': f.voltage},
                {'true_temperature': lambda m: m.temperature < t_max + 1.0})
@@ -292,7 +287,7 @@ def test_arm_sim(ros, lockstep):
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_ekf(ros, lockstep):
     node = ros.start(SmaEkfNode, **{'loop.lockstep': lockstep})
-    f = Fuzzer(2, lambda: now(node), not lockstep)
+    f = Fuzzer(2, lambda: now_sec(node), not lockstep)
     out = fuzz(ros, node, {'joint_states': lambda: f.joint(('arm',), 0.3, velocity=False),
                            'wire_voltage': f.voltage}, {})
     assert node.rejected > 0 and np.isfinite(node.ekf.x).all()
@@ -310,7 +305,7 @@ def test_ekf(ros, lockstep):
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_sliding_mode(ros, lockstep):
     node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': lockstep})
-    f = Fuzzer(3, lambda: now(node), not lockstep)
+    f = Fuzzer(3, lambda: now_sec(node), not lockstep)
     out = fuzz(ros, node, {'state_estimate': lambda: f.joint(('arm',), 0.5),
                            'angle_setpoint': lambda: f.joint(('arm',), 0.5, effort=True)},
                {'stress_setpoint': in_range(0.0, SlidingModeParams().max_stress,
@@ -329,7 +324,7 @@ def test_sliding_mode(ros, lockstep):
                                            (SmaPositionPidNode, False)])
 def test_voltage_command_nodes(ros, cls, lockstep):
     node = ros.start(cls, **{'loop.lockstep': lockstep})
-    f = Fuzzer(4, lambda: now(node), not lockstep)
+    f = Fuzzer(4, lambda: now_sec(node), not lockstep)
     if cls is SmaStressPidNode:
         inputs = {'stress_setpoint': lambda: f.scalar(FluidPressure, 50e6, 150e6),
                   'stress_estimate': lambda: f.scalar(FluidPressure, 50e6, 150e6)}
@@ -340,7 +335,7 @@ def test_voltage_command_nodes(ros, cls, lockstep):
     assert node.rejected > 0 and out.counts['wire_voltage'] > 0
     # fresh valid inputs: a voltage within the limits again
     n = out.counts['wire_voltage']
-    t = now(node)
+    t = now_sec(node)
     subs = {s.topic_name.rsplit('/', 1)[-1]: s for s in node.subscriptions}
     if cls is SmaStressPidNode:
         subs['stress_estimate'].callback(valid_pressure(t, 100e6))
@@ -353,7 +348,7 @@ def test_voltage_command_nodes(ros, cls, lockstep):
 
 def test_setpoint(ros):
     node = ros.start(SmaSetpointNode, **{'loop.lockstep': True})
-    f = Fuzzer(5, lambda: now(node), False)
+    f = Fuzzer(5, lambda: now_sec(node), False)
     out = fuzz(ros, node, {'clock': f.clock_msg}, {
         'angle_setpoint': in_range(-math.pi / 2, math.pi / 2, lambda m: m.position)})
     assert node.rejected > 0 and out.counts['angle_setpoint'] > 0
@@ -367,7 +362,7 @@ def test_setpoint(ros):
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_plate_sim(ros, lockstep):
     sim = ros.start(PlateSimNode, **{'node.lockstep': lockstep})
-    f = Fuzzer(6, lambda: now(sim), not lockstep)
+    f = Fuzzer(6, lambda: now_sec(sim), not lockstep)
     fuzz(ros, sim, {'coil_voltage': f.coils}, {})
     assert sim.rejected > 0 and sim.clamped > 0
     assert np.isfinite(sim.plant.x).all()
@@ -378,7 +373,7 @@ def test_plate_sim(ros, lockstep):
                                            (PlateOneDofNode, True)])
 def test_plate_controllers(ros, cls, lockstep):
     node = ros.start(cls, **{'loop.lockstep': lockstep})
-    f = Fuzzer(7, lambda: now(node), not lockstep)
+    f = Fuzzer(7, lambda: now_sec(node), not lockstep)
     lo, hi = node.ctrl.v_min.copy(), node.ctrl.v_max.copy()
     out = fuzz(ros, node,
                {'gap_sensors': lambda: f.joint(GAP_NAMES, 1e-4, velocity=False, effort=True)},
@@ -389,9 +384,7 @@ def test_plate_controllers(ros, cls, lockstep):
         assert out.counts['coil_voltage'] > 0
     n = out.counts['coil_voltage']
     m = JointState(name=list(GAP_NAMES), position=[0.0] * 5, effort=[0.0] * 5)
-    t = now(node)
-    m.header.stamp.sec = int(math.floor(t))
-    m.header.stamp.nanosec = int((t - math.floor(t)) * 1e9)
+    sec_to_stamp(now_sec(node), m.header.stamp)
     list(node.subscriptions)[0].callback(m)
     assert out.counts['coil_voltage'] == n + 1
 

@@ -300,26 +300,36 @@ def test_plate_controller_restarts_its_estimator_on_activate(ros):
     assert np.abs(node.ctrl.x_est).max() == 0 and node.t_done == -math.inf
 
 
-def test_diagnostics_carry_input_rates_and_warn_below_the_expected_rate(ros):
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from sensor_msgs.msg import JointState
-    from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
-    from sma_levitation_ros.nodes.plate_sim import GAP_NAMES
-    node = ros.start(PlateModalLqrNode, **{'loop.input_timeout': 1.0})
-    assert node.expected_input_rate == 1000.0
+def _status_after_slow_input(ros, node, topic: str, make, n: int):
+    """Publish ``n`` messages ``make()`` on ``topic`` at about 100 Hz; return the node's status."""
+    from diagnostic_msgs.msg import DiagnosticArray
     diags = ros.listen(DiagnosticArray, '/diagnostics')
-    pub = ros.publisher(JointState, 'gap_sensors')
+    pub = ros.publisher(type(make()), topic)
     ros.wait_matched([pub], [])
     node.diag.publish()                  # the rate window starts here
-    for _ in range(20):                  # about 100 Hz, far below the expected 1 kHz
-        m = JointState(name=list(GAP_NAMES), position=[0.0] * 5, effort=[0.0] * 5)
+    for _ in range(n):
+        m = make()
         m.header.stamp = node.get_clock().now().to_msg()
         pub.publish(m)
         ros.spin_for(0.01)
     diags.clear()
     node.diag.publish()
     assert ros.spin_until(lambda: bool(diags))
-    (st,) = [s for d in diags for s in d.status if s.hardware_id == 'plate_modal_lqr']
+    # the first in is this one (or a 1 Hz status sent during the input): the node's own
+    # status may land after it, over a window with no input at all
+    return [s for d in diags for s in d.status if s.hardware_id == node.get_name()][0]
+
+
+def test_diagnostics_carry_input_rates_and_warn_below_the_expected_rate(ros):
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from sensor_msgs.msg import JointState
+    from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
+    from sma_levitation_ros.nodes.plate_sim import GAP_NAMES
+    node = ros.start(PlateModalLqrNode, **{'loop.input_timeout': 1.0})
+    assert node.expected_input_rate == 1000.0
+    # about 100 Hz, far below the expected 1 kHz
+    st = _status_after_slow_input(ros, node, 'gap_sensors', lambda: JointState(
+        name=list(GAP_NAMES), position=[0.0] * 5, effort=[0.0] * 5), 20)
     values = {kv.key: kv.value for kv in st.values}
     rate = float(values['input_rate_hz.gap_sensors'])
     assert 0.0 < rate < 200.0
@@ -327,25 +337,15 @@ def test_diagnostics_carry_input_rates_and_warn_below_the_expected_rate(ros):
 
 
 def test_sma_nodes_check_the_rate_of_their_per_sample_input_only(ros):
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import JointState
     from sma_levitation_ros.nodes.sma_sliding_mode import SmaSlidingModeNode
     node = ros.start(SmaSlidingModeNode, **{'loop.expected_rate': 500.0})
     assert node.expected_input_rate == 500.0
     assert node.expected_rate_topics == ('state_estimate',)
-    diags = ros.listen(DiagnosticArray, '/diagnostics')
-    est = ros.publisher(JointState, 'state_estimate')
-    ros.wait_matched([est], [])
-    node.diag.publish()
-    for _ in range(10):                  # about 100 Hz, below 90 % of 500 Hz
-        m = JointState(name=['arm'], position=[0.1], velocity=[0.0])
-        m.header.stamp = node.get_clock().now().to_msg()
-        est.publish(m)
-        ros.spin_for(0.01)
-    diags.clear()
-    node.diag.publish()
-    assert ros.spin_until(lambda: bool(diags))
-    (st,) = [s for d in diags for s in d.status if s.hardware_id == 'sma_sliding_mode']
+    # about 100 Hz, below 90 % of 500 Hz
+    st = _status_after_slow_input(ros, node, 'state_estimate', lambda: JointState(
+        name=['arm'], position=[0.1], velocity=[0.0]), 10)
     assert st.level == DiagnosticStatus.WARN and 'state_estimate' in st.message
     # lockstep runs as fast as it can: no expected rate
     lock = ros.start(SmaSlidingModeNode, **{'loop.lockstep': True})

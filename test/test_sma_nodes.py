@@ -227,7 +227,7 @@ def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
     assert ros.spin_until(lambda: abs(node.inputs.t_secondary - t_old) < 1e-6)
     sp.publish(pressure(t_old, 200e6))
     assert ros.spin_until(lambda: node.late == late + 1)
-    assert all(v.data == 0.0 for v in volts[n:]) or len(volts) == n
+    assert all(v.data == 0.0 for v in volts[n:])             # only the watchdog's 0 V
 
 
 def test_position_pid_node_is_the_core_pid_in_lockstep(ros):

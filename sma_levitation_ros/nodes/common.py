@@ -210,6 +210,8 @@ class Diagnostics:
         self.message = 'starting'
         self.values: dict[str, Any] = {}
         self._timer = node.create_timer(period, self.publish)
+        #: (wall time, input counts) of the previous status: the input-rate window
+        self._rate_last: tuple[float, dict[str, int]] | None = None
 
     def update_counts(self, published: int, rejected_inputs: int, stale_inputs: int,
                       **more: Any) -> None:
@@ -236,7 +238,7 @@ class Diagnostics:
     def _input_rates(self, counts: dict[str, int]) -> dict[str, float]:
         """Messages per second of each input since the previous status (wall clock)."""
         now = time.monotonic()
-        last = getattr(self, '_rate_last', None)
+        last = self._rate_last
         self._rate_last = (now, dict(counts))
         if last is None or now <= last[0]:
             return {}

@@ -214,7 +214,8 @@ class PlateSimNode(SimulatorNode):
         self._y_k = self.k
         m = N_UNITS
         truth = p.truth()               # [z, i, W - W_s]
-        self.max_abs_gap = max(self.max_abs_gap, float(np.abs(truth[:m]).max()))
+        z = truth[:m]                   # (no temporary array per sample)
+        self.max_abs_gap = max(self.max_abs_gap, float(z.max()), -float(z.min()))
         self.pub_modal.publish(self._w_modal.fill(t, truth[2 * m:], p.x[m:2 * m],
                                                   truth[m:2 * m]))
         self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))

@@ -101,7 +101,7 @@ class SmaSlidingModeNode(ManagedNode):
         if not pair.lockstep and t - pair.t_secondary > self.loop.input_timeout:
             self.stale += 1
             return
-        if not pair.lockstep and now_sec(self) - t > self.loop.input_timeout:
+        if not pair.lockstep and pair.now - t > self.loop.input_timeout:
             self.late += 1              # waited in a queue past the timeout: not acted on
             return
         th, om = pair.primary

@@ -110,7 +110,7 @@ class VoltageCommandNode(ManagedNode):
         Real time: an input older than input_timeout when it is handled (it waited in a
         queue while this process stalled) is not acted on, counted as a late input.
         """
-        if not self.loop.lockstep and now_sec(self) - t > self.loop.input_timeout:
+        if not self.loop.lockstep and self.inputs.now - t > self.loop.input_timeout:
             self.late += 1
             return
         dt = FIRST_DT if self.t_prev is None else t - self.t_prev

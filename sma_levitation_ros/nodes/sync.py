@@ -30,6 +30,8 @@ class InputPair:
         self.t_primary = -1.0
         self.t_secondary = -1.0
         self.t_done = -1.0
+        #: the node clock (s) when the latest input was stored
+        self.now = -1.0
 
     def set_primary(self, t: float, value: Any, now: float) -> bool:
         """
@@ -39,6 +41,7 @@ class InputPair:
         :raises InputError: a stamp in the future or going back.
         """
         check_stamp(t, self.t_primary, now)
+        self.now = now
         self.primary = value
         self.t_primary = t
         if not self.lockstep:
@@ -53,6 +56,7 @@ class InputPair:
         :raises InputError: a stamp in the future or going back.
         """
         check_stamp(t, self.t_secondary, now)
+        self.now = now
         self.secondary = value
         self.t_secondary = t
         return self.lockstep and self._ready()

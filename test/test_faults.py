@@ -27,16 +27,16 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rostools import non_finite, spin_until
 from sensor_msgs.msg import FluidPressure, JointState
 from sma_levitation_ros.engine.processes import NodeProcess, ros_env, stop_all
-from sma_levitation_ros.nodes.common import qos_reliable
 from sma_levitation_ros.resources import config_file
 from std_msgs.msg import Float64, Float64MultiArray
 
 #: real time depends on the machine's speed, so these run on request only (the default
-#: suite stays deterministic): measured on 2 cores, the SMA scenario passed 10 of 13 runs
-#: and the plate scenario 6 of 8 (failures: not settled 60 s after a restart, the plate
+#: suite stays deterministic): measured on 2 cores, the SMA scenario passed 12 of 16 runs
+#: and the plate scenario 9 of 11 (failures: not settled 60 s after a restart, the plate
 #: dropped by the modal LQR over DDS before any fault, a 1 s stall of the stress PID)
 pytestmark = pytest.mark.skipif(
     os.environ.get('SMA_LEVITATION_REALTIME_TESTS') != '1',
@@ -70,7 +70,13 @@ class Probe:
         self.bad: list[str] = []
         for name, cls in {**topics, '/diagnostics': DiagnosticArray}.items():
             self.got[name] = []
-            self.node.create_subscription(cls, name, self._cb(name), qos_reliable(1000))
+            # best effort: a reliable reader that missed a sample gets it repaired up to
+            # a heartbeat (seconds) later, with every later sample held back behind it,
+            # and arrival times would no longer say when a node published (seen: a 0 V
+            # held since the kill arrived as if it began 1.0 s after it)
+            self.node.create_subscription(cls, name, self._cb(name), QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=1000,
+                reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def _cb(self, name: str) -> Any:
         store = self.got[name]

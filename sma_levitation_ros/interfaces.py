@@ -37,7 +37,8 @@ from .sma.params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, Sma
                          SmaSlidingModeConfig, StressPidParams)
 
 __all__ = [
-    'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'SIM_TIME', 'QosProfile', 'QOS', 'QOS_POLICIES',
+    'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME', 'QosProfile', 'QOS',
+    'QOS_POLICIES',
     'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service', 'Executable', 'EXECUTABLES',
     'Tool', 'TOOLS',
     'BUILTIN_PARAMETERS', 'LIFECYCLE_PARAMETER', 'LIFECYCLE_SERVICES', 'InterfacesError',
@@ -49,10 +50,11 @@ __all__ = [
 PUB = 'publishes'
 SUB = 'subscribes'
 
-#: when an endpoint exists: always, with the node's lockstep parameter true, or with
-#: use_sim_time true (rclpy's own /clock subscription)
+#: when an endpoint exists: always, with the node's lockstep parameter true or false, or
+#: with use_sim_time true (rclpy's own /clock subscription)
 ALWAYS = 'always'
 LOCKSTEP = 'lockstep'
+REALTIME = 'real time'
 SIM_TIME = 'use_sim_time'
 
 #: the QoS policies QoSOverridingOptions.with_default_policies() declares a parameter for
@@ -102,8 +104,13 @@ QOS: dict[str, QosProfile] = {
         'gets every sample; volatile and best-effort readers match it too'),
     'control': QosProfile(
         'reliable', 'volatile', 'keep_last', 1, True,
-        'nodes/common.py `qos_reliable()`',
-        'control inputs: a node acts on the newest sample'),
+        'nodes/common.py `qos_control(lockstep=True)`',
+        'control inputs in lockstep: a node acts on the newest sample, none is lost'),
+    'control_rt': QosProfile(
+        'best_effort', 'volatile', 'keep_last', 1, True,
+        'nodes/common.py `qos_control(lockstep=False)`',
+        'control inputs in real time: a reliable reader would hold every later sample back '
+        'until a lost one is repaired (measured: set-points 2 s late after a stall)'),
     'clock': QosProfile(
         'reliable', 'volatile', 'keep_last', 10, True,
         'nodes/common.py `qos_reliable(10)`',
@@ -215,7 +222,10 @@ _LC = 'lifecycle_msgs/srv/'
 TOPICS: dict[str, tuple[TopicInfo, ...]] = {
     'sma': (
         TopicInfo('joint_states', _JS,
-                  'joint `arm`: position = measured θ (rad); stamp = sample time',
+                  'joint `arm`: position = measured θ (rad), **effort = the wire voltage the '
+                  'amplifier applied over the sample interval ending at the stamp (V)**, the '
+                  "EKF's prediction input (optional: without effort it predicts with the "
+                  'commands); stamp = sample time',
                   source_note='or an encoder'),
         TopicInfo('wire_voltage', _F64, 'wire voltage (V), clamped to [0, max_voltage]',
                   sink_note='or an amplifier'),
@@ -285,8 +295,10 @@ def _pubs(*topics: str, qos: str = 'sample') -> tuple[Endpoint, ...]:
     return tuple(Endpoint(t, PUB, qos) for t in topics)
 
 
-def _subs(*topics: str, qos: str = 'control') -> tuple[Endpoint, ...]:
-    return tuple(Endpoint(t, SUB, qos) for t in topics)
+def _subs(*topics: str) -> tuple[Endpoint, ...]:
+    """Control subscriptions: reliable in lockstep, best effort in real time."""
+    return tuple(Endpoint(t, SUB, qos, when) for t in topics
+                 for qos, when in (('control', LOCKSTEP), ('control_rt', REALTIME)))
 
 
 _DIAG_PUB = Endpoint('/diagnostics', PUB, 'diagnostics')
@@ -380,7 +392,7 @@ def resolve(name: str, namespace: str, node_name: str = '') -> str:
 
 def _applies(when: str, lockstep: bool, use_sim_time: bool) -> bool:
     return (when == ALWAYS or (when == LOCKSTEP and lockstep)
-            or (when == SIM_TIME and use_sim_time))
+            or (when == REALTIME and not lockstep) or (when == SIM_TIME and use_sim_time))
 
 
 def endpoints(exe: Executable, *, lockstep: bool, use_sim_time: bool) -> list[Endpoint]:
@@ -482,7 +494,7 @@ def _value(v: Any) -> str:
 
 
 def _when(when: str) -> str:
-    return {ALWAYS: 'always', LOCKSTEP: 'lockstep only',
+    return {ALWAYS: 'always', LOCKSTEP: 'lockstep only', REALTIME: 'real time only',
             SIM_TIME: 'with `use_sim_time: true`'}[when]
 
 

@@ -86,6 +86,69 @@ def test_lockstep_sim_advances_one_sample_per_command(ros):
     assert 0 <= v['samples_answered_within_period'] <= 6
 
 
+def test_sim_reports_the_voltage_its_amplifier_applied(ros):
+    # cut-off at 30 degC: 20 V heats the wire past it within a few tens of samples
+    sim = ros.start(SmaArmSim, **{'node.lockstep': True, 'node.autostart': False,
+                                  'sensor.max_temperature': 30.0})
+    meas = ros.listen(JointState, 'joint_states')
+    cmd = ros.publisher(Float64, 'wire_voltage')
+    ros.wait_matched([cmd], ['joint_states'])
+    assert sim.start()
+    assert ros.spin_until(lambda: len(meas) == 1)
+    for k, volts in enumerate([8.0, -3.0, 1e6], start=1):
+        cmd.publish(Float64(data=volts))
+        assert ros.spin_until(lambda: len(meas) == k + 1)
+    # each sample carries what the amplifier made of the command over its interval
+    assert [m.effort[0] for m in meas] == [0.0, 8.0, 0.0, 20.0]
+    k = len(meas)
+    while not sim.plant.cut_off and k < 400:
+        cmd.publish(Float64(data=20.0))
+        k += 1
+        assert ros.spin_until(lambda: len(meas) == k)
+    assert sim.plant.cut_off and sim.plant.x[3] > 30.0
+    cmd.publish(Float64(data=20.0))       # commanded 20 V, cut off: 0 V applied, reported
+    assert ros.spin_until(lambda: len(meas) == k + 1)
+    assert meas[-1].effort[0] == 0.0 and sim.plant.voltage == 0.0
+
+
+def test_ekf_heats_the_wire_with_the_applied_voltage_not_the_commands(ros):
+    node = ros.start(SmaEkfNode, **{'command_timeout': 1.0})
+    temp = ros.listen(Temperature, 'temperature_estimate')
+    meas = ros.publisher(JointState, 'joint_states')
+    volt = ros.publisher(Float64, 'wire_voltage')
+    ros.wait_matched([meas, volt], [])
+    volt.publish(Float64(data=20.0))      # the controller asks for full voltage ...
+    assert ros.spin_until(lambda: len(node._history) == 1)
+    # stamps (ROS time) after the command's arrival, less than MAX_STAMP_LEAD_S ahead
+    t0 = time.time() + 0.2
+
+    def sample(k: int, applied: float | None) -> None:
+        meas.publish(joint(t0 + k * 2e-3, 0.0, acc=applied))
+        assert ros.spin_until(lambda: len(temp) == k + 1)
+
+    for k in range(40):                   # ... the amplifier applied none (it was off)
+        sample(k, 0.0)
+    t_amb = 20.0
+    assert temp[-1].temperature == pytest.approx(t_amb, abs=0.5)
+    assert node.from_applied == 39 and node.from_commands == 0
+    # without the applied voltage the filter falls back on the commands: 20 V for 78 ms
+    # heats the wire by tens of degrees (about 330 degC/s at 20 V)
+    for k in range(40, 80):
+        sample(k, None)
+    assert temp[-1].temperature > t_amb + 10.0
+    assert node.from_commands == 40
+    # 20 V applied heats it further while the commands say 0 V: the measurement decides
+    before = temp[-1].temperature
+    volt.publish(Float64(data=0.0))
+    assert ros.spin_until(lambda: node._history and node._history[-1][1] == 0.0)
+    for k in range(80, 90):
+        sample(k, 20.0)
+    assert temp[-1].temperature > before + 2.0
+    assert node.from_applied == 49
+    node._update_diag()
+    assert node.diag.values['intervals_predicted_with_applied_voltage'] == 49
+
+
 def test_sim_start_service_and_realtime_command_timeout(ros):
     sim = ros.start(SmaArmSim, **{'node.command_timeout': 0.5})
     meas = ros.listen(JointState, 'joint_states')

@@ -32,7 +32,7 @@ from ..params import flatten, from_flat, ParamError, Params, specs
 __all__ = [
     'ParamBinding', 'Diagnostics', 'ThrottledWarnings', 'StartupError', 'qos_reliable',
     'qos_publisher',
-    'qos_override', 'check_qos_overrides', 'PUBLISHER_DEPTH',
+    'qos_override', 'qos_control', 'check_qos_overrides', 'PUBLISHER_DEPTH',
     'stamp_to_sec', 'sec_to_stamp', 'now_sec', 'run_node', 'make_executor', 'spin', 'OK',
     'WARN', 'ERROR',
 ]
@@ -58,9 +58,23 @@ PUBLISHER_DEPTH = 100
 
 
 def qos_reliable(depth: int = 1) -> QoSProfile:
-    """Reliable keep-last profile: what control subscriptions use unless overridden."""
+    """Reliable keep-last profile (sma_setpoint's lockstep /clock input)."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+def qos_control(lockstep: bool) -> QoSProfile:
+    """
+    Return the profile of control subscriptions: keep-last 1, the newest sample.
+
+    Lockstep: reliable, no sample may be lost. Real time: best effort. A reliable reader
+    holds every later sample back until a lost one is repaired, up to a heartbeat period
+    (measured: 2 s without set-points after a 0.2 s stall of the machine); a controller
+    is better served by the next sample.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=(ReliabilityPolicy.RELIABLE if lockstep
+                                   else ReliabilityPolicy.BEST_EFFORT))
 
 
 def qos_publisher() -> QoSProfile:

@@ -33,7 +33,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+from .common import (Diagnostics, now_sec, ParamBinding, qos_control, qos_override, qos_publisher,
                      run_node, StartupError, ThrottledWarnings)
 from .lifecycle import ManagedNode
 from .messages import check_stamp, InputError, read_stamp
@@ -102,7 +102,8 @@ class PlateControllerNode(ManagedNode):
         self.expected_input_rate = None if cfg.loop.lockstep else cfg.sample_rate
         self.pub = self.create_publisher(Float64MultiArray, 'coil_voltage', qos_publisher(),
                                          qos_overriding_options=qos_override())
-        self.create_subscription(JointState, 'gap_sensors', self._on_gaps, qos_reliable(),
+        self.create_subscription(JointState, 'gap_sensors', self._on_gaps,
+                                 qos_control(cfg.loop.lockstep),
                                  qos_overriding_options=qos_override())
         self._out = coil_voltage_msg()
         self.v = np.zeros(N_UNITS)

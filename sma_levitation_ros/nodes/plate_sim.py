@@ -34,7 +34,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from .common import (ERROR, ParamBinding, qos_override, qos_publisher, qos_reliable, run_node,
+from .common import (ERROR, ParamBinding, qos_control, qos_override, qos_publisher, run_node,
                      sec_to_stamp, StartupError, WARN)
 from .messages import InputError
 from .simulator import SimulatorNode
@@ -126,7 +126,7 @@ class PlateSimNode(SimulatorNode):
                                                 qos_overriding_options=opts)
                           if cfg.node.lockstep else None)
         self.create_subscription(Float64MultiArray, 'coil_voltage', self._on_command,
-                                 qos_reliable(), qos_overriding_options=opts)
+                                 qos_control(cfg.node.lockstep), qos_overriding_options=opts)
         self._w_gaps = _JointArray(GAP_NAMES, velocity=False, effort=True)
         # effort: the true dynamic coil currents of units 1..5 (not modal forces)
         self._w_modal = _JointArray(MODE_NAMES, velocity=True, effort=True)

@@ -3,7 +3,8 @@
 """
 sma_arm_sim: the simulated SMA arm, in real time or in lockstep.
 
-Publishes the measured angle (joint_states) and the ground truth; takes the wire
+Publishes the measured angle with the voltage its amplifier applied over the sample
+interval (joint_states position and effort) and the ground truth; takes the wire
 voltage (clamped to the read-only amplifier range, whoever publishes it; a non-finite
 command is refused and the last one holds; both are counted and logged). Time keeping
 (lockstep with resends, or real time; 0 V once the command is older than
@@ -19,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from .common import (ERROR, ParamBinding, qos_override, qos_publisher, qos_reliable, run_node,
+from .common import (ERROR, ParamBinding, qos_control, qos_override, qos_publisher, run_node,
                      sec_to_stamp, WARN)
 from .messages import JointWriter, ScalarWriter
 from .simulator import SimulatorNode
@@ -53,9 +54,12 @@ class SmaArmSim(SimulatorNode):
         self.pub_clock = (self.create_publisher(Clock, '/clock', pub_qos,
                                                 qos_overriding_options=opts)
                           if cfg.node.lockstep else None)
-        self.create_subscription(Float64, 'wire_voltage', self._on_command, qos_reliable(),
+        self.create_subscription(Float64, 'wire_voltage', self._on_command,
+                                 qos_control(cfg.node.lockstep),
                                  qos_overriding_options=opts)
-        self._w_meas = JointWriter(cfg.joint_name, velocity=False)
+        self._w_meas = JointWriter(cfg.joint_name, velocity=False, effort=True)
+        self._applied_sum = 0.0     # applied voltages of the steps since the last sample
+        self._applied_steps = 0
         self._w_true = JointWriter(cfg.joint_name)
         self._w_stress = ScalarWriter(FluidPressure)
         self._w_temp = ScalarWriter(Temperature)
@@ -84,6 +88,8 @@ class SmaArmSim(SimulatorNode):
     def step_plant(self) -> bool:
         """One sample with the held voltage (the arm never ends a run)."""
         self.plant.step(self.command, self.dt)
+        self._applied_sum += self.plant.voltage
+        self._applied_steps += 1
         return False
 
     def hold_safe_command(self) -> None:
@@ -103,7 +109,12 @@ class SmaArmSim(SimulatorNode):
             sec_to_stamp(t, self._clock_msg.clock)
             self.pub_clock.publish(self._clock_msg)
         th, om, sg, tp = self.plant.x
-        self.pub_joint.publish(self._w_meas.fill(t, self.plant.measure()))
+        # effort: the voltage the amplifier applied since the last sample (the mean over
+        # a real-time catch-up), as a rig's DAQ samples its amplifier's output monitor
+        n = self._applied_steps
+        applied = self._applied_sum / n if n > 1 else self.plant.voltage
+        self._applied_sum, self._applied_steps = 0.0, 0
+        self.pub_joint.publish(self._w_meas.fill(t, self.plant.measure(), effort=applied))
         self.pub_true.publish(self._w_true.fill(t, th, om))
         self.pub_stress.publish(self._w_stress.fill(t, sg))
         self.pub_temp.publish(self._w_temp.fill(t, tp))

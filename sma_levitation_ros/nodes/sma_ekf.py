@@ -3,16 +3,19 @@
 """
 sma_ekf: angle measurements and the applied voltage -> theta, omega, sigma, T estimates.
 
-dt comes from the measurement stamps. In lockstep a measurement is fused only once the
-command that answered the previous estimate has arrived, so the prediction uses the
-voltage that was really applied over the interval. In real time the node keeps the
-commands with their arrival times (node clock) and predicts piecewise, each stretch of
-the interval with the command then in force: a measurement that arrives late or after a
-lost one is not predicted with a command that came after it, and a command older than
-command_timeout is taken as 0 V, as the amplifier takes it.
+dt comes from the measurement stamps. The prediction over a measurement interval uses,
+first choice, the voltage the amplifier applied over it, when the measurement carries it
+(joint_states effort, V: the simulator's does, a rig whose DAQ samples the amplifier's
+output monitor can): the filter then heats the wire as the amplifier did, whatever
+commands were lost or late on the way. A measurement without effort (an encoder alone)
+is predicted with the commands on ``wire_voltage``: in lockstep the one that answered
+the previous estimate (the measurement is fused only once it has arrived); in real time
+the node keeps the commands with their arrival times (node clock) and predicts piecewise,
+each stretch of the interval with the command then in force, a command older than
+command_timeout taken as 0 V, as the amplifier takes it.
 
-A command is clamped to the amplifier range [0, max_voltage] before it is used, as the
-amplifier clamps it. A non-finite value, unknown joint, stamp in the future or back in
+Voltages are clamped to the amplifier range [0, max_voltage] before they are used, as the
+amplifier clamps them. A non-finite value, unknown joint, stamp in the future or back in
 time is refused (counted, WARN diagnostic, throttled log line; the filter keeps its
 state); a gap longer than MAX_GAP_S resets the filter instead of predicting through it.
 """
@@ -26,8 +29,8 @@ from typing import Any
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from .common import (Diagnostics, ERROR, now_sec, OK, ParamBinding, qos_override, qos_publisher,
-                     qos_reliable, run_node, ThrottledWarnings, WARN)
+from .common import (Diagnostics, ERROR, now_sec, OK, ParamBinding, qos_control, qos_override,
+                     qos_publisher, run_node, ThrottledWarnings, WARN)
 from .lifecycle import ManagedNode
 from .messages import check_stamp, InputError, JointWriter, read_joint, ScalarWriter
 from ..sma.ekf import SmaEkf
@@ -61,7 +64,7 @@ class SmaEkfNode(ManagedNode):
         self.expected_rate_topics = ('joint_states',)
         self.max_voltage = cfg.max_voltage
         self.ekf = SmaEkf(cfg.model, cfg.ekf)
-        qos = qos_reliable()
+        qos = qos_control(cfg.loop.lockstep)
         pub_qos = qos_publisher()
         opts = qos_override()
         self.pub_state = self.create_publisher(JointState, 'state_estimate', pub_qos,
@@ -82,8 +85,10 @@ class SmaEkfNode(ManagedNode):
         self._history: deque[tuple[float, float]] = deque(maxlen=HISTORY)
         self._v_at_last = (-math.inf, 0.0)    # (arrival s, V) of the command in force
         self.t_last: float | None = None
-        self._pending: tuple[float, float] | None = None
+        self._pending: tuple[float, float, float | None] | None = None
         self._voltages_since_estimate = 0
+        self.from_applied = 0      # measurement intervals predicted with the applied voltage
+        self.from_commands = 0     # ... with the commands (the measurement had no effort)
         self.rejected = 0
         self.clamped = 0
         self.diag = Diagnostics(self, 'estimator')
@@ -111,26 +116,27 @@ class SmaEkfNode(ManagedNode):
             self._history.append((now_sec(self), self.voltage))
         self._voltages_since_estimate += 1
         if self._pending is not None:
-            t, y = self._pending
+            pending = self._pending
             self._pending = None
-            self._fuse(t, y)
+            self._fuse(*pending)
 
     def _on_measurement(self, msg: JointState) -> None:
         try:
-            t, y, _, _ = read_joint(msg, self.loop.joint_name)
+            t, y, _, effort = read_joint(msg, self.loop.joint_name)
             check_stamp(t, -math.inf, now_sec(self))
         except InputError as exc:
             self._reject(f'joint_states: {exc}')
             return
-        if self.loop.lockstep and self.t_last is not None and not self._voltages_since_estimate:
+        applied = min(max(effort, 0.0), self.max_voltage) if len(msg.effort) else None
+        if (applied is None and self.loop.lockstep and self.t_last is not None
+                and not self._voltages_since_estimate):
             if self._pending is not None:      # the command never came: use the held one
-                pt, py = self._pending
-                self._fuse(pt, py)
-            self._pending = (t, y)
+                self._fuse(*self._pending)
+            self._pending = (t, y, None)
             return
-        self._fuse(t, y)
+        self._fuse(t, y, applied)
 
-    def _fuse(self, t: float, y: float) -> None:
+    def _fuse(self, t: float, y: float, applied: float | None) -> None:
         ekf = self.ekf
         if self.t_last is not None:
             dt = t - self.t_last
@@ -140,9 +146,16 @@ class SmaEkfNode(ManagedNode):
             if dt > MAX_GAP_S:
                 ekf.reset()
                 self.diag.report(WARN, f'gap of {dt:.3g} s: filter reset')
+            elif applied is not None:
+                self.from_applied += 1
+                self._predict(applied, dt)
+                if not self.loop.lockstep:
+                    self._predict_piecewise(t, t)   # keeps the command in force current
             elif self.loop.lockstep:
+                self.from_commands += 1
                 self._predict(self.voltage, dt)
             else:
+                self.from_commands += 1
                 self._predict_piecewise(self.t_last, t)
         ekf.update(y)
         self.t_last = t
@@ -204,6 +217,8 @@ class SmaEkfNode(ManagedNode):
         v['gated_measurements'] = h.gated
         v['rejected_inputs'] = self.rejected + h.rejected_inputs
         v['clamped_commands'] = self.clamped
+        v['intervals_predicted_with_applied_voltage'] = self.from_applied
+        v['intervals_predicted_with_commands'] = self.from_commands
         v['filter_resets'] = h.resets
         v['covariance_trace'] = float(self.ekf.P.trace())
         v['last_nis'] = self.ekf.last_nis

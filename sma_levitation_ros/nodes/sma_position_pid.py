@@ -13,7 +13,7 @@ from typing import Any
 
 from sensor_msgs.msg import JointState
 
-from .common import now_sec, qos_override, qos_reliable, run_node
+from .common import now_sec, qos_control, qos_override, run_node
 from .messages import InputError, read_joint
 from .sma_stress_pid import VoltageCommandNode
 from ..sma.params import PositionPidParams
@@ -33,7 +33,7 @@ class SmaPositionPidNode(VoltageCommandNode):
     def configure_node(self) -> None:
         """Create the PID node's output with its measurement and set-point inputs."""
         super().configure_node()
-        qos = qos_reliable()
+        qos = qos_control(self.loop.lockstep)
         opts = qos_override()
         self.create_subscription(JointState, 'joint_states', self._on_measurement, qos,
                                  qos_overriding_options=opts)

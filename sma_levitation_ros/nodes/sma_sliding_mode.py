@@ -22,7 +22,7 @@ from typing import Any
 
 from sensor_msgs.msg import FluidPressure, JointState
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+from .common import (Diagnostics, now_sec, ParamBinding, qos_control, qos_override, qos_publisher,
                      run_node, ThrottledWarnings)
 from .lifecycle import ManagedNode
 from .messages import InputError, read_joint, ScalarWriter
@@ -51,7 +51,7 @@ class SmaSlidingModeNode(ManagedNode):
                                     else cfg.loop.expected_rate or None)
         self.expected_rate_topics = ('state_estimate',)
         self.law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
-        qos = qos_reliable()
+        qos = qos_control(cfg.loop.lockstep)
         pub_qos = qos_publisher()
         opts = qos_override()
         self.pub = self.create_publisher(FluidPressure, 'stress_setpoint', pub_qos,

@@ -26,7 +26,7 @@ from typing import Any
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
 
-from .common import (Diagnostics, now_sec, ParamBinding, qos_override, qos_publisher, qos_reliable,
+from .common import (Diagnostics, now_sec, ParamBinding, qos_control, qos_override, qos_publisher,
                      run_node, ThrottledWarnings)
 from .lifecycle import ManagedNode
 from .messages import InputError, read_scalar
@@ -174,7 +174,7 @@ class SmaStressPidNode(VoltageCommandNode):
     def configure_node(self) -> None:
         """Create the PID node's output and its two stress inputs."""
         super().configure_node()
-        qos = qos_reliable()
+        qos = qos_control(self.loop.lockstep)
         opts = qos_override()
         self.create_subscription(FluidPressure, 'stress_setpoint', self._on_setpoint, qos,
                                  qos_overriding_options=opts)

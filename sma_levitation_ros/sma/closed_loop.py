@@ -4,8 +4,9 @@
 The SMA arm closed loop in one process ("core engine"), sample by sample.
 
 Per sample k (t = k dt), in the order the ROS nodes run it:
-measure theta -> EKF (predict with the voltage held over the last period, fuse the
-measurement) -> set-point -> controller -> new voltage held over the next period.
+measure theta -> EKF (predict with the voltage the amplifier applied over the last
+period, fuse the measurement) -> set-point -> controller -> new voltage held over the
+next period.
 """
 
 from __future__ import annotations
@@ -76,12 +77,11 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
     rows: list[tuple[float, ...]] = []
     append = rows.append
-    voltage = 0.0
     for k in range(n):
         t = k * dt
         y = plant.measure()
         if k:
-            ekf.predict(voltage, dt)
+            ekf.predict(plant.voltage, dt)      # what the amplifier applied
         ekf.update(y)
         est = ekf.x.tolist()
         ref = reference.sample(t)

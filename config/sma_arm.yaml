@@ -109,7 +109,7 @@
       # stop advancing at this simulated time (0: never) [s]; range [0, 1e+06]
       stop_time: 0.0
       # real time: a command older than this is replaced by the simulator's safe command (arm: 0 V; plate: its fallback) [s]; range [0.001, 10]
-      command_timeout: 0.1
+      command_timeout: 0.02
     # joint name of the arm in JointState; range any
     joint_name: "arm"
 
@@ -197,8 +197,8 @@
       gate_max_consecutive: 5
     # amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before the prediction, as the amplifier clamps it [V]; range [0, 100], read-only
     max_voltage: 20.0
-    # real time: a command older than this is predicted as 0 V, as the amplifier (sma_arm_sim's node.command_timeout) applies it [s]; range [0.001, 10]
-    command_timeout: 0.1
+    # real time, a measurement without effort: a command older than this is predicted as 0 V, as the amplifier (sma_arm_sim's node.command_timeout) applies it [s]; range [0.001, 10]
+    command_timeout: 0.02
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

@@ -199,7 +199,7 @@ def test_ekf_estimates_from_measurements_and_refuses_bad_input(ros):
 
 
 def test_realtime_ekf_predicts_each_stretch_with_the_command_then_in_force(ros):
-    node = ros.start(SmaEkfNode)
+    node = ros.start(SmaEkfNode, command_timeout=0.1)
     calls = []
     node._predict = lambda v, dt: calls.append((v, round(dt, 9)))
     node._v_at_last = (0.99, 3.0)

@@ -279,7 +279,10 @@ class SmaSimConfig(Params):
     sensor: SensorParams = group(SensorParams, 'angle sensor and amplifier')
     sample_rate: float = param(1000.0, unit='Hz', lo=10.0, hi=100000.0,
                                description='sample (and control) rate')
-    node: SimNodeParams = group(SimNodeParams, 'time keeping (ROS node)')
+    # 20 ms: a controller stall at a high voltage heats the wire for no longer than this
+    # (at 20 V about 7 degC; in the transformation band 0.3 degC moves the arm ~10 deg)
+    node: SimNodeParams = group(SimNodeParams, 'time keeping (ROS node)',
+                                command_timeout=0.02)
     joint_name: str = param('arm', unit='', description='joint name of the arm in JointState')
 
     @property
@@ -299,9 +302,9 @@ class SmaEkfConfig(Params):
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True, description=(
         'amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before '
         'the prediction, as the amplifier clamps it'))
-    command_timeout: float = param(0.1, unit='s', lo=1e-3, hi=10.0, description=(
-        'real time: a command older than this is predicted as 0 V, as the amplifier '
-        "(sma_arm_sim's node.command_timeout) applies it"))
+    command_timeout: float = param(0.02, unit='s', lo=1e-3, hi=10.0, description=(
+        'real time, a measurement without effort: a command older than this is predicted '
+        "as 0 V, as the amplifier (sma_arm_sim's node.command_timeout) applies it"))
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
     @property

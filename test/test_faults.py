@@ -219,6 +219,9 @@ def test_sma_loop_goes_safe_when_a_node_dies_and_recovers_after_its_restart(tmp_
                     for ts, st in probe.statuses('sma_arm_sim', t_kill - 2.0)]
                 t_safe = max(min(stale()), t_kill)
                 limit = command_timeout
+                detail = 'simulator statuses (s after the kill): ' + str([
+                    (round(ts - t_kill, 3), st.message)
+                    for ts, st in probe.statuses('sma_arm_sim', t_kill - 2.0)])
                 probe.spin_until(lambda: False, 1.5)     # still safe (1 Hz status)
                 last = probe.statuses('sma_arm_sim', t_kill)[-1][1]
                 assert 'command stale' in last.message, last.message
@@ -232,8 +235,11 @@ def test_sma_loop_goes_safe_when_a_node_dies_and_recovers_after_its_restart(tmp_
                 assert len(tail) > 20, f'{victim}: wire_voltage not held at 0 V'
                 t_safe = tail[0][0]
                 limit = input_timeout
+                before = cmds[:len(cmds) - len(tail)][-5:]
+                detail = 'last commands before the 0 V tail (s after the kill, V): ' + str(
+                    [(round(ts - t_kill, 3), m.data) for ts, m in before])
             latency = t_safe - t_kill
-            assert latency <= limit + SLACK, f'{victim}: 0 V after {latency:.3f} s'
+            assert latency <= limit + SLACK, f'{victim}: 0 V after {latency:.3f} s; {detail}'
             probe.spin_until(lambda: False, 1.0)         # the arm cools for a while
             loop.check_alive()
             t_restart = time.monotonic()

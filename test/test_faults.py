@@ -6,7 +6,8 @@ Fault injection in real time: kill a node of a running loop, watch the safe outp
 Each node runs as its own process (as the runner starts them) on this session's
 domain; a probe in the test process records every topic with its arrival time. SMA:
 the EKF, the sliding-mode node and the stress PID are killed (SIGKILL) one at a time:
-the wire voltage must reach 0 V within the stale timeout (plus scheduling slack), no
+the voltage the amplifier applies (each sample's effort, by stamp, so that delivery
+delays do not count) must reach 0 V within the stale timeout (plus scheduling slack), no
 message anywhere carries a NaN, and after a restart of the node the arm settles to the
 set-point again. Plate: the controller is killed; the simulator's amplifiers hand the
 plate to their local fallback within command_timeout and hold it; the restarted
@@ -155,6 +156,11 @@ def tmp_logs(tmp_path: Path) -> Path:
     return tmp_path
 
 
+def stamp(msg: Any) -> float:
+    """Seconds of a message's header stamp."""
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
 def angle_error_deg(probe: Probe, t0: float) -> np.ndarray:
     """|theta - theta_d| (deg) of the true angle over samples after wall time t0."""
     return np.array([abs(math.degrees(m.position[0] - math.radians(STEP_DEG)))
@@ -184,8 +190,9 @@ def wait_settled(probe: Probe, loop: Loop, timeout: float, hold: float = 1.0) ->
 
 
 #: the truth and each node's output (fewer topics: less load next to the loop)
-SMA_TOPICS = {'true_state': JointState, 'state_estimate': JointState,
-              'stress_setpoint': FluidPressure, 'wire_voltage': Float64}
+SMA_TOPICS = {'true_state': JointState, 'joint_states': JointState,
+              'state_estimate': JointState, 'stress_setpoint': FluidPressure,
+              'wire_voltage': Float64}
 
 
 def test_sma_loop_goes_safe_when_a_node_dies_and_recovers_after_its_restart(tmp_logs):
@@ -207,39 +214,29 @@ def test_sma_loop_goes_safe_when_a_node_dies_and_recovers_after_its_restart(tmp_
         wait_settled(probe, loop, timeout=60.0)
         for victim in ('sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'):
             t_kill = loop.kill(victim)
-            if victim == 'sma_stress_pid':      # nobody commands: the simulator's timeout
-                # (a spell may have begun just before the kill: the chain paused)
-                since = t_kill - command_timeout
-
-                def stale() -> list[float]:
-                    return [ts for ts, st in probe.statuses('sma_arm_sim', since)
-                            if 'command stale' in st.message]
-                assert probe.spin_until(lambda: bool(stale()), 5.0), [
-                    (round(ts - t_kill, 3), st.message)
-                    for ts, st in probe.statuses('sma_arm_sim', t_kill - 2.0)]
-                t_safe = max(min(stale()), t_kill)
-                limit = command_timeout
-                detail = 'simulator statuses (s after the kill): ' + str([
-                    (round(ts - t_kill, 3), st.message)
-                    for ts, st in probe.statuses('sma_arm_sim', t_kill - 2.0)])
-                probe.spin_until(lambda: False, 1.5)     # still safe (1 Hz status)
-                last = probe.statuses('sma_arm_sim', t_kill)[-1][1]
-                assert 'command stale' in last.message, last.message
-            else:                               # the stress PID's watchdog: 0 V
-                probe.spin_until(lambda: False, 1.0)
-                cmds = probe.since('wire_voltage', t_kill)
-                # 0 V from the first command of the all-zero tail on (the PID may give
-                # 0 V now and then while running), for the whole second
-                live = [k for k, (_, m) in enumerate(cmds) if m.data != 0.0]
-                tail = cmds[live[-1] + 1:] if live else cmds
-                assert len(tail) > 20, f'{victim}: wire_voltage not held at 0 V'
-                t_safe = tail[0][0]
-                limit = input_timeout
-                before = cmds[:len(cmds) - len(tail)][-5:]
-                detail = 'last commands before the 0 V tail (s after the kill, V): ' + str(
-                    [(round(ts - t_kill, 3), m.data) for ts, m in before])
-            latency = t_safe - t_kill
+            # ROS time of the kill: the samples' stamps are ROS time
+            t_kill_ros = time.time() - (time.monotonic() - t_kill)
+            limit = command_timeout if victim == 'sma_stress_pid' else input_timeout
+            probe.spin_until(lambda: False, limit + 1.5)
+            # the voltage the amplifier applied, from each sample (joint_states effort),
+            # by stamp: 0 V from the first sample of the all-zero tail on (the PID may give
+            # 0 V now and then while running), for at least a second
+            applied = [(stamp(m), m.effort[0]) for _, m in probe.since('joint_states', t_kill)
+                       if stamp(m) > t_kill_ros]
+            live = [k for k, (_, v) in enumerate(applied) if v != 0.0]
+            tail = applied[live[-1] + 1:] if live else applied
+            assert tail and tail[-1][0] - tail[0][0] > 0.5, (
+                f'{victim}: applied voltage not held at 0 V: {applied[-5:]}')
+            latency = tail[0][0] - t_kill_ros
+            before = applied[:len(applied) - len(tail)][-5:]
+            detail = 'applied voltage before the 0 V tail (s after the kill, V): ' + str(
+                [(round(t - t_kill_ros, 3), v) for t, v in before])
             assert latency <= limit + SLACK, f'{victim}: 0 V after {latency:.3f} s; {detail}'
+            if victim == 'sma_stress_pid':      # nobody commands: the simulator says so
+                assert any('command stale' in st.message
+                           for _, st in probe.statuses('sma_arm_sim', t_kill)), \
+                    [(round(ts - t_kill, 3), st.message)
+                     for ts, st in probe.statuses('sma_arm_sim', t_kill - 2.0)]
             probe.spin_until(lambda: False, 1.0)         # the arm cools for a while
             loop.check_alive()
             t_restart = time.monotonic()
@@ -276,12 +273,18 @@ def test_plate_stays_up_on_the_fallback_when_its_controller_dies(tmp_logs):
         assert probe.spin_until(lambda: len(probe.got['coil_voltage']) > 2000, 60.0)
         loop.check_alive()
         t_kill = loop.kill('plate_modal_lqr')
-        assert probe.spin_until(lambda: any(
-            'command stale' in st.message for _, st in probe.statuses('plate_sim', t_kill)),
-            5.0)
-        t_safe = min(ts for ts, st in probe.statuses('plate_sim', t_kill)
-                     if 'command stale' in st.message)
-        assert t_safe - t_kill <= command_timeout + SLACK
+        t_kill_ros = time.time() - (time.monotonic() - t_kill)
+
+        def spell_start() -> float:     # ROS time the simulator's stale spell began
+            for _, st in probe.statuses('plate_sim', t_kill):
+                values = {kv.key: kv.value for kv in st.values}
+                if float(values.get('last_stale_spell_start_s', 0.0)) > t_kill_ros:
+                    return float(values['last_stale_spell_start_s'])
+            return 0.0
+        # by the simulator's own account, not by arrival: a status may be lost or late
+        assert probe.spin_until(lambda: spell_start() > 0.0, 5.0)
+        latency = spell_start() - t_kill_ros
+        assert latency <= command_timeout + SLACK, f'fallback after {latency:.3f} s'
         probe.spin_until(lambda: False, 2.0)             # held by the fallback alone
         loop.check_alive()
         alone = plate_status(probe, time.monotonic() - 1.2)
@@ -304,7 +307,7 @@ def test_plate_stays_up_on_the_fallback_when_its_controller_dies(tmp_logs):
         # the plate never came near a touchdown (5 mm gap, touchdown at 0.5 mm)
         assert float(end['max_abs_gap_deviation_m']) < 3e-3
         assert not probe.bad, f'non-finite values: {probe.bad[:5]}'
-        print(f'plate: fallback after {t_safe - t_kill:.3f} s, '
+        print(f'plate: fallback after {latency:.3f} s, '
               f'{int(alone["fallback_samples"])} samples on the fallback alone, after the '
               f'restart {100 * on_fallback:.1f} % on the fallback, max |z| '
               f'{float(end["max_abs_gap_deviation_m"]) * 1e6:.0f} um')

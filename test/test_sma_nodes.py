@@ -158,7 +158,12 @@ def test_sim_start_service_and_realtime_command_timeout(ros):
     assert ros.spin_until(lambda: len(meas) > n0 + 50)      # real-time timer runs
     cmd.publish(Float64(data=9.0))
     assert ros.spin_until(lambda: sim.commands == 1 and sim.command == 9.0)
+    t_command = time.time()
     assert ros.spin_until(lambda: sim.command == 0.0, timeout=2.0)   # stale -> 0 V
+    # the spell's start is reported as the ROS time of the sample the timeout hit
+    sim.update_diag()
+    started = float(sim.diag.values['last_stale_spell_start_s'])
+    assert 0.5 - 0.01 <= started - t_command <= 0.5 + 0.2
     assert all(math.isfinite(m.position[0]) for m in meas)
     # each sample is stamped with the time it represents: start + k periods, so the
     # stamp differences are whole periods even when a tick was late (float seconds

@@ -70,6 +70,7 @@ class SimulatorNode(Node):
         self._t0_ros = 0.0
         self.overruns = 0
         self.stale_spells = 0
+        self.stale_since = 0.0      # ROS time (s) the latest stale spell began; 0: none yet
         self.command_stale = False
         self.diag = Diagnostics(self, 'simulator')
         self.warn = ThrottledWarnings(self)
@@ -110,6 +111,8 @@ class SimulatorNode(Node):
         v['rejected_commands'] = self.rejected
         v['overrun_samples'] = self.overruns
         v['stale_command_spells'] = self.stale_spells
+        # as text: a float status value has 6 significant digits, too few for a stamp
+        v['last_stale_spell_start_s'] = f'{self.stale_since:.6f}'
         v['samples_answered'] = self.answered
         v['samples_answered_within_period'] = self.answered_within_period
         n = min(self.answered, LATENCY_WINDOW)
@@ -243,6 +246,7 @@ class SimulatorNode(Node):
         """Begin a stale spell: the safe command, an ERROR published at once."""
         self.command_stale = True
         self.stale_spells += 1
+        self.stale_since = self._t0_ros + self.sim_time   # the sample the timeout hit
         self.hold_safe_command()
         self.diag.report(ERROR, 'command stale: safe command')
         self.update_diag()

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass
+import importlib
 from pathlib import Path
 import re
 import sys
@@ -42,7 +43,8 @@ __all__ = [
     'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service', 'Executable', 'EXECUTABLES',
     'Tool', 'TOOLS',
     'BUILTIN_PARAMETERS', 'LIFECYCLE_PARAMETER', 'LIFECYCLE_SERVICES', 'InterfacesError',
-    'resolve', 'endpoints', 'qos_override_keys', 'parameter_names',
+    'resolve', 'endpoints', 'message_class', 'topic_classes', 'published_topics',
+    'qos_override_keys', 'parameter_names',
     'lifecycle_parameter_names', 'qos_yaml_example', 'render_interfaces',
     'render_readme_block', 'update_readme', 'main',
 ]
@@ -393,6 +395,24 @@ def resolve(name: str, namespace: str, node_name: str = '') -> str:
 def _applies(when: str, lockstep: bool, use_sim_time: bool) -> bool:
     return (when == ALWAYS or (when == LOCKSTEP and lockstep)
             or (when == REALTIME and not lockstep) or (when == SIM_TIME and use_sim_time))
+
+
+def message_class(type_name: str) -> Any:
+    """Return the message class of a type name, e.g. ``sensor_msgs/msg/JointState``."""
+    package, kind, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def topic_classes(system: str) -> tuple[tuple[str, Any], ...]:
+    """Return (name, message class) of every topic of ``system``, in table order."""
+    return tuple((t.name, message_class(t.type)) for t in TOPICS[system])
+
+
+def published_topics(system: str) -> dict[str, tuple[str, ...]]:
+    """Return node executable -> the topics it may publish, /diagnostics left out."""
+    return {exe.name: tuple(dict.fromkeys(e.topic for e in exe.endpoints
+                                          if e.direction == PUB and e.topic != '/diagnostics'))
+            for exe in EXECUTABLES if exe.system == system}
 
 
 def endpoints(exe: Executable, *, lockstep: bool, use_sim_time: bool) -> list[Endpoint]:

@@ -113,18 +113,20 @@ def test_every_topic_is_used_and_every_endpoint_documented():
         assert published == set(names), f'{system}: a topic nobody publishes'
 
 
-def test_table_agrees_with_the_runner():
+def test_runner_records_the_table_with_its_message_classes():
+    # the runner's topics and publishers come from the table (interfaces.topic_classes,
+    # published_topics): each type name must resolve to that very message class
     from sma_levitation_ros.engine import plate_ros, sma_ros
     for system, engine in (('sma', sma_ros), ('plate', plate_ros)):
         assert itf.NAMESPACES[system] == engine.NAMESPACE
-        types = {t.name: t.type for t in itf.TOPICS[system]}
-        recorded = {name: f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
-                    for name, cls in engine.TOPICS}
-        assert recorded == types, f'{system}: the runner records other topics or types'
-        for node, topics in engine.PUBLISHES.items():
-            documented = [p.topic for p in BY_NAME[node].endpoints
-                          if p.direction == itf.PUB and p.topic != '/diagnostics']
-            assert sorted(topics) == sorted(documented), node
+        assert [name for name, _ in engine.TOPICS] == [t.name for t in itf.TOPICS[system]]
+        for (name, cls), info in zip(engine.TOPICS, itf.TOPICS[system]):
+            assert _type_name(cls) == info.type, name
+            assert cls.__name__ == info.type.rsplit('/', 1)[1] and cls() is not None
+        assert set(engine.PUBLISHES) == {e.name for e in itf.EXECUTABLES if e.system == system}
+        assert all('/diagnostics' not in topics for topics in engine.PUBLISHES.values())
+    with pytest.raises(ValueError):
+        itf.message_class('sensor_msgs/JointState')     # not package/kind/name
 
 
 def test_shipped_config_holds_the_documented_defaults():

@@ -22,12 +22,10 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
 from .common import (fill_stats, free_domain_id, read_bag, RosRunStats, run_loop, stamp_ns,
                      unique_samples)
+from ..interfaces import published_topics, topic_classes
 from ..levitation.closed_loop import COLUMNS, CONTROLLERS, with_tilt
 from ..levitation.config import PlateConfig
 from ..levitation.model import N_UNITS, PlateModel
@@ -38,21 +36,14 @@ __all__ = ['NAMESPACE', 'TOPICS', 'NODE_OF', 'PlateRosRunStats', 'run_plate_ros'
 
 NAMESPACE = '/plate'
 
-#: every topic of the plate loop (relative to the namespace unless absolute) and its type
-TOPICS: tuple[tuple[str, Any], ...] = (
-    ('gap_sensors', JointState), ('coil_voltage', Float64MultiArray),
-    ('modal_state', JointState), ('/clock', Clock), ('/diagnostics', DiagnosticArray),
-)
+#: every topic of the loop (relative to the namespace unless absolute) and its type
+TOPICS = topic_classes('plate')
 
 #: controller name (closed_loop.CONTROLLERS) -> node (module and params section)
 NODE_OF = {'modal-lqr': 'plate_modal_lqr', 'one-dof': 'plate_one_dof'}
 
-#: topics each node publishes
-PUBLISHES = {
-    'plate_sim': ('gap_sensors', 'modal_state', '/clock'),
-    'plate_modal_lqr': ('coil_voltage',),
-    'plate_one_dof': ('coil_voltage',),
-}
+#: topics each node publishes (relative to the namespace unless absolute)
+PUBLISHES = published_topics('plate')
 
 
 @dataclass

@@ -13,15 +13,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import FluidPressure, JointState, Temperature
-from std_msgs.msg import Float64
 
 from .common import (fill_stats, free_domain_id, GRAPH_SETTLE_S, read_bag, RosRunError,
                      RosRunStats, run_loop, stamp_ns, unique_samples)
 from .processes import Placement
+from ..interfaces import published_topics, topic_classes
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
@@ -30,27 +27,12 @@ __all__ = ['NAMESPACE', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros', '
 
 NAMESPACE = '/sma_arm'
 
-#: every topic of the SMA loop (relative to the namespace unless absolute) and its type
-TOPICS: tuple[tuple[str, Any], ...] = (
-    ('joint_states', JointState), ('wire_voltage', Float64), ('angle_setpoint', JointState),
-    ('state_estimate', JointState), ('stress_estimate', FluidPressure),
-    ('temperature_estimate', Temperature), ('stress_setpoint', FluidPressure),
-    ('true_state', JointState), ('true_stress', FluidPressure),
-    ('true_temperature', Temperature), ('true_martensite_fraction', Float64),
-    ('/clock', Clock), ('/diagnostics', DiagnosticArray),
-)
+#: every topic of the loop (relative to the namespace unless absolute) and its type
+TOPICS = topic_classes('sma')
 
 
 #: topics each node publishes (relative to the namespace unless absolute)
-PUBLISHES = {
-    'sma_arm_sim': ('joint_states', 'true_state', 'true_stress', 'true_temperature',
-                    'true_martensite_fraction', '/clock'),
-    'sma_ekf': ('state_estimate', 'stress_estimate', 'temperature_estimate'),
-    'sma_sliding_mode': ('stress_setpoint',),
-    'sma_stress_pid': ('wire_voltage',),
-    'sma_position_pid': ('wire_voltage',),
-    'sma_setpoint': ('angle_setpoint',),
-}
+PUBLISHES = published_topics('sma')
 
 
 def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool

@@ -32,6 +32,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rostools import non_finite, spin_until
 from sensor_msgs.msg import FluidPressure, JointState
 from sma_levitation_ros.engine.processes import NodeProcess, ros_env, stop_all
+from sma_levitation_ros.nodes.common import stamp_to_sec
 from sma_levitation_ros.resources import config_file
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -156,9 +157,9 @@ def tmp_logs(tmp_path: Path) -> Path:
     return tmp_path
 
 
-def stamp(msg: Any) -> float:
-    """Seconds of a message's header stamp."""
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+def ros_time_of(t_monotonic: float) -> float:
+    """Return the ROS time (real time: the system clock) of a time.monotonic() reading."""
+    return time.time() - (time.monotonic() - t_monotonic)
 
 
 def angle_error_deg(probe: Probe, t0: float) -> np.ndarray:
@@ -214,15 +215,15 @@ def test_sma_loop_goes_safe_when_a_node_dies_and_recovers_after_its_restart(tmp_
         wait_settled(probe, loop, timeout=60.0)
         for victim in ('sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'):
             t_kill = loop.kill(victim)
-            # ROS time of the kill: the samples' stamps are ROS time
-            t_kill_ros = time.time() - (time.monotonic() - t_kill)
+            t_kill_ros = ros_time_of(t_kill)        # the samples' stamps are ROS time
             limit = command_timeout if victim == 'sma_stress_pid' else input_timeout
             probe.spin_until(lambda: False, limit + 1.5)
             # the voltage the amplifier applied, from each sample (joint_states effort),
             # by stamp: 0 V from the first sample of the all-zero tail on (the PID may give
             # 0 V now and then while running), for at least a second
-            applied = [(stamp(m), m.effort[0]) for _, m in probe.since('joint_states', t_kill)
-                       if stamp(m) > t_kill_ros]
+            applied = [(stamp_to_sec(m.header.stamp), m.effort[0])
+                       for _, m in probe.since('joint_states', t_kill)]
+            applied = [(t, v) for t, v in applied if t > t_kill_ros]
             live = [k for k, (_, v) in enumerate(applied) if v != 0.0]
             tail = applied[live[-1] + 1:] if live else applied
             assert tail and tail[-1][0] - tail[0][0] > 0.5, (
@@ -273,7 +274,7 @@ def test_plate_stays_up_on_the_fallback_when_its_controller_dies(tmp_logs):
         assert probe.spin_until(lambda: len(probe.got['coil_voltage']) > 2000, 60.0)
         loop.check_alive()
         t_kill = loop.kill('plate_modal_lqr')
-        t_kill_ros = time.time() - (time.monotonic() - t_kill)
+        t_kill_ros = ros_time_of(t_kill)
 
         def spell_start() -> float:     # ROS time the simulator's stale spell began
             for _, st in probe.statuses('plate_sim', t_kill):

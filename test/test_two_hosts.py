@@ -353,25 +353,24 @@ def _check_link_carried_the_loop(lk: Link, before: tuple[int, int]) -> int:
     return received
 
 
+def _split_step(lk: Link, out: Path, discovery: str, static_peers: bool, label: str) -> None:
+    """Run the split loop, assert the step and that the link carried it, print figures."""
+    before = _link_bytes(lk.ns[0], lk.dev[0])
+    table, stats, wall = _run_split(lk, out, discovery=discovery, static_peers=static_peers)
+    _check_step(table, stats, label)
+    got = _check_link_carried_the_loop(lk, before)
+    print(f'{label}: {wall:.1f} s wall, {got / 1e6:.2f} MB from B to A')
+
+
 def test_split_loop_with_subnet_multicast_discovery(link, tmp_path):
-    before = _link_bytes(link.ns[0], link.dev[0])
-    table, stats, wall = _run_split(link, tmp_path / 'run', discovery='SUBNET',
-                                    static_peers=False)
-    _check_step(table, stats, 'SUBNET')
-    got = _check_link_carried_the_loop(link, before)
-    print(f'SUBNET: {wall:.1f} s wall, {got / 1e6:.2f} MB from B to A')
+    _split_step(link, tmp_path / 'run', 'SUBNET', False, 'SUBNET')
 
 
 def test_split_loop_with_localhost_discovery_and_static_peers(link, tmp_path):
     assert _multicast_crosses(link), 'multicast does not cross the bare link: no proof below'
     _drop_multicast(link)
     assert not _multicast_crosses(link), 'multicast still crosses the link'
-    before = _link_bytes(link.ns[0], link.dev[0])
-    table, stats, wall = _run_split(link, tmp_path / 'run', discovery='LOCALHOST',
-                                    static_peers=True)
-    _check_step(table, stats, 'LOCALHOST + ROS_STATIC_PEERS')
-    got = _check_link_carried_the_loop(link, before)
-    print(f'LOCALHOST + ROS_STATIC_PEERS: {wall:.1f} s wall, {got / 1e6:.2f} MB from B to A')
+    _split_step(link, tmp_path / 'run', 'LOCALHOST', True, 'LOCALHOST + ROS_STATIC_PEERS')
 
 
 def _runner_main(argv: list[str]) -> int:

@@ -110,7 +110,7 @@ class SmaEkfNode(ManagedNode):
         if not math.isfinite(v):
             self._reject('non-finite voltage')
             return
-        self.voltage = min(max(v, 0.0), self.max_voltage)
+        self.voltage = self._clamp(v)
         self.clamped += self.voltage != v
         if not self.loop.lockstep:
             self._history.append((now_sec(self), self.voltage))
@@ -127,7 +127,7 @@ class SmaEkfNode(ManagedNode):
         except InputError as exc:
             self._reject(f'joint_states: {exc}')
             return
-        applied = min(max(effort, 0.0), self.max_voltage) if len(msg.effort) else None
+        applied = self._clamp(effort) if len(msg.effort) else None
         if (applied is None and self.loop.lockstep and self.t_last is not None
                 and not self._voltages_since_estimate):
             if self._pending is not None:      # the command never came: use the held one
@@ -151,12 +151,12 @@ class SmaEkfNode(ManagedNode):
                 self._predict(applied, dt)
                 if not self.loop.lockstep:
                     self._predict_piecewise(t, t)   # keeps the command in force current
-            elif self.loop.lockstep:
-                self.from_commands += 1
-                self._predict(self.voltage, dt)
             else:
                 self.from_commands += 1
-                self._predict_piecewise(self.t_last, t)
+                if self.loop.lockstep:
+                    self._predict(self.voltage, dt)
+                else:
+                    self._predict_piecewise(self.t_last, t)
         ekf.update(y)
         self.t_last = t
         self._voltages_since_estimate = 0
@@ -164,6 +164,10 @@ class SmaEkfNode(ManagedNode):
         self.pub_state.publish(self._w_state.fill(t, float(x[0]), float(x[1])))
         self.pub_stress.publish(self._w_stress.fill(t, float(x[2]), float(p[2, 2])))
         self.pub_temp.publish(self._w_temp.fill(t, float(x[3]), float(p[3, 3])))
+
+    def _clamp(self, voltage: float) -> float:
+        """Clamp to the amplifier range [0, max_voltage], as the amplifier does."""
+        return min(max(voltage, 0.0), self.max_voltage)
 
     def _predict(self, voltage: float, dt: float) -> None:
         n = max(1, math.ceil(dt / MAX_STEP_S - 1e-6))

@@ -306,12 +306,20 @@ def _status_after_slow_input(ros, node, topic: str, make, n: int):
     diags = ros.listen(DiagnosticArray, '/diagnostics')
     pub = ros.publisher(type(make()), topic)
     ros.wait_matched([pub], [])
-    node.diag.publish()                  # the rate window starts here
-    for _ in range(n):
+
+    def send() -> None:
         m = make()
         m.header.stamp = node.get_clock().now().to_msg()
         pub.publish(m)
         ros.spin_for(0.01)
+    send()
+    # the input is fresh now: the stale spell before it (and its ERROR) is over, whenever
+    # the node's own 1 Hz update would have noticed
+    node._update_diag()
+    node.diag.publish()                  # the rate window starts here
+    for _ in range(n):
+        send()
+    node._update_diag()                  # the level of the window itself
     diags.clear()
     node.diag.publish()
     assert ros.spin_until(lambda: bool(diags))
@@ -340,9 +348,17 @@ def test_sma_nodes_check_the_rate_of_their_per_sample_input_only(ros):
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import JointState
     from sma_levitation_ros.nodes.sma_sliding_mode import SmaSlidingModeNode
-    node = ros.start(SmaSlidingModeNode, **{'loop.expected_rate': 500.0})
+    node = ros.start(SmaSlidingModeNode, **{'loop.expected_rate': 500.0,
+                                            'loop.input_timeout': 1.0})
     assert node.expected_input_rate == 500.0
     assert node.expected_rate_topics == ('state_estimate',)
+    # a set-point, so that the node computes (and its status is OK but for the rate)
+    setpoint = ros.publisher(JointState, 'angle_setpoint')
+    ros.wait_matched([setpoint], [])
+    sp = JointState(name=['arm'], position=[0.5], velocity=[0.0], effort=[0.0])
+    sp.header.stamp = node.get_clock().now().to_msg()
+    setpoint.publish(sp)
+    assert ros.spin_until(lambda: node.inputs.secondary is not None)
     # about 100 Hz, below 90 % of 500 Hz
     st = _status_after_slow_input(ros, node, 'state_estimate', lambda: JointState(
         name=['arm'], position=[0.1], velocity=[0.0]), 10)

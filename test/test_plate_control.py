@@ -12,6 +12,7 @@ lowers by >= 6 dB, and the modal LQR gives the smaller gap std at sensor 1.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -119,6 +120,7 @@ def test_simulated_std_matches_the_linear_theory(runs):
         bn = b * noise
         p = solve_discrete_lyapunov(a, bn @ bn.T)
         std_lin = np.sqrt(np.diag(cz @ p @ cz.T))
+        assert cl.linear_gap_std(CFG, ctrl) == pytest.approx(std_lin, rel=1e-9)
         std_sim = runs[0.0, ctrl][1]['std']
         # 18 s of data: the sample std is within about 10 % of the stationary value
         assert std_sim == pytest.approx(std_lin, rel=0.15)
@@ -156,8 +158,7 @@ def test_linear_spectrum_integrates_to_the_stationary_variance(controller):
     # integrated to the Nyquist frequency, is the Lyapunov variance of the linear loop
     cfg = cl.with_tilt(CFG, TILT7)
     loop = cl.linear_closed_loop(cfg, controller)
-    bn = loop.b * loop.noise_std
-    var = loop.c_gaps[0] @ solve_discrete_lyapunov(loop.a, bn @ bn.T) @ loop.c_gaps[0]
+    var = cl.linear_gap_std(cfg, controller, loop=loop)[0] ** 2
     ts, segment = loop.sample_period, 2.0
     f = np.linspace(0.0, 0.5 / ts * (1 - 1e-9), 100001)
     amp = cl.linear_amplitude_spectrum(cfg, controller, f, segment, loop=loop)
@@ -166,6 +167,9 @@ def test_linear_spectrum_integrates_to_the_stationary_variance(controller):
     assert 2.0 * np.trapezoid(psd, f) * ts == pytest.approx(var, rel=1e-3)
     with pytest.raises(ValueError, match='frequencies'):
         cl.linear_amplitude_spectrum(cfg, controller, [600.0], segment)
+    with pytest.raises(ValueError, match='unstable'):
+        cl.linear_gap_std(cfg, controller, loop=dataclasses.replace(loop, a=1.01 * np.eye(
+            loop.a.shape[0])))
 
 
 def test_measured_spectra_follow_the_linear_loop(runs):

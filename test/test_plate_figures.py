@@ -14,6 +14,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 import pytest
 
 from sma_levitation_ros.cli import main
@@ -117,6 +119,42 @@ def test_elastic_mode_and_the_1dof_design_masses(figures):
         assert c['one-dof']['stable'] and c['modal-lqr']['stable']
         if c['tilt_deg'] == 0.0:
             assert not c['one-dof']['linear_peak_is_resonance']
+
+
+def test_tilt_acts_only_through_the_magnets_operating_point(figures):
+    tm = figures[1]['tilt_mechanism']
+    natural = tm['natural_deflection_angle_deg']
+    rows = tm['by_tilt']
+    tilts = [r['tilt_deg'] for r in rows]
+    assert len(rows) == pf.TILT_GRID_POINTS and tilts == sorted(tilts)
+    assert tilts[0] == 0.0 and tilts[-1] == pytest.approx(natural * pf.TILT_GRID_END)
+    cfg = PlateConfig().sim
+    weight = cfg.plate.density * 0.8 * 0.6 * 0.27e-3 * cfg.plate.gravity
+    flat = rows[0]
+    for r in rows:
+        f = np.array(r['static_force_N'])
+        # vertical balance: the tilted outer units' axial forces and the centre's
+        cos_t = math.cos(math.radians(r['tilt_deg']))
+        assert f[:4].sum() * cos_t + f[4] == pytest.approx(weight, rel=1e-9)
+        # F = k (I/Z)^2 at a fixed gap: k_i = 2 F / I grows as sqrt(F)
+        ki = np.array(r['force_gain_N_per_A'])
+        assert ki == pytest.approx(np.array(flat['force_gain_N_per_A'])
+                                   * np.sqrt(f / np.array(flat['static_force_N'])), rel=1e-9)
+        # a linear plate's stiffness does not depend on its static bend
+        assert r['bending_plate_stiffness_N_per_m'] == pytest.approx(
+            flat['bending_plate_stiffness_N_per_m'], rel=1e-12)
+        assert r['bending_magnet_stiffness_N_per_m'] > r['bending_plate_stiffness_N_per_m']
+    centre = [r['static_force_N'][4] for r in rows]
+    assert centre == sorted(centre, reverse=True) and centre[-1] < 0.05 * centre[0]
+    for ctrl in ('one-dof', 'modal-lqr'):
+        std = [r['linear_std_um'][ctrl] for r in rows]
+        assert None not in std
+        assert std == sorted(std) and std[-1] > 3.0 * std[0], ctrl
+        # the simulated Fig. 9 points (2 s scored here) follow the linear loop
+        for p in tm['simulated_std_um'][ctrl]:
+            lin = np.interp(p['tilt_deg'], tilts, std)
+            assert p['std_um'] == pytest.approx(lin, rel=0.35), (ctrl, p)
+        assert [p['tilt_deg'] for p in tm['simulated_std_um'][ctrl]] == [0.0, 5.0, 7.0]
 
 
 def test_bad_durations_are_refused(tmp_path, capsys):

@@ -17,6 +17,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.linalg import solve_discrete_lyapunov
 
 from . import kernels as K
 from .config import PlateConfig
@@ -28,7 +29,7 @@ from ..params import replace_flat
 
 __all__ = ['CONTROLLERS', 'COLUMNS', 'LinearLoop', 'with_tilt', 'build', 'simulate', 'score',
            'amplitude_spectrum', 'linear_closed_loop', 'linear_amplitude_spectrum',
-           'closed_loop_modes', 'elastic_mode_index', 'try_simulate']
+           'linear_gap_std', 'closed_loop_modes', 'elastic_mode_index', 'try_simulate']
 
 CONTROLLERS = ('modal-lqr', 'one-dof')
 #: recorded columns (SI: s, m, A, V, m): true gap displacements, dynamic currents,
@@ -288,6 +289,24 @@ def linear_amplitude_spectrum(cfg: PlateConfig, controller: str, freqs: np.ndarr
     nseg = max(8, int(round(segment / ts)))
     win = np.hanning(nseg)
     return 2.0 * np.sqrt(np.sum(win ** 2) * psd) / win.sum()
+
+
+def linear_gap_std(cfg: PlateConfig, controller: str,
+                   loop: LinearLoop | None = None) -> np.ndarray:
+    """
+    Return the stationary std (m) of the five true gaps of the linear loop, shape (5,).
+
+    The discrete Lyapunov solution of :func:`linear_closed_loop` driven by the configured
+    white disturbance force and sensor noise. ``loop``: that loop, if already built.
+
+    :raises ValueError: an unstable loop (no stationary std).
+    """
+    loop = linear_closed_loop(cfg, controller) if loop is None else loop
+    if np.max(np.abs(np.linalg.eigvals(loop.a))) >= 1.0:
+        raise ValueError(f'{controller} closed loop is unstable: no stationary std')
+    bw = loop.b * loop.noise_std
+    cov = solve_discrete_lyapunov(loop.a, bw @ bw.T)
+    return np.sqrt(np.maximum(np.diag(loop.c_gaps @ cov @ loop.c_gaps.T), 0.0))
 
 
 def closed_loop_modes(cfg: PlateConfig, controller: str,

@@ -17,7 +17,11 @@ each run's ``timeseries.csv``, ``report.json`` and ``run.png``
 - ``elastic_mode``: the linear closed loops' first elastic mode (damping and
   frequency) against tilt and against the LQR weights, and the mass each 1-DOF loop
   is designed for against the mass its unit drives (why the baseline resonates only
-  on the bent plate).
+  on the bent plate);
+- ``tilt_mechanism``: what the tilt changes in the model, up to the natural deflection
+  angle: the static forces and force gains, the bending coordinate's stiffness (the
+  plate's own does not depend on the bend) and the linear loops' std at sensor 1 (why
+  the std rises with tilt here).
 
 ``figures.json`` holds every plotted number. Matplotlib through its object-oriented
 API with the Agg canvas only. Core module: no rclpy.
@@ -37,7 +41,7 @@ from . import closed_loop as cl
 from .config import PlateConfig
 from .controllers import unit_masses
 from .model import ModelError, PlateModel
-from .params import ScoreParams
+from .params import MAX_TILT, ScoreParams
 from .report import write_run
 from ..control.metrics import json_safe
 from ..params import replace_flat
@@ -52,10 +56,13 @@ STD_TILTS_DEG = (0.0, 5.0, 7.0, 10.0)
 #: displacement and velocity weights of the weight sweep (q_i and r stay as shipped)
 SWEEP_Q = (1e5, 1e6, 5e6, 1e7)
 SWEEP_Q_S = (1e2, 1e3, 1e4)
+#: points of the tilt figure's grid, which ends at this fraction of the natural angle
+TILT_GRID_POINTS = 25
+TILT_GRID_END = 0.98
 SPECTRUM_MAX_HZ = 20.0
 LINEAR_STEP_HZ = 0.05
 FIGURES = ('fig05_time_tilt0', 'fig06_spectrum_tilt0', 'fig07_time_tilt7',
-           'fig08_spectrum_tilt7', 'fig09_std_vs_tilt', 'elastic_mode')
+           'fig08_spectrum_tilt7', 'fig09_std_vs_tilt', 'elastic_mode', 'tilt_mechanism')
 LABELS = {'one-dof': '1-DOF model', 'modal-lqr': 'modal LQR (continuous model)'}
 
 
@@ -297,6 +304,89 @@ def _linear_case(cfg: PlateConfig, band: tuple[float, float], segment: float
     return out
 
 
+def _bending_stiffness(model: PlateModel) -> tuple[float, float]:
+    """Return the bending coordinate's own stiffness and the magnets' negative one (N/m)."""
+    op = model.op
+    phic = op.cos_tilt[:, None] * model.phi
+    j = cl.elastic_mode_index(model)
+    return (float(model.modes.stiffness[j, j]),
+            float((phic.T @ (op.k_z[:, None] * phic))[j, j]))
+
+
+def _tilt_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
+                 points: int = TILT_GRID_POINTS) -> dict[str, Any]:
+    """
+    Draw what the tilt changes in this model, up to the natural deflection angle.
+
+    A linear plate's stiffness does not depend on its static bend, so the bend acts only
+    through the magnets' operating point: static forces, force gains, negative stiffness.
+    The linear loops' stationary std at sensor 1 is drawn with the simulated Fig. 9 points.
+    """
+    cfg0 = runs.cfg
+    s = cfg0.sim
+    natural = math.degrees(PlateModel(s.plate, s.units, s.magnet).natural_deflection_angle())
+    grid = np.linspace(0.0, min(natural, math.degrees(MAX_TILT)) * TILT_GRID_END, points)
+    rows: list[dict[str, Any]] = []
+    for deg in grid:
+        cfg = cl.with_tilt(cfg0, math.radians(float(deg)))
+        model = PlateModel(cfg.sim.plate, cfg.sim.units, cfg.sim.magnet)
+        plate_k, magnet_k = _bending_stiffness(model)
+        std: dict[str, float | None] = {}
+        for ctrl in cl.CONTROLLERS:
+            try:
+                std[ctrl] = float(cl.linear_gap_std(cfg, ctrl)[0] * 1e6)
+            except ValueError:          # unstable linear loop: no stationary std
+                std[ctrl] = None
+        rows.append({'tilt_deg': float(deg), 'static_force_N': model.op.force.tolist(),
+                     'force_gain_N_per_A': model.op.k_i.tolist(),
+                     'bending_plate_stiffness_N_per_m': plate_k,
+                     'bending_magnet_stiffness_N_per_m': magnet_k,
+                     'linear_std_um': std})
+    simulated = {ctrl: [{'tilt_deg': deg, 'std_um': float(run['scores']['std'][0] * 1e6)}
+                        for deg in tilts
+                        for run in (runs.get(ctrl, deg),) if run['status'] == 'ok']
+                 for ctrl in cl.CONTROLLERS}
+    fig, axes = _figure(1, 3, width=14.0, height=4.2, sharex=True)
+    ax_f, ax_k, ax_s = axes[0]
+    x = [r['tilt_deg'] for r in rows]
+    force = np.array([r['static_force_N'] for r in rows])
+    gain = np.array([r['force_gain_N_per_A'] for r in rows])
+    ax_f.plot(x, force[:, 0], color='C2', label='static force, corner unit 1')
+    ax_f.plot(x, force[:, 4], color='C3', label='static force, centre unit 5')
+    ax_f.plot(x, gain[:, 0], color='C2', ls='--', label='force gain k_i (N/A), unit 1')
+    ax_f.plot(x, gain[:, 4], color='C3', ls='--', label='force gain k_i (N/A), unit 5')
+    ax_f.set_ylabel('N, N/A')
+    ax_f.set_title('the bend moves the weight off the centre unit', fontsize='medium')
+    ax_k.plot(x, [r['bending_plate_stiffness_N_per_m'] for r in rows], color='k',
+              label="plate's own (D ∇⁴): independent of the bend")
+    ax_k.plot(x, [r['bending_magnet_stiffness_N_per_m'] for r in rows], color='C3',
+              label="magnets' negative stiffness")
+    ax_k.set_ylabel('stiffness of the bending coordinate (N/m)')
+    ax_k.set_ylim(bottom=0.0)
+    ax_k.set_title('the plate does not stiffen (linear plate)', fontsize='medium')
+    for ctrl, color, marker in (('one-dof', 'C1', 's'), ('modal-lqr', 'C0', 'o')):
+        ax_s.plot(x, [r['linear_std_um'][ctrl] for r in rows], color=color,
+                  label=f'{LABELS[ctrl]}, linear loop')
+        pts = simulated[ctrl]
+        ax_s.plot([p['tilt_deg'] for p in pts], [p['std_um'] for p in pts], marker,
+                  color=color, label=f'{LABELS[ctrl]}, simulated (Fig. 9)')
+    from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+    ax_s.set_yscale('log')
+    ax_s.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax_s.yaxis.set_major_formatter(ScalarFormatter())
+    ax_s.yaxis.set_minor_formatter(NullFormatter())
+    ax_s.set_ylabel('std of z1 (µm)')
+    ax_s.set_title('so the std at sensor 1 rises', fontsize='medium')
+    for ax in (ax_f, ax_k, ax_s):
+        ax.axvline(natural, color='k', ls=':', lw=1.0)
+        ax.set_xlabel('magnet tilt θ (deg)')
+        ax.legend(fontsize='x-small')
+    _save(fig, path, "Tilt in this model: only the magnets' operating point changes "
+          f'(natural deflection angle {natural:.2f}°, dotted)')
+    return {'natural_deflection_angle_deg': natural, 'by_tilt': rows,
+            'simulated_std_um': simulated}
+
+
 def _elastic_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
                     sweep_q: tuple[float, ...], sweep_q_s: tuple[float, ...]
                     ) -> dict[str, Any]:
@@ -318,16 +408,12 @@ def _elastic_figure(runs: _Runs, tilts: tuple[float, ...], path: Path,
             by_tilt.append({'tilt_deg': deg, 'status': 'no equilibrium', 'reason': str(exc)})
             continue
         design, dynamic = unit_masses(model)
-        op = model.op
-        phic = op.cos_tilt[:, None] * model.phi
-        j = cl.elastic_mode_index(model)
+        plate_k, magnet_k = _bending_stiffness(model)
         row = {'tilt_deg': deg, 'status': 'ok', **_linear_case(cfg, band, sp.segment),
                'design_mass_kg': design.tolist(), 'dynamic_mass_kg': dynamic.tolist(),
-               'static_force_N': op.force.tolist(),
-               # the bending coordinate's own stiffness against the magnets' negative one
-               'bending_plate_stiffness_N_per_m': float(model.modes.stiffness[j, j]),
-               'bending_magnet_stiffness_N_per_m': float(
-                   (phic.T @ (op.k_z[:, None] * phic))[j, j])}
+               'static_force_N': model.op.force.tolist(),
+               'bending_plate_stiffness_N_per_m': plate_k,
+               'bending_magnet_stiffness_N_per_m': magnet_k}
         by_tilt.append(row)
     ok = [r for r in by_tilt if r['status'] == 'ok']
     for ctrl, color, marker in (('one-dof', 'C1', 's'), ('modal-lqr', 'C0', 'o')):
@@ -449,6 +535,9 @@ def make_plate_figures(cfg: PlateConfig, out_dir: Path, *, duration: float = 20.
     result[name] = {'path': str(out_dir / f'{name}.png'),
                     **_elastic_figure(runs, tilts, out_dir / f'{name}.png', tuple(sweep_q),
                                       tuple(sweep_q_s))}
+    name = 'tilt_mechanism'
+    result[name] = {'path': str(out_dir / f'{name}.png'),
+                    **_tilt_figure(runs, STD_TILTS_DEG, out_dir / f'{name}.png')}
     s = cfg.sim
     result = {'settings': {
         'engine': 'core', 'duration_s': duration, 'settle_time_s': sp.settle_time,

@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Packaging checks: package.xml, setup.py, CHANGELOG.rst, requirements.txt, a colcon build."""
 
+import ast
 import datetime
 import importlib
 import importlib.metadata
@@ -37,11 +38,14 @@ IMPORT_MODULE = {
     'std_srvs': 'std_srvs.srv',
     'rcl_interfaces': 'rcl_interfaces.msg',
     'builtin_interfaces': 'builtin_interfaces.msg',
+    'ament_index_python': 'ament_index_python.packages',
     'python3-numpy': 'numpy',
     'python3-scipy': 'scipy',
     'python3-numba': 'numba',
     'python3-yaml': 'yaml',
     'python3-matplotlib': 'matplotlib',
+    'python3-rosbags-pip': 'rosbags',
+    'python3-ruamel.yaml': 'ruamel.yaml',
 }
 NO_PYTHON_MODULE = frozenset()
 
@@ -157,6 +161,21 @@ def test_changelog_check_catches(edit):
 def test_every_exec_depend_is_mapped():
     unmapped = set(_exec_depends()) - set(IMPORT_MODULE) - NO_PYTHON_MODULE
     assert not unmapped, f'add these <exec_depend> keys to IMPORT_MODULE: {sorted(unmapped)}'
+
+
+def test_every_third_party_import_of_the_package_has_an_exec_depend():
+    """A module the installed package imports is declared, so rosdep installs it."""
+    declared = {IMPORT_MODULE[k].split('.')[0] for k in _exec_depends() if k in IMPORT_MODULE}
+    imported = set()
+    for path in (ROOT / PKG).rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+            if isinstance(node, ast.Import):
+                imported.update(a.name.split('.')[0] for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                imported.add(node.module.split('.')[0])
+    third_party = imported - set(sys.stdlib_module_names) - {PKG, '__future__'}
+    assert 'numpy' in third_party and 'rclpy' in third_party
+    assert third_party <= declared, f'no <exec_depend> for: {sorted(third_party - declared)}'
 
 
 @pytest.mark.parametrize('key', [k for k in _exec_depends() if k in IMPORT_MODULE])

@@ -657,7 +657,11 @@ def _lifecycle_section() -> list[str]:
         'published on the output topics. `/diagnostics` keeps reporting, with the '
         'lifecycle state (`lifecycle_state`).',
         '- **cleanup** destroys the topics and timers and undeclares the parameters; '
-        '**shutdown** does the same, after a deactivate when active.', '',
+        '**shutdown** does the same, after a deactivate when active. A node process '
+        'takes the shutdown transition when it gets SIGINT (Ctrl-C) or SIGTERM, so an '
+        'active `sma_stress_pid` or `sma_position_pid` leaves 0 V behind before it '
+        'exits (status 0); after SIGKILL only the amplifier\'s command timeout is left.',
+        '',
         'Besides the services listed, rclpy publishes each transition on '
         '`~/transition_event` (`lifecycle_msgs/msg/TransitionEvent`).', '',
     ]

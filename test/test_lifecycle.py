@@ -18,6 +18,7 @@ import importlib
 import math
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 from typing import Any, Callable
@@ -288,6 +289,46 @@ def test_ros2_run_with_a_bad_value_exits_2_with_one_line():
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('error: sma_stress_pid: '), lines
     assert 'loop.input_timeout' in lines[0]
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+@pytest.mark.parametrize('name', VOLTAGE_NODES)
+def test_a_stop_signal_leaves_the_safe_output_behind(ros, name, sig):
+    """``ros2 run`` then Ctrl-C (or a SIGTERM): the last command is 0 V, sent once; exit 0."""
+    topic, msg_type, inputs = CASES[name]
+    got = ros.listen(msg_type, topic)
+    pubs = {t: ros.publisher(type(m), t) for t, m in inputs(0.0)}
+    proc = subprocess.Popen(
+        [sys.executable, '-m', MANAGED[name].module, '--ros-args', '-r', f'__ns:={NS}',
+         '-p', 'loop.lockstep:=true'],
+        cwd=ROOT, env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True)
+    try:
+        ros.wait_matched(list(pubs.values()), [f'{NS}/{topic}'], timeout=30.0)
+        clock = iter(range(1, 10**6))
+
+        def commanding() -> bool:
+            t = 0.01 * next(clock)
+            for tp, msg in inputs(t):
+                pubs[tp].publish(msg)
+            return any(abs(m.data) > 0.1 for m in got)
+        assert ros.spin_until(commanding, timeout=20.0), f'{name} never commanded a voltage'
+        ros.spin_for(0.1)
+        before = len(got)
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=20.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, out
+    assert ros.spin_until(lambda: len(got) > before and got[-1].data == 0.0, timeout=5.0), (
+        [m.data for m in got[before:]], out)
+    ros.spin_for(0.2)
+    after = [m.data for m in got[before:]]
+    assert after[-1] == 0.0 and after.count(0.0) == 1, after
+    assert f'{signal.Signals(sig).name}: shutting down from active' in out
+    assert 'deactivated: commanded 0 V' in out
 
 
 def test_plate_controller_restarts_its_estimator_on_activate(ros):

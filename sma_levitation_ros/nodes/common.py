@@ -12,7 +12,9 @@ at start-up (the node refuses to start).
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
 from typing import Any, Callable, Generic, Iterable, Sequence, TypeVar
 
@@ -33,8 +35,8 @@ __all__ = [
     'ParamBinding', 'Diagnostics', 'ThrottledWarnings', 'StartupError', 'qos_reliable',
     'qos_publisher',
     'qos_override', 'qos_control', 'check_qos_overrides', 'PUBLISHER_DEPTH',
-    'stamp_to_sec', 'sec_to_stamp', 'now_sec', 'run_node', 'make_executor', 'spin', 'OK',
-    'WARN', 'ERROR',
+    'stamp_to_sec', 'sec_to_stamp', 'now_sec', 'run_node', 'make_executor', 'spin',
+    'StopSignals', 'OK', 'WARN', 'ERROR',
 ]
 
 P = TypeVar('P', bound=Params)
@@ -337,15 +339,53 @@ def make_executor(context: Any = None) -> Any:
         return SingleThreadedExecutor(context=context)
 
 
-def spin(executor: Any, context: Any = None) -> None:
+class StopSignals:
     """
-    Spin until shutdown with ``spin_once`` in a loop.
+    SIGINT and SIGTERM set a flag that the spin loop reads, instead of rclpy's handlers.
+
+    rclpy's handlers shut the context down before anything else runs, so a node could not
+    publish its safe output on the way out; a KeyboardInterrupt could land inside a
+    callback. Use as a context manager around ``rclpy.init(...,
+    signal_handler_options=SignalHandlerOptions.NO)``: the previous handlers come back on
+    exit. Off the main thread (where Python cannot install handlers) it does nothing.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    @property
+    def name(self) -> str | None:
+        """Return the name of the received signal (e.g. ``'SIGINT'``), None before one."""
+        return None if self.signal is None else signal.Signals(self.signal).name
+
+    def _handler(self, signum: int, _frame: Any) -> None:
+        self.signal = signum
+
+    def __enter__(self) -> 'StopSignals':
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()
+
+
+def spin(executor: Any, context: Any = None, stop: StopSignals | None = None) -> None:
+    """
+    Spin until shutdown (or a signal to ``stop``) with ``spin_once`` in a loop.
 
     rclpy 7.1.x's ``EventsExecutor.spin()`` dispatches nothing here (measured: no timer,
-    subscription or service callback runs, one core busy); ``spin_once`` works.
+    subscription or service callback runs, one core busy); ``spin_once`` works. A signal
+    is seen within one ``spin_once`` timeout (0.1 s).
     """
     ok = rclpy.ok if context is None else context.ok
-    while ok():
+    while ok() and (stop is None or stop.signal is None):
         try:
             executor.spin_once(timeout_sec=0.1)
         except RuntimeError:
@@ -377,32 +417,43 @@ def check_qos_overrides(node: Node) -> None:
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """
-    Init rclpy, build the node, spin until Ctrl-C or shutdown; returns exit status.
+    Init rclpy, build the node, spin until SIGINT, SIGTERM or shutdown; return exit status.
 
     A StartupError is logged as one line and gives exit status 2. The ``qos_overrides.*``
     keys of a plain node are checked here; a lifecycle node checks them when it
-    configures (in its constructor with autostart).
+    configures (in its constructor with autostart). On the way out a lifecycle node takes
+    the shutdown transition while the context still works, so an active controller
+    commands its safe output once (:meth:`.lifecycle.ManagedNode.shut_down`).
     """
+    from rclpy.signals import SignalHandlerOptions
+
     from .lifecycle import ManagedNode     # here: lifecycle imports this module
-    rclpy.init(args=list(args) if args is not None else None)
-    node = None
-    executor = None
-    try:
-        node = factory()
-        if not isinstance(node, ManagedNode):
-            check_qos_overrides(node)
-        executor = make_executor()
-        executor.add_node(node)
-        spin(executor)
-    except StartupError as exc:
-        print(f'error: {exc}', file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with StopSignals() as stop:
+        rclpy.init(args=list(args) if args is not None else None,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        node = None
+        executor = None
+        try:
+            node = factory()
+            if not isinstance(node, ManagedNode):
+                check_qos_overrides(node)
+            executor = make_executor()
+            executor.add_node(node)
+            spin(executor, stop=stop)
+        except StartupError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            if isinstance(node, ManagedNode) and rclpy.ok():
+                try:
+                    node.shut_down(stop.name or 'exit')
+                except Exception as exc:  # noqa: BLE001 - still destroy and shut down
+                    print(f'error: shutdown transition failed: {exc!r}', file=sys.stderr)
+            if executor is not None:
+                executor.shutdown()
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return 0

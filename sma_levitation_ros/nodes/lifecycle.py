@@ -18,7 +18,8 @@ publishers, subscriptions, timers, diagnostics). The transitions then mean:
 - **cleanup** / **shutdown**: every publisher, subscription and timer created by
   ``configure_node()`` is destroyed and every parameter it declared is undeclared, so
   the next configure reads the params file (the node's overrides) again; shutdown from
-  active deactivates first.
+  active deactivates first. ``run_node`` takes this transition when the process ends
+  (SIGINT, SIGTERM), so Ctrl-C leaves an active controller's safe output behind.
 
 Output is gated in code, not with rclpy's lifecycle publishers (they log a line on each
 publish while inactive, which costs milliseconds per call): the subscriptions created in
@@ -126,6 +127,18 @@ class ManagedNode(LifecycleNode):
 
     def deactivate_node(self) -> None:
         """Command the safe output once; inputs are already ignored."""
+
+    def shut_down(self, reason: str) -> None:
+        """
+        Take the shutdown transition on the way out of the process (``run_node``).
+
+        From active it deactivates first: the safe output goes out once while the
+        publishers still exist. Logs the reason (e.g. the signal's name).
+        """
+        state = self.lifecycle_state
+        if state in ('unconfigured', 'inactive', 'active'):
+            self.get_logger().info(f'{reason}: shutting down from {state}')
+            self.trigger_shutdown()
 
     # ------------------------------------------------------------ state
     @property

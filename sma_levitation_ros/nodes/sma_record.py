@@ -31,10 +31,12 @@ import argparse
 import importlib
 import math
 from pathlib import Path
-import signal
 import sys
 import time
-from typing import Any, Sequence
+from typing import Any, Sequence, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .common import StopSignals
 
 __all__ = ['main', 'message_class']
 
@@ -86,18 +88,6 @@ def message_class(typename: str) -> Any:
 
 def _hidden(topic: str) -> bool:
     return any(part.startswith('_') for part in topic.split('/'))
-
-
-class _Stop:
-    """SIGINT / SIGTERM set a flag that the main loop reads (no KeyboardInterrupt)."""
-
-    def __init__(self) -> None:
-        self.signal: int | None = None
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._handler)
-
-    def _handler(self, signum: int, _frame: Any) -> None:
-        self.signal = signum
 
 
 def _reindex(directory: Path) -> int:
@@ -170,7 +160,7 @@ class _Recording:
                      + ('s)' if len(offers) != 1 else ')'))
 
 
-def _record(opts: argparse.Namespace, ros_argv: list[str]) -> int:
+def _record(opts: argparse.Namespace, ros_argv: list[str], stop: StopSignals) -> int:
     import rclpy
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -179,7 +169,6 @@ def _record(opts: argparse.Namespace, ros_argv: list[str]) -> int:
     from .common import make_executor
     from ..engine.recorder import BagRecorder, RecorderError
 
-    stop = _Stop()     # before rclpy: a signal during start-up still closes the bag
     rclpy.init(args=ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     node = recorder = executor = None
     code = 0
@@ -226,7 +215,7 @@ def _record(opts: argparse.Namespace, ros_argv: list[str]) -> int:
                 print(f'sma_record: error: {exc}', file=sys.stderr)
                 code = 1
             counts = ', '.join(f'{t} {n}' for t, n in recorder.counts.items()) or 'no topics'
-            why = '' if stop.signal is None else f' on {signal.Signals(stop.signal).name}'
+            why = '' if stop.name is None else f' on {stop.name}'
             print(f'sma_record: closed {opts.output}{why}: {sum(recorder.counts.values())} '
                   f'messages ({counts})', file=sys.stderr)
         if executor is not None:
@@ -256,7 +245,9 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f'sma_record: error: {opts.output} exists (a bag is never overwritten)',
               file=sys.stderr)
         return 2
-    return _record(opts, argv)
+    from .common import StopSignals
+    with StopSignals() as stop:     # before rclpy: a signal in start-up still closes the bag
+        return _record(opts, argv, stop)
 
 
 if __name__ == '__main__':

@@ -660,7 +660,7 @@ def _lifecycle_section() -> list[str]:
         '**shutdown** does the same, after a deactivate when active. A node process '
         'takes the shutdown transition when it gets SIGINT (Ctrl-C) or SIGTERM, so an '
         'active `sma_stress_pid` or `sma_position_pid` leaves 0 V behind before it '
-        'exits (status 0); after SIGKILL only the amplifier\'s command timeout is left.',
+        "exits (status 0); after SIGKILL only the amplifier's command timeout is left.",
         '',
         'Besides the services listed, rclpy publishes each transition on '
         '`~/transition_event` (`lifecycle_msgs/msg/TransitionEvent`).', '',

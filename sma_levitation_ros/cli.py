@@ -14,7 +14,7 @@ import json
 import math
 from pathlib import Path
 import sys
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from .control.metrics import json_safe
 from .control.setpoints import parse_reference, SpecError
@@ -183,6 +183,15 @@ def _print_summary(spec: str, controller: str, r: dict[str, Any]) -> None:
           f'  {"ok" if r["all_targets_met"] else "MISSED"}')
 
 
+def _load_config(loader: Callable[..., Any], args: argparse.Namespace) -> Any:
+    """Load ``--params`` and ``--set`` with ``loader``; print its notes to stderr."""
+    notes: list[str] = []
+    cfg = loader(args.params, args.set, notes)
+    for note in notes:
+        print(f'note: {note}', file=sys.stderr)
+    return cfg
+
+
 def _cmd_run_plate(args: argparse.Namespace) -> int:
     """One plate run on the core engine: timeseries.csv, report.json, run.png."""
     from .levitation.closed_loop import score, simulate
@@ -190,7 +199,7 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
     from .levitation.model import ModelError, PlateModel
     from .levitation.report import write_run
 
-    cfg = load_plate_config(args.params, args.set)
+    cfg = _load_config(load_plate_config, args)
     tilt = None if args.tilt_deg is None else math.radians(args.tilt_deg)
     if args.realtime and args.engine != 'ros':
         raise UsageError('--realtime needs --engine ros')
@@ -237,7 +246,7 @@ def _cmd_figures_plate(args: argparse.Namespace) -> int:
     from .levitation.figures import FIGURES, make_plate_figures
     from .levitation.params import ScoreParams
 
-    cfg = load_plate_config(args.params, args.set)
+    cfg = _load_config(load_plate_config, args)
     sp = ScoreParams()
     if args.duration < sp.settle_time + sp.segment:
         raise UsageError(f'--duration {args.duration:g} s is shorter than the settle time '
@@ -317,7 +326,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == 'figures' and args.system == 'plate':
             return _cmd_figures_plate(args)
         from .sma.config import load_sma_config
-        cfg = load_sma_config(args.params, args.set)
+        cfg = _load_config(load_sma_config, args)
         handler = {'run': _cmd_run, 'figures': _cmd_figures, 'demo': _cmd_demo}
         return handler[args.command](args, cfg)
     except (UsageError, SpecError, ParamError, FileNotFoundError) as exc:

@@ -45,7 +45,7 @@ __all__ = [
     'BUILTIN_PARAMETERS', 'LIFECYCLE_PARAMETER', 'LIFECYCLE_SERVICES', 'InterfacesError',
     'resolve', 'endpoints', 'message_class', 'topic_classes', 'published_topics',
     'qos_override_keys', 'parameter_names',
-    'lifecycle_parameter_names', 'qos_yaml_example', 'render_interfaces',
+    'lifecycle_parameter_names', 'node_level_parameters', 'qos_yaml_example', 'render_interfaces',
     'render_readme_block', 'update_readme', 'main',
 ]
 
@@ -450,6 +450,17 @@ def lifecycle_parameter_names(exe: Executable) -> set[str]:
     return {LIFECYCLE_PARAMETER[0]} if exe.lifecycle else set()
 
 
+def node_level_parameters(names: Sequence[str]) -> dict[str, tuple[str, ...]]:
+    """
+    Return per node the parameters it takes besides its Params: rclpy's and ``autostart``.
+
+    ``names`` are executables' node names (the params-file sections of a loop).
+    """
+    by_name = {e.name: e for e in EXECUTABLES}
+    return {n: BUILTIN_PARAMETERS + tuple(sorted(lifecycle_parameter_names(by_name[n])))
+            for n in names}
+
+
 def qos_yaml_example(namespace: str = NAMESPACES['sma']) -> str:
     """
     Return a params file that overrides QoS of two SMA endpoints in ``namespace``.
@@ -749,8 +760,10 @@ def render_interfaces() -> str:
         'A `qos_overrides.*` key that names no endpoint or policy of the node (a '
         'misspelled topic) is refused at start-up by name, like any unknown parameter. '
         "The runner's `--params` file "
-        'takes the parameters of the Params classes only and refuses `qos_overrides` '
-        'keys as unknown; give them to `ros2 run` (or a launch file) instead.', '',
+        'takes the parameters of the Params classes and refuses `qos_overrides` '
+        'keys, with the reason (it sets QoS by mode); give them to `ros2 run` (or a '
+        "launch file) instead. It accepts `use_sim_time` and a lifecycle node's "
+        '`autostart`, which it sets itself, and prints a note for each.', '',
     ]
     return '\n'.join(out)
 

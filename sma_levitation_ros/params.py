@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import functools
 import math
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence, TypeVar
+from typing import Any, Collection, Iterator, Mapping, Sequence, TypeVar
 
 import yaml
 
@@ -322,13 +322,41 @@ def parse_overrides(items: Sequence[str], schema: Mapping[str, type[Params]]
     return out
 
 
+def _without_node_level(values: dict[str, Any], cls: type[Params], where: str,
+                        node_level: Collection[str], notes: list[str] | None
+                        ) -> dict[str, Any]:
+    """Drop a section's node-level ROS parameters (checked booleans) and say so."""
+    known = {spec.name for spec in specs(cls)}
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        if key in known or key not in node_level:
+            if key.startswith('qos_overrides.') and key not in known:
+                raise ParamError(f'{where}: {key}: QoS overrides apply to ros2 run only; '
+                                 'the runner sets QoS by mode (lockstep: reliable, real '
+                                 'time: best effort control topics)')
+            out[key] = value
+            continue
+        if not isinstance(value, bool):
+            raise ParamError(f'{where}: {key}={value!r} must be true or false')
+        if notes is not None:
+            notes.append(f'{where}: {key}: {str(value).lower()} applies to ros2 run only; '
+                         'the runner sets it')
+    return out
+
+
 def load_sections(path: str | Path | None, schema: Mapping[str, type[Params]],
-                  overrides: Sequence[str] = ()) -> dict[str, Params]:
+                  overrides: Sequence[str] = (), *,
+                  node_level: Mapping[str, Collection[str]] | None = None,
+                  notes: list[str] | None = None) -> dict[str, Params]:
     """
     Parameter objects of every section of a params file, with overrides applied.
 
     A section missing from the file takes its defaults; a section or key the schema
-    does not know is an error (named), never ignored.
+    does not know is an error (named), never ignored. ``node_level`` names per section
+    the ROS parameters a node takes besides its Params (``use_sim_time``, a lifecycle
+    node's ``autostart``): a file meant for ``ros2 run`` may carry them, the runner sets
+    them itself, so they are checked (booleans), left out and reported in ``notes``.
+    ``qos_overrides.*`` keys are refused with the reason.
     """
     tree = load_params_file(path) if path is not None else {}
     unknown = [n for n in tree if n.split('/')[-1] not in schema]
@@ -339,8 +367,10 @@ def load_sections(path: str | Path | None, schema: Mapping[str, type[Params]],
     extra = parse_overrides(overrides, schema)
     out: dict[str, Params] = {}
     for sec, cls in schema.items():
-        values = dict(by_name.get(sec, {}))
-        base = from_flat(cls, values, where=f'{path}: {sec}')
+        where = f'{path}: {sec}'
+        values = _without_node_level(dict(by_name.get(sec, {})), cls, where,
+                                     (node_level or {}).get(sec, ()), notes)
+        base = from_flat(cls, values, where=where)
         if sec in extra:
             values.update(extra[sec])
             base = from_flat(cls, values, where=f'--set {sec}')

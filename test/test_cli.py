@@ -78,3 +78,15 @@ def test_console_entry_point_exit_status(tmp_path):
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "bad reference 'sine:30,10'" in proc.stderr
+
+
+def test_a_ros2_run_params_file_runs_with_a_note_per_node_level_key(tmp_path, capsys):
+    params = tmp_path / 'stack.yaml'
+    params.write_text('/**/sma_ekf:\n  ros__parameters:\n    autostart: false\n')
+    out = tmp_path / 'run'
+    assert main(['run', 'sma', '--engine', 'core', '--reference', 'step:20', '--duration',
+                 '0.5', '--params', str(params), '--out', str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.count('note: ') == 1
+    assert 'sma_ekf: autostart: false applies to ros2 run only; the runner sets it' in err
+    assert (out / 'report.json').exists()

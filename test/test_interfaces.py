@@ -270,5 +270,5 @@ def test_documented_limits_of_qos_overrides(ros, tmp_path):
     assert 'is refused at start-up by name' in text and 'refuses `qos_overrides`' in text
     params = tmp_path / 'qos.yaml'
     params.write_text(itf.qos_yaml_example())
-    with pytest.raises(ParamError, match="sma_ekf: unknown parameter 'qos_overrides"):
+    with pytest.raises(ParamError, match='sma_ekf: qos_overrides.* apply to ros2 run only'):
         load_sma_config(params)

@@ -118,6 +118,41 @@ def test_unknown_section_and_key_in_a_file(tmp_path):
         load_sections(bad, SECTIONS)
 
 
+def test_a_ros2_run_file_with_node_level_keys_loads_with_notes(tmp_path):
+    """use_sim_time and a lifecycle node's autostart: checked, left to ros2 run, noted."""
+    from sma_levitation_ros.levitation.config import load_plate_config, PlateConfig
+    f = tmp_path / 'run.yaml'
+    f.write_text('/**/sma_stress_pid:\n  ros__parameters:\n    autostart: false\n'
+                 '    pid:\n      kp: 2.0e-08\n'
+                 '/**/sma_arm_sim:\n  ros__parameters:\n    use_sim_time: true\n'
+                 '/**/sma_setpoint:\n  ros__parameters:\n    autostart: false\n')
+    notes: list[str] = []
+    cfg = load_sma_config(f, notes=notes)
+    assert cfg.stress_pid.pid.kp == 2e-8                      # the rest of the file applies
+    assert cfg.setpoint.autostart is False                   # the set-point's own parameter
+    assert cfg.sim == SmaConfig().sim
+    assert len(notes) == 2
+    for said in ('sma_stress_pid: autostart: false applies to ros2 run only',
+                 'sma_arm_sim: use_sim_time: true applies to ros2 run only'):
+        assert sum(said in n for n in notes) == 1, (said, notes)
+    assert load_sma_config(f) == cfg                          # notes are optional
+    f.write_text('/**/plate_one_dof:\n  ros__parameters:\n    autostart: true\n')
+    notes.clear()
+    assert load_plate_config(f, notes=notes) == PlateConfig() and len(notes) == 1
+    for text, message in (
+            # a simulator is no lifecycle node: ros2 run would refuse the key too
+            ('/**/sma_arm_sim:\n  ros__parameters:\n    autostart: true\n',
+             "sma_arm_sim: unknown parameter 'autostart'"),
+            ('/**/sma_ekf:\n  ros__parameters:\n    autostart: 1\n',
+             'sma_ekf: autostart=1 must be true or false'),
+            ('/**/sma_ekf:\n  ros__parameters:\n    qos_overrides:\n      /sma_arm/joint_states:'
+             '\n        subscription:\n          depth: 5\n',
+             'the runner sets QoS by mode')):
+        f.write_text(text)
+        with pytest.raises(ParamError, match=message):
+            load_sma_config(f)
+
+
 def test_shipped_yaml_is_the_generated_one():
     """config/sma_arm.yaml is `python -m sma_levitation_ros.sma.config` (docs in sync)."""
     from sma_levitation_ros.sma.config import config_yaml

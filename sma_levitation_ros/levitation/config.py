@@ -50,15 +50,21 @@ def default_config_file() -> Path:
 
 
 def load_plate_config(path: str | Path | None = None,
-                      overrides: Sequence[str] = ()) -> PlateConfig:
+                      overrides: Sequence[str] = (),
+                      notes: list[str] | None = None) -> PlateConfig:
     """
     Load a params file (default: the shipped one) and apply ``KEY=VALUE`` overrides.
+
+    A node-level key of a file meant for ``ros2 run`` (``use_sim_time``, a lifecycle
+    node's ``autostart``) is checked and left out, with a line in ``notes`` (if given).
 
     :raises ParamError: unknown section or key, a value out of range, or sample rates
         that differ between plant and controllers (named).
     """
     p = default_config_file() if path is None else Path(path)
-    s = load_sections(p, SECTIONS, overrides)
+    from ..interfaces import node_level_parameters
+    s = load_sections(p, SECTIONS, overrides, node_level=node_level_parameters(list(SECTIONS)),
+                      notes=notes)
     # load_sections builds each section with its SECTIONS class: the casts say which.
     return PlateConfig(sim=cast(PlateSimConfig, s['plate_sim']),
                        modal_lqr=cast(PlateModalLqrConfig, s['plate_modal_lqr']),

@@ -218,7 +218,7 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
             result.update(tilt=cfg.sim.magnet.tilt if tilt is None else tilt,
                           controller=args.controller, touchdown=stats.touchdown,
                           sample_period=1.0 / cfg.sim.sample_rate,
-                          saturated_samples=None)    # known to the controller node only
+                          saturated_samples=stats.saturated_commands)
         else:
             result = simulate(cfg, args.controller, tilt, args.duration)
     except ModelError as exc:       # past the natural deflection angle: nothing levitates

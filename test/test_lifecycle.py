@@ -356,11 +356,11 @@ def _status_after_slow_input(ros, node, topic: str, make, n: int):
     send()
     # the input is fresh now: the stale spell before it (and its ERROR) is over, whenever
     # the node's own 1 Hz update would have noticed
-    node._update_diag()
+    node.update_diagnostics()
     node.diag.publish()                  # the rate window starts here
     for _ in range(n):
         send()
-    node._update_diag()                  # the level of the window itself
+    node.update_diagnostics()                  # the level of the window itself
     diags.clear()
     node.diag.publish()
     assert ros.spin_until(lambda: bool(diags))

@@ -53,5 +53,7 @@ def test_plate_ros_engine_through_the_runner(tmp_path):
     assert report['ros']['samples'] == 1001
     assert report['ros']['missed_deadlines'] == report['ros']['resent_samples']
     assert report['touchdowns'] == 0
+    # the controller's final count, as the core engine reports it
+    assert report['saturated_samples'] == report['ros']['saturated_commands'] == 0
     assert (out / 'bag' / 'metadata.yaml').is_file()
     assert len(read_table(out / 'timeseries.csv')['t']) == 1001

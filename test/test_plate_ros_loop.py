@@ -48,6 +48,7 @@ def test_lockstep_gaps_equal_the_core_engine(run):
     print(f'{name}: ros vs core max |dz| = {dz:.3g} m, |dq| = {dq:.3g} m, '
           f'|dv| = {dv:.3g} V, |di| = {di:.3g} A; wall {stats.wall_time_s:.2f} s')
     assert dz < 1e-9 and dq < 1e-9 and dv < 1e-9 and di < 1e-9
+    assert stats.saturated_commands == core['saturated_samples']
     assert np.abs(core['i1']).max() > 1e-3          # the currents do move
     for c in COLUMNS:
         assert np.isfinite(table[c]).all(), c
@@ -68,3 +69,24 @@ def test_every_message_is_recorded_and_nothing_is_skipped(run):
     with AnyReader([bag]) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
     assert all(types[t] == m for t, m in CONTRACT.items())
+
+
+def test_saturated_commands_are_counted_as_the_core_counts_them(tmp_path):
+    """
+    Amplifiers with 0.1 V of headroom at the centre: saturation, then a fall.
+
+    The controller reports its count in its final diagnostics (on SIGINT); the runner's
+    figure is the core's, and both runs touch down at the same sample.
+    """
+    from sma_levitation_ros.params import replace_flat
+    cfg = PlateConfig()
+    tight = PlateConfig(
+        sim=replace_flat(cfg.sim, {'amplifier.max_voltage': 7.7, 'disturbance.force_std': 1.0}),
+        modal_lqr=replace_flat(cfg.modal_lqr, {'max_voltage': 7.7}),
+        one_dof=replace_flat(cfg.one_dof, {'max_voltage': 7.7}))
+    table, stats = run_plate_ros(tight, 'modal-lqr', None, 0.5, tmp_path / 'run')
+    core = simulate(tight, 'modal-lqr', None, 0.5)
+    assert core['saturated_samples'] > 10 and core['touchdown'] is not None
+    assert stats.touchdown['time'] == pytest.approx(core['touchdown']['time'], abs=1e-9)
+    assert stats.saturated_commands == core['saturated_samples']
+    assert stats.as_dict()['saturated_commands'] == stats.saturated_commands

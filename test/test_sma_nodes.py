@@ -145,7 +145,7 @@ def test_ekf_heats_the_wire_with_the_applied_voltage_not_the_commands(ros):
         sample(k, 20.0)
     assert temp[-1].temperature > before + 2.0
     assert node.from_applied == 49
-    node._update_diag()
+    node.update_diagnostics()
     assert node.diag.values['intervals_predicted_with_applied_voltage'] == 49
 
 

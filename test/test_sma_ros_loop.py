@@ -67,14 +67,12 @@ def test_run_reports_no_missed_deadline_and_no_lost_message(ros_run):
     for topic, n in stats['recorded_messages'].items():
         if topic.rsplit('/', 1)[-1] in CONTRACT and topic != '/sma_arm/wire_voltage':
             assert n == 2501, topic
-    # the stress PID's 0 V on its way out (SIGINT) follows the run's 2501 commands when
-    # the recorder takes it before it closes
+    # the run's 2501 commands, then the stress PID's 0 V on its way out (SIGINT)
     with AnyReader([ros_run / 'bag']) as reader:
         conn = [c for c in reader.connections if c.topic == '/sma_arm/wire_voltage']
         volts = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages(conn)]
-    assert len(volts) == stats['recorded_messages']['/sma_arm/wire_voltage']
-    assert len(volts) in (2501, 2502)
-    assert len(volts) == 2501 or volts[-1] == 0.0
+    assert len(volts) == stats['recorded_messages']['/sma_arm/wire_voltage'] == 2502
+    assert volts[-1] == 0.0 and max(volts[:-1]) > 1.0
 
 
 def test_bag_is_rosbag2_mcap_v9_with_the_contract_topics(ros_run):

@@ -128,6 +128,9 @@ GRAPH_SETTLE_S = 3.0
 #: the run is drained when no message has arrived for this long (s), or after the max
 QUIET_S = 0.5
 QUIET_MAX_S = 20.0
+#: after the nodes exit, what they sent on the way out is taken in until this quiet (s)
+EXIT_QUIET_S = 0.2
+EXIT_QUIET_MAX_S = 1.0
 #: real time: the recorder runs this much nicer than the nodes (it may lag, the
 #: publishers keep the whole run for it; the loop may not)
 RECORDER_NICENESS = 10
@@ -208,6 +211,7 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     rclpy.init(context=context, domain_id=domain)
     node = None
     recorder = None
+    executor = None
     old_priority = None
     t_wall = time.monotonic()
     try:
@@ -290,6 +294,8 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
     finally:
         stats.exit_codes = stop_all(procs)
         if recorder is not None:
+            if executor is not None:        # what the nodes sent on their way out (0 V,
+                _drain(executor, recorder)  # final diagnostics)
             recorder.close()                # takes what DDS acknowledged but not yet handed over
             stats.recorded = dict(recorder.counts)
         if node is not None:
@@ -302,18 +308,34 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
             os.environ['ROS_DOMAIN_ID'] = prev
 
 
-def read_bag(bag: Path, sim: str) -> tuple[dict[str, list[tuple[int, Any]]], dict[str, str]]:
+def _drain(executor: Any, recorder: Any, quiet: float = EXIT_QUIET_S,
+           limit: float = EXIT_QUIET_MAX_S) -> None:
+    """Spin the recorder until no message arrived for ``quiet`` s (at most ``limit`` s)."""
+    start = last = time.monotonic()
+    total = sum(recorder.counts.values())
+    while True:
+        executor.spin_once(timeout_sec=0.02)
+        now = time.monotonic()
+        n = sum(recorder.counts.values())
+        if n != total:
+            total, last = n, now
+        if now - last > quiet or now - start > limit:
+            return
+
+
+def read_bag(bag: Path) -> tuple[dict[str, list[tuple[int, Any]]], dict[str, dict[str, str]]]:
     """
-    Return the messages per topic base name and ``sim``'s last diagnostics values.
+    Return the messages per topic base name and each node's last diagnostics values.
 
     Messages are ``[(bag time ns, message)]``; /clock and /diagnostics are not in the
-    series.
+    series. Diagnostics are keyed by node name (``plate_sim``), from the status name
+    ``/namespace/node: label``.
     """
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
     series: dict[str, list[tuple[int, Any]]] = {}
-    sim_diag: dict[str, str] = {}
+    diags: dict[str, dict[str, str]] = {}
     with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
         for conn, t_bag, raw in r.messages():
             name = conn.topic.rsplit('/', 1)[-1]
@@ -322,11 +344,11 @@ def read_bag(bag: Path, sim: str) -> tuple[dict[str, list[tuple[int, Any]]], dic
             msg = r.deserialize(raw, conn.msgtype)
             if name == 'diagnostics':
                 for st in msg.status:
-                    if sim in st.name:
-                        sim_diag = {kv.key: kv.value for kv in st.values}
+                    node = st.name.split(':', 1)[0].rsplit('/', 1)[-1]
+                    diags[node] = {kv.key: kv.value for kv in st.values}
                 continue
             series.setdefault(name, []).append((t_bag, msg))
-    return series, sim_diag
+    return series, diags
 
 
 def stamp_ns(msg: Any) -> int:

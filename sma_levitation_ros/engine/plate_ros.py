@@ -48,14 +48,21 @@ PUBLISHES = published_topics('plate')
 
 @dataclass
 class PlateRosRunStats(RosRunStats):
-    """The SMA runner's stats plus the touchdown (None, or time/unit/kind/gap)."""
+    """
+    The SMA runner's stats, the touchdown and the controller's saturated commands.
+
+    ``touchdown``: None, or time/unit/kind/gap. ``saturated_commands``: commands the
+    controller clamped to its voltage limits (its last diagnostics; None if it gave none).
+    """
 
     touchdown: dict[str, Any] | None = None
+    saturated_commands: int | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         out = super().as_dict()
         out['touchdown'] = self.touchdown
+        out['saturated_commands'] = self.saturated_commands
         return out
 
 
@@ -130,9 +137,12 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
              sample_topic='modal_state', n_samples=n_samples, duration=duration,
              lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout,
              setup=watch_touchdown)
-    table, sim_diag = bag_to_table(out / 'bag', cfg, lockstep=lockstep,
-                                   n_samples=n_samples if lockstep else None)
+    table, diags = bag_to_table(out / 'bag', cfg, lockstep=lockstep,
+                                n_samples=n_samples if lockstep else None)
+    sim_diag = diags.get('plate_sim', {})
     fill_stats(stats, sim_diag, len(table['t']))
+    if 'saturated_commands' in diags.get(ctrl_node, {}):
+        stats.saturated_commands = int(diags[ctrl_node]['saturated_commands'])
     if sim_diag.get('touchdowns') == '1':
         stats.touchdown = {'time': float(sim_diag['touchdown_time_s']),
                            'unit': int(sim_diag['touchdown_unit']),
@@ -142,7 +152,8 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
 
 
 def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
-                 n_samples: int | None = None) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+                 n_samples: int | None = None
+                 ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, str]]]:
     """
     Rebuild the core engine's columns from a recorded plate bag.
 
@@ -153,9 +164,9 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
     commands, by order (lockstep) or the one in force at each sample (real time).
     Time is relative to the first sample. Missing values are NaN.
 
-    :return: (table, the simulator's last diagnostics values).
+    :return: (table, each node's last diagnostics values, by node name).
     """
-    series, sim_diag = read_bag(bag, 'plate_sim')
+    series, diags = read_bag(bag)
 
     stamp = stamp_ns
     samples = unique_samples(series, 'modal_state', n_samples)   # a resend appears twice
@@ -189,4 +200,4 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
         ok = pick >= 0
         for j in range(m):
             table[f'v{j + 1}'][ok] = values[pick[ok], j]
-    return table, sim_diag
+    return table, diags

@@ -96,9 +96,9 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
              sample_topic='true_state', n_samples=n_samples, duration=duration,
              lockstep=lockstep, domain=domain, stats=stats, start_timeout=start_timeout,
              placement=placement, graph_settle_s=graph_settle_s)
-    table, sim_diag = bag_to_table(out / 'bag', lockstep=lockstep,
-                                   n_samples=n_samples if lockstep else None)
-    fill_stats(stats, sim_diag, len(table['t']))
+    table, diags = bag_to_table(out / 'bag', lockstep=lockstep,
+                                n_samples=n_samples if lockstep else None)
+    fill_stats(stats, diags.get('sma_arm_sim', {}), len(table['t']))
     return table, stats
 
 
@@ -115,7 +115,7 @@ def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int
 
 
 def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
-                 ) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+                 ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, str]]]:
     """
     Rebuild the core engine's columns from a recorded SMA bag.
 
@@ -123,9 +123,9 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     unstamped voltage and martensite fraction by order (lockstep) or by reception time
     (real time). Time is relative to the first sample. Missing values are NaN.
 
-    :return: (table, the simulator's last diagnostics values).
+    :return: (table, each node's last diagnostics values, by node name).
     """
-    series, sim_diag = read_bag(bag, 'sma_arm_sim')
+    series, diags = read_bag(bag)
 
     stamp = stamp_ns
     samples = unique_samples(series, 'joint_states', n_samples)   # a resend appears twice
@@ -176,4 +176,4 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
             pick = np.searchsorted(t_bag, stamps, side='right') - 1
             ok = pick >= 0
             table[col][ok] = values[pick[ok]]
-    return table, sim_diag
+    return table, diags

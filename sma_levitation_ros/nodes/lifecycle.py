@@ -15,7 +15,8 @@ publishers, subscriptions, timers, diagnostics). The transitions then mean:
   inputs are acted on and outputs published;
 - **deactivate**: inputs are ignored (counted as ``ignored_inputs``) and
   ``deactivate_node()`` commands the node's safe output once;
-- **cleanup** / **shutdown**: every publisher, subscription and timer created by
+- **cleanup** / **shutdown**: shutdown publishes the diagnostics once more (the final
+  counts); every publisher, subscription and timer created by
   ``configure_node()`` is destroyed and every parameter it declared is undeclared, so
   the next configure reads the params file (the node's overrides) again; shutdown from
   active deactivates first. ``run_node`` takes this transition when the process ends
@@ -128,6 +129,9 @@ class ManagedNode(LifecycleNode):
     def deactivate_node(self) -> None:
         """Command the safe output once; inputs are already ignored."""
 
+    def update_diagnostics(self) -> None:
+        """Refresh ``self.diag`` (created by configure_node) from the node's counters."""
+
     def shut_down(self, reason: str) -> None:
         """
         Take the shutdown transition on the way out of the process (``run_node``).
@@ -205,10 +209,14 @@ class ManagedNode(LifecycleNode):
         return SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        """Deactivate if active (safe output), then release everything."""
+        """Deactivate if active (safe output), report the final counts, release everything."""
         if self.active:
             self.active = False
             self.deactivate_node()
+        diag = getattr(self, 'diag', None)
+        if diag is not None and state.label != 'unconfigured':
+            self.update_diagnostics()      # the counts at the end, not a second old
+            diag.publish()
         self._release()
         return SUCCESS
 

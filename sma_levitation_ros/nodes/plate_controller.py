@@ -110,6 +110,7 @@ class PlateControllerNode(ManagedNode):
         self.t_input = -math.inf          # stamp of the last good input
         self.t_done = -math.inf           # stamp of the last computed sample
         self.published = 0
+        self.saturated_commands = 0     # commands the controller clamped to its limits
         self.rejected = 0
         self.repeated = 0
         self.time_jumps = 0
@@ -117,7 +118,7 @@ class PlateControllerNode(ManagedNode):
         self.safe = False
         self.diag = Diagnostics(self, self._label)
         self.warn = ThrottledWarnings(self)
-        self.create_timer(1.0, self._update_diag)
+        self.create_timer(1.0, self.update_diagnostics)
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
 
@@ -157,6 +158,7 @@ class PlateControllerNode(ManagedNode):
             self.ctrl.reset()
         self.t_done = t
         self.publish(self.ctrl.update(y))
+        self.saturated_commands += self.ctrl.saturated
 
     def publish(self, v: np.ndarray) -> None:
         """Publish dynamic voltages, clamped to the amplifier; a NaN becomes 0 V."""
@@ -178,19 +180,22 @@ class PlateControllerNode(ManagedNode):
                 if self.published:
                     self.get_logger().error("gap input stale: no command (the amplifiers' "
                                             'command timeout takes over)')
-                self._update_diag()         # the ERROR goes out at once, not in 1 s
+                self.update_diagnostics()         # the ERROR goes out at once, not in 1 s
                 self.diag.publish()
 
     def _reject(self, reason: str) -> None:
         self.rejected += 1
         self.warn('rejected', f'rejected input: {reason}')
 
-    def _update_diag(self) -> None:
+    def update_diagnostics(self) -> None:
+        """Refresh the diagnostics values from the node's counters."""
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
                                 stale_inputs=self.stale, repeated_inputs=self.repeated,
                                 time_jumps=self.time_jumps,
                                 max_abs_voltage_V=float(np.max(np.abs(self.v))),
-                                saturated=self.ctrl.saturated, safe_output=self.safe)
+                                saturated=self.ctrl.saturated,
+                                saturated_commands=self.saturated_commands,
+                                safe_output=self.safe)
 
 
 def controller_main(cls: type[PlateControllerNode], args: list[str] | None = None) -> int:

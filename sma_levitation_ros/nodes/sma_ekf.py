@@ -93,7 +93,7 @@ class SmaEkfNode(ManagedNode):
         self.clamped = 0
         self.diag = Diagnostics(self, 'estimator')
         self.warn = ThrottledWarnings(self)
-        self.create_timer(1.0, self._update_diag)
+        self.create_timer(1.0, self.update_diagnostics)
 
     def activate_node(self) -> None:
         """Restart the filter from rest: the arm moved while the node was inactive."""
@@ -214,7 +214,8 @@ class SmaEkfNode(ManagedNode):
         self.diag.report(WARN, f'rejected input: {reason}')
         self.warn('rejected', f'rejected input: {reason}')
 
-    def _update_diag(self) -> None:
+    def update_diagnostics(self) -> None:
+        """Refresh the diagnostics values from the node's counters."""
         h = self.ekf.health
         v = self.diag.values
         v['updates'] = h.updates

@@ -68,7 +68,7 @@ class SmaSlidingModeNode(ManagedNode):
         self.published = 0
         self.diag = Diagnostics(self, 'sliding mode')
         self.warn = ThrottledWarnings(self)
-        self.create_timer(1.0, self._update_diag)
+        self.create_timer(1.0, self.update_diagnostics)
 
     def activate_node(self) -> None:
         """Forget the inputs seen before: act on fresh ones only."""
@@ -116,7 +116,8 @@ class SmaSlidingModeNode(ManagedNode):
         self.rejected += 1
         self.warn('rejected', f'rejected input: {reason}')
 
-    def _update_diag(self) -> None:
+    def update_diagnostics(self) -> None:
+        """Refresh the diagnostics values from the node's counters."""
         v = self.diag.values
         v['surface'] = self.law.surface
         v['saturated'] = self.law.saturated

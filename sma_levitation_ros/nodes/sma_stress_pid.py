@@ -82,7 +82,7 @@ class VoltageCommandNode(ManagedNode):
         self.safe = False
         self.diag = Diagnostics(self, self._label)
         self.warn = ThrottledWarnings(self)
-        self.create_timer(1.0, self._update_diag)
+        self.create_timer(1.0, self.update_diagnostics)
         if not cfg.loop.lockstep:
             self.create_timer(min(0.01, cfg.loop.input_timeout / 2), self._watchdog)
 
@@ -156,7 +156,8 @@ class VoltageCommandNode(ManagedNode):
         self.rejected += 1
         self.warn('rejected', f'rejected input: {reason}')
 
-    def _update_diag(self) -> None:
+    def update_diagnostics(self) -> None:
+        """Refresh the diagnostics values from the node's counters."""
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
                                 stale_inputs=self.stale, voltage_V=self._out.data,
                                 saturated=self.pid.saturated, clamped_outputs=self.clamped,

@@ -4,7 +4,7 @@
 <!-- SPDX-License-Identifier: Apache-2.0 -->
 <package format="3">
   <name>sma_levitation_ros</name>
-  <version>0.3.0</version>
+  <version>0.4.0</version>
   <description>
     Control-system simulators, controllers and ROS 2 nodes for shape-memory-alloy
     actuator and magnetic levitation plants.

@@ -111,3 +111,44 @@ def test_position_pid_baseline_runs_over_dds(tmp_path):
     assert np.abs(table['V'] - core['V']).max() < 1e-3
     assert np.isnan(table['sigma_ref']).all()               # no stress loop in this one
     assert stats.missed_deadlines == stats.resent_samples
+
+
+def _write_realtime_bag(bag: Path, efforts: list[float | None], commands: list[float]
+                        ) -> None:
+    """joint_states (1 kHz stamps, effort as given) and wire_voltage at reception times."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    js_t, f64_t = 'sensor_msgs/msg/JointState', 'std_msgs/msg/Float64'
+    t0 = 1_000_000_000
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        js = w.add_connection('/sma_arm/joint_states', js_t, typestore=ts)
+        wv = w.add_connection('/sma_arm/wire_voltage', f64_t, typestore=ts)
+        for k, e in enumerate(efforts):
+            stamp = t0 + k * 1_000_000
+            msg = ts.types[js_t](
+                header=ts.types['std_msgs/msg/Header'](
+                    stamp=ts.types['builtin_interfaces/msg/Time'](sec=stamp // 10**9,
+                                                                  nanosec=stamp % 10**9),
+                    frame_id=''),
+                name=['arm'], position=np.array([0.1]), velocity=np.array([], dtype=float),
+                effort=np.array([] if e is None else [e], dtype=float))
+            w.write(js, stamp + 300_000, ts.serialize_cdr(msg, js_t))
+            # the command for sample k reaches the recorder late, after sample k + 1
+            w.write(wv, stamp + 1_500_000, ts.serialize_cdr(
+                ts.types[f64_t](data=commands[k]), f64_t))
+
+
+def test_realtime_table_voltage_is_what_the_amplifier_applied(tmp_path):
+    """Real time: V after each sample is the next sample's effort, not a late command."""
+    from sma_levitation_ros.engine.sma_ros import bag_to_table
+    commands = [5.0, 6.0, 7.0, 8.0, 9.0]
+    applied = [0.0, 5.0, 0.0, 7.0, 8.0]        # sample 2 came after a command timeout
+    _write_realtime_bag(tmp_path / 'a', applied, commands)
+    table, _ = bag_to_table(tmp_path / 'a', lockstep=False)
+    assert table['V'][:-1].tolist() == applied[1:] and math.isnan(table['V'][-1])
+    # without effort (an encoder alone) the table falls back to the commands by arrival
+    _write_realtime_bag(tmp_path / 'b', [None] * 5, commands)
+    table, _ = bag_to_table(tmp_path / 'b', lockstep=False)
+    assert math.isnan(table['V'][0]) and math.isnan(table['V'][1])
+    assert table['V'][2:].tolist() == [5.0, 6.0, 7.0]

@@ -121,7 +121,9 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
 
     Samples are the simulator's joint_states stamps; stamped topics join by stamp, the
     unstamped voltage and martensite fraction by order (lockstep) or by reception time
-    (real time). Time is relative to the first sample. Missing values are NaN.
+    (real time). In real time V is the voltage the amplifier applied over the interval
+    after each sample (the next sample's joint_states effort; NaN for the last), when
+    every sample carries it. Time is relative to the first sample. Missing values are NaN.
 
     :return: (table, each node's last diagnostics values, by node name).
     """
@@ -164,8 +166,13 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     join('temperature_estimate', {'T_hat': lambda m: m.temperature})
     join('stress_setpoint', {'sigma_ref': lambda m: m.fluid_pressure})
     join('angle_setpoint', {'theta_ref': lambda m: m.position[0]})
+    applied = np.array([m.effort[0] if len(m.effort) else np.nan for _, m in samples])
     for topic, col in (('wire_voltage', 'V'), ('true_martensite_fraction', 'xi')):
         msgs = series.get(topic, [])
+        if col == 'V' and not lockstep and n > 1 and np.isfinite(applied[1:]).all():
+            # what the amplifier applied after each sample: the next sample's effort
+            table['V'][:-1] = applied[1:]
+            continue
         if lockstep:
             values = [m.data for _, m in msgs][:n]
             table[col][:len(values)] = values

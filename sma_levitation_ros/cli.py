@@ -94,8 +94,9 @@ def _parser() -> _Parser:
     fsma.add_argument('--duration-scale', type=float, default=1.0,
                       help='shorten every run by this factor (default 1)')
     _common(fsma)
-    fplate = fig_sys.add_parser('plate', help='Figs. 5-9 of the plate paper and the '
-                                "closed loops' elastic mode (core engine)")
+    fplate = fig_sys.add_parser('plate', help='Figs. 5-9 of the plate paper, the '
+                                "closed loops' elastic mode and what the tilt changes "
+                                '(core engine)')
     fplate.add_argument('--out', required=True, type=Path, metavar='DIR')
     fplate.add_argument('--duration', type=_duration, default=20.0, metavar='S',
                         help='simulated seconds of every run (default 20; at least 4)')

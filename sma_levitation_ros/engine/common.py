@@ -274,22 +274,14 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
         t_end = time.monotonic()
         stats.run_wall_s = t_end - t_started
 
-        def incomplete() -> bool:
+        def complete() -> bool:
             if not lockstep:
-                return False
+                return True
             have = recorder.counts[counted]      # samples the simulator published
-            return any(0 < c < have - 1 for t, c in recorder.counts.items()
-                       if not t.endswith('/diagnostics'))
-        total, t_last = -1, t_end
-        while True:
-            executor.spin_once(timeout_sec=0.05)
-            now = time.monotonic()
-            n = sum(recorder.counts.values())
-            if n != total:
-                total, t_last = n, now
-            if (now - t_last > QUIET_S and now - t_end > (1.2 if lockstep else 0.2)
-                    and not incomplete()) or now - t_end > QUIET_MAX_S:
-                break
+            return not any(0 < c < have - 1 for t, c in recorder.counts.items()
+                           if not t.endswith('/diagnostics'))
+        _drain(executor, recorder, QUIET_S, QUIET_MAX_S, at_least=1.2 if lockstep else 0.2,
+               ready=complete)
         stats.wall_time_s = time.monotonic() - t_wall
     finally:
         stats.exit_codes = stop_all(procs)
@@ -309,17 +301,25 @@ def run_loop(*, out: Path, params_file: Path, namespace: str, sim: str,
 
 
 def _drain(executor: Any, recorder: Any, quiet: float = EXIT_QUIET_S,
-           limit: float = EXIT_QUIET_MAX_S) -> None:
-    """Spin the recorder until no message arrived for ``quiet`` s (at most ``limit`` s)."""
+           limit: float = EXIT_QUIET_MAX_S, *, at_least: float = 0.0,
+           ready: Callable[[], bool] | None = None) -> None:
+    """
+    Spin the recorder until no message arrived for ``quiet`` s, at most ``limit`` s.
+
+    It also spins for ``at_least`` s, and until ``ready()`` holds (if given).
+    """
     start = last = time.monotonic()
     total = sum(recorder.counts.values())
     while True:
-        executor.spin_once(timeout_sec=0.02)
+        executor.spin_once(timeout_sec=0.05)
         now = time.monotonic()
         n = sum(recorder.counts.values())
         if n != total:
             total, last = n, now
-        if now - last > quiet or now - start > limit:
+        if now - start > limit:
+            return
+        if (now - last > quiet and now - start > at_least
+                and (ready is None or ready())):
             return
 
 

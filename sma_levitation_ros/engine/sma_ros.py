@@ -166,12 +166,13 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     join('temperature_estimate', {'T_hat': lambda m: m.temperature})
     join('stress_setpoint', {'sigma_ref': lambda m: m.fluid_pressure})
     join('angle_setpoint', {'theta_ref': lambda m: m.position[0]})
-    applied = np.array([m.effort[0] if len(m.effort) else np.nan for _, m in samples])
+    # real time: what the amplifier applied after each sample is the next sample's effort
+    applied = (np.array([m.effort[0] if len(m.effort) else np.nan for _, m in samples[1:]])
+               if not lockstep else np.zeros(0))
     for topic, col in (('wire_voltage', 'V'), ('true_martensite_fraction', 'xi')):
         msgs = series.get(topic, [])
-        if col == 'V' and not lockstep and n > 1 and np.isfinite(applied[1:]).all():
-            # what the amplifier applied after each sample: the next sample's effort
-            table['V'][:-1] = applied[1:]
+        if col == 'V' and applied.size and np.isfinite(applied).all():
+            table['V'][:-1] = applied
             continue
         if lockstep:
             values = [m.data for _, m in msgs][:n]

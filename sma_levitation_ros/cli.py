@@ -102,11 +102,39 @@ def _parser() -> _Parser:
                         help='simulated seconds of every run (default 20; at least 4)')
     _common(fplate, 'plate.yaml')
 
+    rob = sub.add_parser('robustness', help='Monte Carlo of the SMA loop on plants that differ '
+                         'from its model (core engine)')
+    rob.add_argument('--samples', type=_count, default=200, metavar='N',
+                     help='random plants, every parameter of the uncertainty set drawn at once '
+                          '(default 200)')
+    rob.add_argument('--seed', type=_count, default=1, metavar='S', help='draw seed (default 1)')
+    rob.add_argument('--controller', choices=('smc', 'pid'), default='smc',
+                     help='smc: sliding mode + stress PID with EKF; pid: position PID')
+    rob.add_argument('--jobs', type=_count, default=0, metavar='J',
+                     help='processes (default: one per core)')
+    rob.add_argument('--duration', type=_duration, default=8.0, metavar='S',
+                     help='simulated seconds per case (default 8)')
+    rob.add_argument('--no-corners', action='store_true',
+                     help='leave out the corners (each parameter alone at each end, at 20, '
+                          '40 and 60 deg)')
+    rob.add_argument('--out', required=True, type=Path, metavar='DIR', help='output folder')
+    _common(rob)
+
     demo = sub.add_parser('demo', help='the main job: closed loops, figures and a score')
     demo.add_argument('--out', type=Path, default=Path('out/demo'), metavar='DIR',
                       help='output folder (default out/demo)')
     _common(demo)
     return p
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a whole number') from None
+    if not 0 <= value <= 1_000_000:
+        raise argparse.ArgumentTypeError(f'{text} is outside [0, 1000000]')
+    return value
 
 
 def _tilt(text: str) -> float:
@@ -269,6 +297,46 @@ def _cmd_figures_plate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_robustness(args: argparse.Namespace, cfg: Any) -> int:
+    """Corners and random draws of the uncertainty set: cases.csv, summary.json, figures."""
+    import os
+    import time
+    from .sma.robustness import corner_cases, random_cases, run_cases, summarize, write_outputs
+
+    cases = [] if args.no_corners else corner_cases()
+    cases += random_cases(args.samples, args.seed)
+    if not cases:
+        raise UsageError('nothing to run: --samples 0 with --no-corners')
+    jobs = args.jobs or os.cpu_count() or 1
+    t0 = time.monotonic()
+
+    tty = sys.stderr.isatty()
+    shown = [-1]
+
+    def progress(done: int, total: int) -> None:
+        step = 10 * done // total           # a line per tenth, or a bar on a terminal
+        if not tty and step == shown[0] and done < total:
+            return
+        shown[0] = step
+        bar = '#' * (30 * done // total)
+        start = '\r' if tty else ''
+        end = '' if tty and done < total else '\n'
+        print(f'{start}[{bar:30s}] {done}/{total} cases, {time.monotonic() - t0:5.1f} s',
+              end=end, file=sys.stderr, flush=True)
+    rows = run_cases(cfg, cases, args.controller, args.duration, jobs=jobs, progress=progress)
+    summary = summarize(rows)
+    summary.update(controller=args.controller, seed=args.seed, duration_s=args.duration,
+                   wall_time_s=time.monotonic() - t0)
+    write_outputs(args.out, rows, summary)
+    rate = summary['draw_pass_rate']
+    corner = summary['corner_pass_rate']
+    print(f'{args.controller}: draws {"-" if rate is None else f"{100 * rate:.1f} %"} passed '
+          f'({summary["draws"]}), corners {"-" if corner is None else f"{100 * corner:.1f} %"} '
+          f'({summary["corners"]}); ran away {summary["draws_ran_away"]}, cut off '
+          f'{summary["draws_cut_off"]}  -> {args.out}')
+    return 0
+
+
 def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
     """
     Run the main job: the loop over DDS with a bag, the step table, and one score.
@@ -328,7 +396,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_figures_plate(args)
         from .sma.config import load_sma_config
         cfg = _load_config(load_sma_config, args)
-        handler = {'run': _cmd_run, 'figures': _cmd_figures, 'demo': _cmd_demo}
+        handler = {'run': _cmd_run, 'figures': _cmd_figures, 'demo': _cmd_demo,
+                   'robustness': _cmd_robustness}
         return handler[args.command](args, cfg)
     except (UsageError, SpecError, ParamError, FileNotFoundError) as exc:
         print(f'sma-levitation: error: {exc}', file=sys.stderr)

@@ -149,7 +149,7 @@ class Pid:
         self.d = 0.0
 
     def update(self, setpoint: float, measurement: float, dt: float,
-               feedforward: float = 0.0) -> float:
+               feedforward: float = 0.0, out_max: float | None = None) -> float:
         """
         Advance one step and return the clamped output.
 
@@ -157,6 +157,9 @@ class Pid:
         :param measurement: measured value (measurement units).
         :param dt: time since the previous call (s), > 0.
         :param feedforward: added to the output before clamping (output units).
+        :param out_max: upper output limit of this step only (a governor's), taken if it
+            is below the configured ``out_max`` and not below ``out_min``; the
+            anti-windup acts on it like on the configured limit.
 
         :return: Output in ``[out_min, out_max]``. If ``dt`` is not a finite positive number
             or an input is not finite, the last output is returned, the state is left
@@ -181,6 +184,8 @@ class Pid:
         u_raw = feedforward + p + i + d
         hi = self._hi
         lo = self._lo
+        if out_max is not None and lo <= out_max < hi:
+            hi = out_max
         if u_raw > hi:
             u = hi
             sat = True

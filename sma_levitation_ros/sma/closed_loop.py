@@ -17,6 +17,7 @@ import numpy as np
 
 from .config import SmaConfig
 from .ekf import SmaEkf
+from .governor import HeatingGovernor
 from .plant import SmaArmPlant
 from .sliding_mode import SlidingModeController
 from ..control.pid import Pid
@@ -41,10 +42,14 @@ class StressLoop:
         self.sigma_ref = 0.0
 
     def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
-                theta_measured: float, dt: float) -> float:
-        """Return the wire voltage in V from set-point (theta_d, omega_d, accel_d) and estimate."""
+                theta_measured: float, dt: float, limit: float | None = None) -> float:
+        """
+        Return the wire voltage in V from set-point (theta_d, omega_d, accel_d) and estimate.
+
+        :param limit: the heating governor's voltage limit (V) for this sample, if any.
+        """
         self.sigma_ref = self.smc.stress_setpoint(est[0], est[1], *ref)
-        return self.pid.update(self.sigma_ref, est[2], dt)
+        return self.pid.update(self.sigma_ref, est[2], dt, out_max=limit)
 
 
 class PositionLoop:
@@ -56,16 +61,19 @@ class PositionLoop:
         self.sigma_ref = float('nan')
 
     def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
-                theta_measured: float, dt: float) -> float:
+                theta_measured: float, dt: float, limit: float | None = None) -> float:
         """Return the wire voltage in V from the angle set-point and the measured angle."""
         return self.pid.update(ref[0], theta_measured, dt)
 
 
 def simulate(cfg: SmaConfig, reference: Reference, controller: str,
-             duration: float) -> dict[str, np.ndarray]:
+             duration: float, consistency: bool = False) -> dict[str, np.ndarray]:
     """
     Run the closed loop for ``duration`` seconds.
 
+    :param consistency: also return ``nis`` (the angle innovation's normalised square)
+        and ``nees`` (the normalised squared error of theta, omega, sigma, T, xi against
+        the plant's truth) of every sample: a consistent filter averages 1 and 5.
     :return: ``{column: array}`` for every name in :data:`COLUMNS` (SI units, degC).
     """
     if controller not in CONTROLLERS:
@@ -74,9 +82,12 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     n = int(round(duration / dt)) + 1
     plant = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
     ekf = SmaEkf(cfg.ekf.model, cfg.ekf.ekf)
+    governor = HeatingGovernor(cfg.ekf.governor, cfg.ekf.max_voltage)
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
     rows: list[tuple[float, ...]] = []
     append = rows.append
+    nis = np.zeros(n) if consistency else None
+    nees = np.zeros(n) if consistency else None
     for k in range(n):
         t = k * dt
         y = plant.measure()
@@ -84,11 +95,18 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
             ekf.predict(plant.voltage, dt)      # what the amplifier applied
         ekf.update(y)
         est = ekf.x.tolist()
+        if nis is not None and nees is not None:
+            nis[k] = ekf.last_nis
+            err = np.array([*plant.x, plant.xi]) - ekf.x[:5]
+            nees[k] = float(err @ np.linalg.solve(ekf.P[:5, :5], err))
         ref = reference.sample(t)
-        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt))
+        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limit(ekf)))
         th, om, sg, tp = plant.x
         append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
                 voltage, est[0], est[1]))
         plant.step(voltage, dt)
     table = np.array(rows, dtype=np.float64).reshape(n, len(COLUMNS))
-    return {c: table[:, i].copy() for i, c in enumerate(COLUMNS)}
+    out = {c: table[:, i].copy() for i, c in enumerate(COLUMNS)}
+    if nis is not None and nees is not None:
+        out.update(nis=nis, nees=nees)
+    return out

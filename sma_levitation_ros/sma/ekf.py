@@ -3,8 +3,13 @@
 """
 Extended Kalman filter of the SMA arm (Elahinia et al., Smart Mater. Struct. 2004).
 
-State ``x = [theta, omega, sigma, T, xi]``; input the applied wire voltage V;
-measurement theta only. The martensite fraction xi *is* a filter state (with process
+State ``x = [theta, omega, sigma, T, xi, beta, delta]``; input the applied wire
+voltage V; measurement theta only. beta and delta correct the model's heat balance: the
+convective loss is scaled by 1 + beta and the ambient temperature offset by delta
+(degC); both are slowly varying states, so a wire that cools faster or slower than the
+model, or a room warmer or colder, is learned from the motion instead of biasing T and
+sigma. The wire starts at the ambient temperature: the initial uncertainty of T and
+delta is one (fully correlated), so the first transformation also corrects the ambient. The martensite fraction xi *is* a filter state (with process
 noise): in the flat parts of the hysteresis (a minor loop retracing) the kinetics do
 not tie xi to (sigma, T), and a filter holding xi = f(sigma, T) then has no way to
 explain motion caused by a transformation it did not predict; with xi in the state,
@@ -29,19 +34,20 @@ from .params import EkfParams, SmaModelParams
 
 __all__ = ['SmaEkf', 'EkfHealth', 'rk4_step_xi']
 
-N = 5
+N = K.N_EKF
 #: re-acquisition assumes the angle offset built up over about this time (s)
 REACQUIRE_TIME_S = 0.05
 
 
 def rk4_step_xi(model: SmaModel, x: tuple[float, ...], voltage: float, mem: PhaseMemory,
-                h: float) -> tuple[float, float, float, float, float]:
+                h: float, beta: float = 0.0,
+                delta: float = 0.0) -> tuple[float, float, float, float, float]:
     """
     RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
 
     The branch memory follows the kinetics' curve at (sigma, T), not the state xi.
     """
-    return K.rk4_step_xi(model.c, mem.array, *x, voltage, h)
+    return K.rk4_step_xi(model.c, mem.array, *x, voltage, h, beta, delta)
 
 
 @dataclass
@@ -53,6 +59,7 @@ class EkfHealth:
     reacquired: int = 0
     rejected_inputs: int = 0
     resets: int = 0
+    onset_corrections: int = 0
 
 
 class SmaEkf:
@@ -70,11 +77,15 @@ class SmaEkf:
     def reset(self) -> None:
         """Start at rest on the stop, ambient temperature, sigma_s(0)."""
         m, p = self.model, self.params
-        self.x = np.array([0.0, 0.0, m.static_stress(0.0), m.t_amb, 1.0])
+        self.x = np.array([0.0, 0.0, m.static_stress(0.0), m.t_amb, 1.0, 0.0, 0.0])
+        amb = p.initial_std_ambient ** 2
         self.P = np.diag([p.angle_noise_std ** 2, 1e-4, p.initial_std_stress ** 2,
-                          p.initial_std_temperature ** 2, p.initial_std_fraction ** 2])
+                          p.initial_std_temperature ** 2 + amb, p.initial_std_fraction ** 2,
+                          p.initial_std_loss ** 2, amb])
+        self.P[3, 6] = self.P[6, 3] = amb      # the wire starts at the ambient temperature
         self.mem = PhaseMemory(heating=False, xi_m=1.0, xi_a=0.0)
-        self._q = np.array([p.q_angle, p.q_velocity, p.q_stress, p.q_temperature, 0.0])
+        self._q = np.array([p.q_angle, p.q_velocity, p.q_stress, p.q_temperature, 0.0,
+                            p.q_loss, p.q_ambient])
         self._work = np.zeros((5, N, N))
         self._r = p.angle_noise_std ** 2
         self.last_innovation = 0.0
@@ -143,7 +154,44 @@ class SmaEkf:
         self._gated_run = 0
         self.health.reacquired += reacquire
         self.health.updates += 1
+        if self.params.onset_std > 0.0:
+            self._onset()
         return True
+
+    @property
+    def on_virgin_curve(self) -> bool:
+        """Return True while fully martensitic with no transformation since (first heating)."""
+        m = self.mem.array
+        return bool(m[K.M_HEATING] != 0.0 and m[K.M_XI_M] >= 1.0 and m[K.M_CAP] >= 1.0)
+
+    def _onset(self) -> None:
+        """
+        Place T on the heating curve when the wire transforms while the model says it cannot.
+
+        On the virgin heating curve (fully martensitic, no transformation since), the
+        filter explains the first unexpected motion by xi; xi then lies below the curve's
+        value at the model's T, which is below the band: the wire must be hotter (or
+        transform earlier) than the model thought. T is measured as the curve's
+        temperature for that xi, with variance onset_std^2; its correlation with the
+        ambient offset (the wire started at ambient) corrects that too.
+        """
+        x, c = self.x, self.model.c
+        if not self.on_virgin_curve:
+            return
+        xi = float(x[4])
+        start = c[K.C_A_S] + x[2] / c[K.C_C_A]
+        if xi > 1.0 - self.params.onset_fraction or x[3] >= start:
+            return                  # no motion yet, or the model transforms too
+        target = start + math.acos(min(max(2.0 * xi - 1.0, -1.0), 1.0)) / c[K.C_AA]
+        p = self.P
+        r = self.params.onset_std ** 2
+        k = p[:, 3] / (p[3, 3] + r)
+        ikh = np.eye(N)
+        ikh[:, 3] -= k
+        self.x = x + k * (target - x[3])
+        self.P = ikh @ p @ ikh.T + r * np.outer(k, k)
+        self.P = 0.5 * (self.P + self.P.T)
+        self.health.onset_corrections += 1
 
     def step(self, voltage: float, dt: float, theta_measured: float) -> np.ndarray:
         """Predict with the voltage applied over the last dt, then fuse the measurement."""

@@ -32,6 +32,12 @@ N_CONSTANTS = 26
 M_HEATING, M_XI_M, M_XI_A, M_CAP, M_FLOOR, M_LEFT_HEATING, M_LEFT_COOLING = range(7)
 N_MEMORY = 7
 
+# estimator state: theta, omega, sigma, T, xi, then the heat-balance corrections: beta
+# (relative error of the convective loss) and delta (ambient temperature offset, degC)
+N_EKF = 7
+BETA_MIN, BETA_MAX = -0.8, 3.0
+DELTA_MAX = 40.0
+
 _JIT = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
 
@@ -123,12 +129,14 @@ def update_memory(c, m, sigma, temp, dsigma, dtemp):
 
 
 @njit(**_JIT)
-def rates(c, theta, omega, sigma, temp, xi, k_t, k_s, voltage):
+def rates(c, theta, omega, sigma, temp, xi, k_t, k_s, voltage, loss=1.0, amb=0.0):
     """
     Eqs. 1-6 with xi (moduli) and the kinetics' partials k_t, k_s given.
 
-    Returns (theta', omega', sigma', T', xi'). The stop at theta = 0 holds the arm
-    while the wire cannot lift it; a slack wire (sigma <= 0) cannot be compressed.
+    ``loss`` scales the convective loss and ``amb`` offsets the ambient temperature
+    (the estimator's heat-balance corrections; 1 and 0 for the plant). Returns
+    (theta', omega', sigma', T', xi'). The stop at theta = 0 holds the arm while the
+    wire cannot lift it; a slack wire (sigma <= 0) cannot be compressed.
     """
     torque = c[C_K_SIGMA] * sigma - load_torque(c, theta) - c[C_DAMPING] * omega
     if theta <= 0.0 and omega <= 0.0 and torque <= 0.0:
@@ -138,9 +146,9 @@ def rates(c, theta, omega, sigma, temp, xi, k_t, k_s, voltage):
     else:
         dtheta = omega
         domega = torque / c[C_INERTIA]
-    h = c[C_H0] + c[C_H2] * temp * temp
+    h = loss * (c[C_H0] + c[C_H2] * temp * temp)
     dtemp = (voltage * voltage / c[C_RESISTANCE]
-             - h * c[C_LATERAL_AREA] * (temp - c[C_T_AMB])) / c[C_HEAT_CAPACITY]
+             - h * c[C_LATERAL_AREA] * (temp - c[C_T_AMB] - amb)) / c[C_HEAT_CAPACITY]
     mod = c[C_D_A] + xi * (c[C_D_M] - c[C_D_A])
     big_omega = -c[C_EPS_L] * mod
     deps = -c[C_STRAIN_PER_RAD] * omega
@@ -160,15 +168,24 @@ def derivatives(c, m, theta, omega, sigma, temp, voltage):
 
 
 @njit(**_JIT)
-def derivatives_xi(c, m, theta, omega, sigma, temp, xi, voltage):
-    """Rates of (theta, omega, sigma, T, xi) with xi a state of its own."""
+def derivatives_xi(c, m, theta, omega, sigma, temp, xi, voltage, beta=0.0, delta=0.0):
+    """
+    Rates of (theta, omega, sigma, T, xi) with xi a state of its own.
+
+    ``beta``: relative error of the convective loss (the loss is scaled by 1 + beta);
+    ``delta``: offset of the ambient temperature (degC). Both are constants (rate 0).
+    """
     _, k_t, k_s = xi_branch(c, m, sigma, temp)
-    return rates(c, theta, omega, sigma, temp, xi, k_t, k_s, voltage)
+    return rates(c, theta, omega, sigma, temp, xi, k_t, k_s, voltage, 1.0 + beta, delta)
 
 
 @njit(**_JIT)
-def jacobian_xi(c, m, theta, omega, sigma, temp, xi, voltage, jac):
-    """Fill ``jac`` (5x5) with the Jacobian of :func:`derivatives_xi`."""
+def jacobian_xi(c, m, theta, omega, sigma, temp, xi, voltage, beta, delta, jac):
+    """
+    Fill ``jac`` (N_EKF x N_EKF) with the Jacobian of :func:`derivatives_xi`.
+
+    State order: theta, omega, sigma, T, xi, beta, delta (the last two constants).
+    """
     jac[:, :] = 0.0
     torque = c[C_K_SIGMA] * sigma - load_torque(c, theta) - c[C_DAMPING] * omega
     on_stop = theta <= 0.0 and omega <= 0.0 and torque <= 0.0
@@ -180,11 +197,18 @@ def jacobian_xi(c, m, theta, omega, sigma, temp, xi, voltage, jac):
         jac[1, 0] = (c[C_G_TORQUE] * math.sin(theta) - c[C_K_SPRING]) / inertia
         jac[1, 1] = -c[C_DAMPING] / inertia
         jac[1, 2] = c[C_K_SIGMA] / inertia
-    h2, area, t_amb, heat = c[C_H2], c[C_LATERAL_AREA], c[C_T_AMB], c[C_HEAT_CAPACITY]
-    h = c[C_H0] + h2 * temp * temp
+    h2, area, heat = c[C_H2], c[C_LATERAL_AREA], c[C_HEAT_CAPACITY]
+    t_amb = c[C_T_AMB] + delta
+    scale = 1.0 + beta
+    h_nom = c[C_H0] + h2 * temp * temp
+    h = scale * h_nom
     dtemp = (voltage * voltage / c[C_RESISTANCE] - h * area * (temp - t_amb)) / heat
-    dtemp_t = -(2.0 * h2 * temp * (temp - t_amb) + h) * area / heat
+    dtemp_t = -scale * (2.0 * h2 * temp * (temp - t_amb) + h_nom) * area / heat
+    dtemp_b = -h_nom * area * (temp - t_amb) / heat      # dT'/dbeta
+    dtemp_d = h * area / heat                             # dT'/ddelta
     jac[3, 3] = dtemp_t
+    jac[3, 5] = dtemp_b
+    jac[3, 6] = dtemp_d
     _, k_t, k_s = xi_branch(c, m, sigma, temp)
     k_tt, k_ts, k_ss = xi_second(c, m, sigma, temp)
     dmod = c[C_D_M] - c[C_D_A]
@@ -208,11 +232,15 @@ def jacobian_xi(c, m, theta, omega, sigma, temp, xi, voltage, jac):
         jac[2, 3] = ((big * k_tt * dtemp + (coef + big * k_t) * dtemp_t) * den
                      + num * big * k_ts) / den2
         jac[2, 4] = ((dmod * deps + dbig * k_t * dtemp) * den + num * dbig * k_s) / den2
+        jac[2, 5] = (coef + big * k_t) * dtemp_b / den
+        jac[2, 6] = (coef + big * k_t) * dtemp_d / den
     # xi' = k_t T' + k_s sigma'
     jac[4, 1] = k_s * jac[2, 1]
     jac[4, 2] = k_ts * dtemp + k_ss * dsigma + k_s * jac[2, 2]
     jac[4, 3] = k_tt * dtemp + k_t * dtemp_t + k_ts * dsigma + k_s * jac[2, 3]
     jac[4, 4] = k_s * jac[2, 4]
+    jac[4, 5] = k_t * dtemp_b + k_s * jac[2, 5]
+    jac[4, 6] = k_t * dtemp_d + k_s * jac[2, 6]
 
 
 @njit(**_JIT)
@@ -255,23 +283,25 @@ def plant_steps(c, m, th, om, sg, tp, voltage, h, n):
 
 
 @njit(**_JIT)
-def rk4_step_xi(c, m, th, om, sg, tp, xi, voltage, h):
+def rk4_step_xi(c, m, th, om, sg, tp, xi, voltage, h, beta=0.0, delta=0.0):
     """
-    RK4 step of the 5-state estimator model, then stop, slack and [0, 1] limits.
+    RK4 step of the estimator model, then stop, slack and [0, 1] limits.
+
+    The heat-balance corrections ``beta`` and ``delta`` are held over the step.
 
     The branch memory follows the kinetics' curve at (sigma, T), not the state xi:
     it decides where the model transforms, the state absorbs what the model misses
     (measured: building it from the state freezes the rate and biases steady states
     by -0.4 deg).
     """
-    k1 = derivatives_xi(c, m, th, om, sg, tp, xi, voltage)
+    k1 = derivatives_xi(c, m, th, om, sg, tp, xi, voltage, beta, delta)
     h2 = 0.5 * h
     k2 = derivatives_xi(c, m, th + h2 * k1[0], om + h2 * k1[1], sg + h2 * k1[2],
-                        tp + h2 * k1[3], xi + h2 * k1[4], voltage)
+                        tp + h2 * k1[3], xi + h2 * k1[4], voltage, beta, delta)
     k3 = derivatives_xi(c, m, th + h2 * k2[0], om + h2 * k2[1], sg + h2 * k2[2],
-                        tp + h2 * k2[3], xi + h2 * k2[4], voltage)
+                        tp + h2 * k2[3], xi + h2 * k2[4], voltage, beta, delta)
     k4 = derivatives_xi(c, m, th + h * k3[0], om + h * k3[1], sg + h * k3[2],
-                        tp + h * k3[3], xi + h * k3[4], voltage)
+                        tp + h * k3[3], xi + h * k3[4], voltage, beta, delta)
     h6 = h / 6.0
     th += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
     om += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
@@ -283,7 +313,7 @@ def rk4_step_xi(c, m, th, om, sg, tp, xi, voltage, h):
         om = max(om, 0.0)
     sg = max(sg, 0.0)
     xi = min(max(xi, 0.0), 1.0)
-    d = derivatives_xi(c, m, th, om, sg, tp, xi, voltage)
+    d = derivatives_xi(c, m, th, om, sg, tp, xi, voltage, beta, delta)
     update_memory(c, m, sg, tp, d[2], d[3])
     return th, om, sg, tp, xi
 
@@ -323,10 +353,15 @@ def _sandwich(f, p, tmp, out):
 
 @njit(**_JIT)
 def process_noise(c, q, q_fraction, xi, out):
-    """Q density: diag(q) plus q_fraction g g' with g = (0, 0, Omega(xi), 0, 1)."""
+    """
+    Q density (N_EKF x N_EKF): diag(q) plus q_fraction g g' with g = (0, 0, Omega(xi), 0, 1, 0, 0).
+
+    ``q`` holds the densities of theta, omega, sigma, T, (xi: unused), beta, delta.
+    """
     out[:, :] = 0.0
-    for i in range(5):
+    for i in range(N_EKF):
         out[i, i] = q[i]
+    out[4, 4] = 0.0
     omega = -c[C_EPS_L] * (c[C_D_A] + xi * (c[C_D_M] - c[C_D_A]))
     out[2, 2] += q_fraction * omega * omega
     out[2, 4] += q_fraction * omega
@@ -335,34 +370,48 @@ def process_noise(c, q, q_fraction, xi, out):
 
 
 @njit(**_JIT)
+def _limit_state(x):
+    """The stop (theta >= 0), sigma >= 0, xi in [0, 1], the heat-balance corrections bounded."""
+    if x[0] < 0.0:
+        x[0] = 0.0
+    if x[2] < 0.0:
+        x[2] = 0.0
+    x[4] = min(max(x[4], 0.0), 1.0)
+    x[5] = min(max(x[5], BETA_MIN), BETA_MAX)
+    x[6] = min(max(x[6], -DELTA_MAX), DELTA_MAX)
+
+
+@njit(**_JIT)
 def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
     """
-    Propagate state ``x`` (5) and covariance ``p`` (5x5) in place over dt.
+    Propagate state ``x`` (N_EKF) and covariance ``p`` (N_EKF x N_EKF) in place over dt.
 
     Transition ``I + A dt + (A dt)^2 / 2`` from the Jacobian at the start. ``work`` is
-    scratch of shape (4, 5, 5). If the result is not finite, state and memory are
-    kept, ``p`` grows by Q dt and False is returned.
+    scratch of shape (5, N_EKF, N_EKF). If the result is not finite, state and memory
+    are kept, ``p`` grows by Q dt and False is returned.
     """
+    n = N_EKF
     a, f, tmp, qd, ad = work[0], work[1], work[2], work[3], work[4]
-    jacobian_xi(c, m, x[0], x[1], x[2], x[3], x[4], voltage, a)
+    beta, delta = x[5], x[6]
+    jacobian_xi(c, m, x[0], x[1], x[2], x[3], x[4], voltage, beta, delta, a)
     process_noise(c, q, q_fraction, x[4], qd)
     mem_before = m.copy()
     th, om, sg, tp, xi = x[0], x[1], x[2], x[3], x[4]
     h = dt / substeps
     for _ in range(substeps):
-        th, om, sg, tp, xi = rk4_step_xi(c, m, th, om, sg, tp, xi, voltage, h)
-    for i in range(5):
-        for j in range(5):
+        th, om, sg, tp, xi = rk4_step_xi(c, m, th, om, sg, tp, xi, voltage, h, beta, delta)
+    for i in range(n):
+        for j in range(n):
             ad[i, j] = a[i, j] * dt
-    for i in range(5):               # f = I + ad + ad @ ad / 2
-        for j in range(5):
+    for i in range(n):               # f = I + ad + ad @ ad / 2
+        for j in range(n):
             acc = 0.0
-            for k in range(5):
+            for k in range(n):
                 acc += ad[i, k] * ad[k, j]
             f[i, j] = ad[i, j] + 0.5 * acc + (1.0 if i == j else 0.0)
     _sandwich(f, p, a, tmp)          # a is free now: scratch
-    for i in range(5):
-        for j in range(5):
+    for i in range(n):
+        for j in range(n):
             tmp[i, j] += qd[i, j] * dt
     if not (math.isfinite(th) and math.isfinite(om) and math.isfinite(sg)
             and math.isfinite(tp) and math.isfinite(xi) and _all_finite(tmp)):
@@ -381,29 +430,26 @@ def ekf_fuse(x, p, r, nu, add_angle, add_velocity):
     Joseph-form update of ``x``, ``p`` in place with an angle innovation ``nu``.
 
     ``add_angle`` and ``add_velocity`` widen the prior's angle and velocity variances
-    first (re-acquisition; 0 otherwise). Then the stop (theta >= 0), sigma >= 0 and
-    xi in [0, 1]. Returns False, changing nothing, if the result is not finite.
+    first (re-acquisition; 0 otherwise). Then the limits of :func:`_limit_state`.
+    Returns False, changing nothing, if the result is not finite.
     """
+    n = N_EKF
     prior = p.copy()
     prior[0, 0] += add_angle
     prior[1, 1] += add_velocity
     s = prior[0, 0] + r
     k = prior[:, 0] / s
     xn = x + k * nu
-    ikh = np.eye(5)
+    ikh = np.eye(n)
     ikh[:, 0] -= k
-    pn = np.empty((5, 5))
-    _sandwich(ikh, prior, np.empty((5, 5)), pn)
-    for i in range(5):
-        for j in range(5):
+    pn = np.empty((n, n))
+    _sandwich(ikh, prior, np.empty((n, n)), pn)
+    for i in range(n):
+        for j in range(n):
             pn[i, j] += r * k[i] * k[j]
     if not (_all_finite(xn) and _all_finite(pn)):
         return False
-    if xn[0] < 0.0:            # the stop: the arm is never below theta = 0
-        xn[0] = 0.0
-    if xn[2] < 0.0:
-        xn[2] = 0.0
-    xn[4] = min(max(xn[4], 0.0), 1.0)
+    _limit_state(xn)
     x[:] = xn
     p[:, :] = 0.5 * (pn + pn.T)
     return True
@@ -425,16 +471,17 @@ def warm_up() -> None:
         return
     c = np.ones(N_CONSTANTS)
     m = np.array([0.0, 1.0, 0.0, 1.0, 0.0, -1.0, -1.0])
-    x = np.array([0.1, 0.0, 1e8, 30.0, 1.0])
-    p = np.eye(5)
+    x = np.array([0.1, 0.0, 1e8, 30.0, 1.0, 0.0, 0.0])
+    p = np.eye(N_EKF)
     plant_steps(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1e-3, 1)
-    rk4_step_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 1e-3)
-    ekf_predict(c, m, x, p, np.zeros(5), 0.0, 1.0, 1e-3, 1, np.zeros((5, 5, 5)))
+    rk4_step_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 1e-3, 0.0, 0.0)
+    ekf_predict(c, m, x, p, np.zeros(N_EKF), 0.0, 1.0, 1e-3, 1,
+                np.zeros((5, N_EKF, N_EKF)))
     ekf_fuse(x, p, 1e-6, 0.0, 0.0, 0.0)
-    jacobian_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, np.zeros((5, 5)))
-    process_noise(c, np.zeros(5), 0.0, 1.0, np.zeros((5, 5)))
+    jacobian_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 0.0, 0.0, np.zeros((N_EKF, N_EKF)))
+    process_noise(c, np.zeros(N_EKF), 0.0, 1.0, np.zeros((N_EKF, N_EKF)))
     derivatives(c, m, 0.1, 0.0, 1e8, 30.0, 1.0)
-    derivatives_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0)
+    derivatives_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 0.0, 0.0)
     xi_branch(c, m, 1e8, 30.0)
     xi_second(c, m, 1e8, 30.0)
     update_memory(c, m, 1e8, 30.0, 0.0, 0.0)

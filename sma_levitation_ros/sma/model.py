@@ -214,8 +214,8 @@ class SmaModel:
 
     # ------------------------------------------------- estimator form (xi a state)
     def derivatives_xi(self, theta: float, omega: float, sigma: float, temp: float,
-                       xi: float, voltage: float,
-                       mem: PhaseMemory) -> tuple[float, float, float, float, float]:
+                       xi: float, voltage: float, mem: PhaseMemory, beta: float = 0.0,
+                       delta: float = 0.0) -> tuple[float, float, float, float, float]:
         """
         Rates of (theta, omega, sigma, T, xi) with xi a state of its own.
 
@@ -223,12 +223,23 @@ class SmaModel:
         branch's curve at (sigma, T); the moduli use the state xi. Where xi equals
         the curve, this is :meth:`derivatives` plus xi'. The EKF uses this form so that
         it can correct xi from the measured motion.
+
+        :param beta: relative error of the convective loss (the loss is scaled by 1 + beta).
+        :param delta: offset of the ambient temperature (degC).
         """
-        return K.derivatives_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage)
+        return K.derivatives_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage,
+                                beta, delta)
 
     def jacobian_xi(self, theta: float, omega: float, sigma: float, temp: float, xi: float,
-                    voltage: float, mem: PhaseMemory) -> np.ndarray:
-        """Analytic 5x5 Jacobian of :meth:`derivatives_xi` w.r.t. (theta, omega, sigma, T, xi)."""
-        jac = np.zeros((5, 5))
-        K.jacobian_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage, jac)
+                    voltage: float, mem: PhaseMemory, beta: float = 0.0,
+                    delta: float = 0.0) -> np.ndarray:
+        """
+        Analytic Jacobian of :meth:`derivatives_xi`, shape (7, 7).
+
+        With respect to (theta, omega, sigma, T, xi, beta, delta); the rows of beta and
+        delta (constants) are zero.
+        """
+        jac = np.zeros((K.N_EKF, K.N_EKF))
+        K.jacobian_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage, beta, delta,
+                      jac)
         return jac

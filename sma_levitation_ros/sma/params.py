@@ -19,7 +19,7 @@ from ..params import group, param, ParamError, Params
 
 __all__ = [
     'ArmParams', 'TransmissionParams', 'WireParams', 'SmaModelParams', 'SensorParams',
-    'EkfParams', 'SlidingModeParams', 'StressPidParams', 'PositionPidParams',
+    'EkfParams', 'HeatingGovernorParams', 'SlidingModeParams', 'StressPidParams', 'PositionPidParams',
     'SimNodeParams', 'LoopParams', 'SmaSimConfig', 'SmaEkfConfig', 'SmaSlidingModeConfig',
     'SmaSetpointConfig',
 ]
@@ -182,6 +182,13 @@ class SensorParams(Params):
                      'has cooled by cutoff_hysteresis'))
     cutoff_hysteresis: float = param(5.0, unit='degC', lo=0.0, hi=50.0, read_only=True,
                                      description='cooling needed to re-enable the amplifier')
+    encoder_counts_per_turn: int = param(0, unit='', lo=0, hi=2**31 - 1, description=(
+        'encoder resolution: the measured angle is rounded to a multiple of 2 pi / counts '
+        '(after the noise); 0: no quantisation'))
+    dac_resolution: float = param(0.0, unit='V', lo=0.0, hi=5.0, description=(
+        'amplifier DAC step: the applied voltage is rounded to a multiple of it; 0: ideal'))
+    transport_delay: int = param(0, unit='samples', lo=0, hi=100, description=(
+        'the amplifier applies each command this many samples late; 0: at once'))
 
 
 @dataclass(frozen=True)
@@ -206,11 +213,41 @@ class EkfParams(Params):
                                            description='initial standard deviation of T')
     initial_std_fraction: float = param(1e-3, unit='', lo=0.0, hi=1.0,
                                         description='initial standard deviation of xi')
+    q_loss: float = param(1e-2, unit='1/s', lo=0.0, hi=10.0, description=(
+        'process noise density on beta, the relative error of the convective loss'))
+    q_ambient: float = param(1e-2, unit='degC^2/s', lo=0.0, hi=100.0, description=(
+        'process noise density on delta, the offset of the ambient temperature'))
+    initial_std_loss: float = param(0.15, unit='', lo=0.0, hi=2.0, description=(
+        'initial standard deviation of beta (the convective loss is h (1 + beta))'))
+    initial_std_ambient: float = param(0.0, unit='degC', lo=0.0, hi=30.0, description=(
+        'initial standard deviation of delta (the ambient temperature is '
+        'ambient_temperature + delta); the wire starts at it'))
+    onset_std: float = param(1.0, unit='degC', lo=0.0, hi=50.0, description=(
+        'the first transformation from fully martensitic measures T on the heating curve '
+        'with this standard deviation (0: off)'))
+    onset_fraction: float = param(0.003, unit='', lo=1e-4, hi=0.5, description=(
+        'how far xi must fall below 1, unexplained by the model, to count as that first '
+        'transformation'))
     gate_sigma: float = param(6.0, unit='', lo=1.0, hi=1e3,
                               description='innovation gate in standard deviations')
     gate_max_consecutive: int = param(5, unit='', lo=0, hi=10000, description=(
         'after this many gated measurements in a row the filter re-acquires '
         '(covariance inflated by the innovation)'))
+
+
+@dataclass(frozen=True)
+class HeatingGovernorParams(Params):
+    """Slows the heating where the first transformation may begin (sma_ekf publishes it)."""
+
+    rate: float = param(40.0, unit='degC/s', lo=1.0, hi=1e4, description=(
+        'fastest heating, in the estimator\'s heat balance, once the wire may have reached '
+        'its transformation band while still fully martensitic'))
+    kinetics_std: float = param(12.0, unit='degC', lo=0.0, hi=100.0, description=(
+        'uncertainty of the temperature at which the first transformation begins, beyond '
+        "the estimate's own (ambient, transformation temperatures, stress influence)"))
+    margin_std: float = param(2.0, unit='', lo=0.0, hi=10.0, description=(
+        'margin in standard deviations: the limit applies from the band start minus this '
+        'many combined standard deviations'))
 
 
 @dataclass(frozen=True)
@@ -299,6 +336,7 @@ class SmaEkfConfig(Params):
     transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
     wire: WireParams = group(WireParams, 'SMA wire (estimator model)')
     ekf: EkfParams = group(EkfParams, 'filter tuning')
+    governor: HeatingGovernorParams = group(HeatingGovernorParams, 'heating limit')
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True, description=(
         'amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before '
         'the prediction, as the amplifier clamps it'))

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 import math
 import random
@@ -62,6 +63,9 @@ class SmaArmPlant:
         self.voltage = 0.0
         self.cut_off = False
         self.cutoffs = 0
+        delay = self.sensor.transport_delay
+        #: commands on their way to the amplifier (transport delay), oldest first
+        self._queue: deque[float] = deque([0.0] * delay, maxlen=delay + 1)
 
     @property
     def state(self) -> ArmState:
@@ -85,7 +89,13 @@ class SmaArmPlant:
         return min(max(voltage, 0.0), self.sensor.max_voltage)
 
     def step(self, voltage: float, dt: float) -> None:
-        """Hold ``voltage`` (V, clamped; 0 V while cut off by temperature) for ``dt`` s."""
+        """
+        Hold ``voltage`` (V) for ``dt`` s, as the amplifier applies it.
+
+        The amplifier clamps the command to [0, max_voltage], applies it
+        ``transport_delay`` samples late, rounded to its ``dac_resolution``, and gives
+        0 V while the wire is cut off by temperature.
+        """
         temp = self.x[3]
         limit = self.sensor.max_temperature
         if not self.cut_off and temp > limit:
@@ -93,7 +103,14 @@ class SmaArmPlant:
             self.cutoffs += 1
         elif self.cut_off and temp < limit - self.sensor.cutoff_hysteresis:
             self.cut_off = False
-        v = 0.0 if self.cut_off else self.clamp_voltage(voltage)
+        queue = self._queue
+        queue.append(self.clamp_voltage(voltage))
+        v = queue.popleft()
+        lsb = self.sensor.dac_resolution
+        if lsb > 0.0:
+            v = min(round(v / lsb) * lsb, self.sensor.max_voltage)
+        if self.cut_off:
+            v = 0.0
         self.voltage = v
         n = self.sensor.substeps
         th, om, sg, tp, xi = K.plant_steps(self.model.c, self.mem.array, *self.x, float(v),
@@ -103,6 +120,11 @@ class SmaArmPlant:
         self.time += dt
 
     def measure(self) -> float:
-        """Angle measurement (rad) with Gaussian noise."""
+        """Angle measurement (rad): Gaussian noise, then the encoder's quantisation."""
         std = self.sensor.angle_noise_std
-        return self.x[0] + (self._rng.gauss(0.0, std) if std > 0.0 else 0.0)
+        y = self.x[0] + (self._rng.gauss(0.0, std) if std > 0.0 else 0.0)
+        counts = self.sensor.encoder_counts_per_turn
+        if counts:
+            step = 2.0 * math.pi / counts
+            y = round(y / step) * step
+        return y

@@ -11,6 +11,7 @@ next period.
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -100,7 +101,8 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
             err = np.array([*plant.x, plant.xi]) - ekf.x[:5]
             nees[k] = float(err @ np.linalg.solve(ekf.P[:5, :5], err))
         ref = reference.sample(t)
-        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limit(ekf)))
+        hold = est[0] - ref[0] > -math.radians(cfg.ekf.governor.hold_error)
+        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limit(ekf, hold)))
         th, om, sg, tp = plant.x
         append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
                 voltage, est[0], est[1]))

@@ -36,20 +36,31 @@ class HeatingGovernor:
         self.max_voltage = max_voltage
         self.limiting = False
 
-    def limit(self, ekf: SmaEkf) -> float:
+    def limit(self, ekf: SmaEkf, hold: bool = False) -> float:
         """Return the largest voltage (V) the wire may take over the next sample."""
         p = self.params
         self.limiting = False
-        if not ekf.on_virgin_curve:
+        x, c, m = ekf.x, ekf.model.c, ekf.mem.array
+        virgin = ekf.on_virgin_curve
+        if not virgin and not p.every_approach and not (hold and p.hold_margin > 0.0):
             return self.max_voltage
-        x, c = ekf.x, ekf.model.c
         temp = float(x[3])
-        std = math.sqrt(max(float(ekf.P[3, 3]), 0.0) + p.kinetics_std ** 2)
+        kin = p.kinetics_std if virgin else p.calibrated_std
+        std = math.sqrt(max(float(ekf.P[3, 3]), 0.0) + kin ** 2)
         start = c[K.C_A_S] + float(x[2]) / c[K.C_C_A]
-        if temp + p.margin_std * std < start:
-            return self.max_voltage
+        xi_m = m[K.M_XI_M]
+        if xi_m > 1e-9:              # where the heating curve gives the estimated xi
+            arg = min(max(2.0 * float(x[4]) / xi_m - 1.0, -1.0), 1.0)
+            start += math.acos(arg) / c[K.C_AA]
         h = (1.0 + float(x[5])) * (c[K.C_H0] + c[K.C_H2] * temp * temp)
-        power = (h * c[K.C_LATERAL_AREA] * (temp - c[K.C_T_AMB] - float(x[6]))
-                 + c[K.C_HEAT_CAPACITY] * p.rate)
-        self.limiting = True
-        return min(self.max_voltage, math.sqrt(max(power, 0.0) * c[K.C_RESISTANCE]))
+        loss = h * c[K.C_LATERAL_AREA] * (temp - c[K.C_T_AMB] - float(x[6]))
+        out = self.max_voltage
+        if hold and p.hold_margin > 0.0:      # stay below the heating curve
+            rate = (start - p.hold_margin - temp) / p.hold_time
+            power = loss + c[K.C_HEAT_CAPACITY] * rate
+            out = min(out, math.sqrt(max(power, 0.0) * c[K.C_RESISTANCE]))
+        if (virgin or p.every_approach) and temp + p.margin_std * std >= start:
+            power = loss + c[K.C_HEAT_CAPACITY] * p.rate
+            out = min(out, math.sqrt(max(power, 0.0) * c[K.C_RESISTANCE]))
+        self.limiting = out < self.max_voltage
+        return out

@@ -245,6 +245,11 @@ class HeatingGovernorParams(Params):
     kinetics_std: float = param(12.0, unit='degC', lo=0.0, hi=100.0, description=(
         'uncertainty of the temperature at which the first transformation begins, beyond '
         "the estimate's own (ambient, transformation temperatures, stress influence)"))
+    every_approach: bool = param(False, unit='', description='every approach of the curve')
+    hold_margin: float = param(0.0, unit='degC', lo=0.0, hi=50.0, description='hold')
+    hold_time: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description='hold')
+    hold_error: float = param(0.1, unit='deg', lo=0.0, hi=10.0, description='hold')
+    calibrated_std: float = param(2.0, unit='degC', lo=0.0, hi=100.0, description='after')
     margin_std: float = param(2.0, unit='', lo=0.0, hi=10.0, description=(
         'margin in standard deviations: the limit applies from the band start minus this '
         'many combined standard deviations'))

@@ -87,6 +87,7 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
     rows: list[tuple[float, ...]] = []
     append = rows.append
+    err_f = 0.0
     nis = np.zeros(n) if consistency else None
     nees = np.zeros(n) if consistency else None
     for k in range(n):
@@ -101,7 +102,13 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
             err = np.array([*plant.x, plant.xi]) - ekf.x[:5]
             nees[k] = float(err @ np.linalg.solve(ekf.P[:5, :5], err))
         ref = reference.sample(t)
-        hold = est[0] - ref[0] > -math.radians(cfg.ekf.governor.hold_error)
+        g = cfg.ekf.governor
+        if g.hold_stress_tau > 0.0 and controller == 'smc':
+            sd = loop.smc.stress_setpoint(est[0], est[1], *ref)
+            err_f += dt / (g.hold_stress_tau + dt) * ((sd - est[2]) - err_f)
+            hold = err_f < g.hold_stress
+        else:
+            hold = est[0] - ref[0] > -math.radians(g.hold_error)
         voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limit(ekf, hold)))
         th, om, sg, tp = plant.x
         append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,

@@ -249,6 +249,8 @@ class HeatingGovernorParams(Params):
     hold_margin: float = param(0.0, unit='degC', lo=0.0, hi=50.0, description='hold')
     hold_time: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description='hold')
     hold_error: float = param(0.1, unit='deg', lo=0.0, hi=10.0, description='hold')
+    hold_stress: float = param(1e6, unit='Pa', lo=-1e9, hi=1e9, description='hold')
+    hold_stress_tau: float = param(0.0, unit='s', lo=0.0, hi=10.0, description='hold')
     calibrated_std: float = param(2.0, unit='degC', lo=0.0, hi=100.0, description='after')
     margin_std: float = param(2.0, unit='', lo=0.0, hi=10.0, description=(
         'margin in standard deviations: the limit applies from the band start minus this '

@@ -87,6 +87,8 @@ class SmaEkf:
         self._q = np.array([p.q_angle, p.q_velocity, p.q_stress, p.q_temperature, 0.0,
                             p.q_loss, p.q_ambient])
         self._work = np.zeros((5, N, N))
+        self._max_t_step = (p.max_temperature_step if p.max_temperature_step > 0.0
+                            else math.inf)
         self._r = p.angle_noise_std ** 2
         self.last_innovation = 0.0
         self.last_nis = 0.0
@@ -148,7 +150,8 @@ class SmaEkf:
             add_angle = nu * nu
             add_velocity = (nu / REACQUIRE_TIME_S) ** 2
             reacquire = True
-        if not K.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity):
+        if not K.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity,
+                          self._max_t_step):
             self.health.resets += 1
             return False
         self._gated_run = 0

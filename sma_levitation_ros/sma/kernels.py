@@ -425,13 +425,16 @@ def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
 
 
 @njit(**_JIT)
-def ekf_fuse(x, p, r, nu, add_angle, add_velocity):
+def ekf_fuse(x, p, r, nu, add_angle, add_velocity, max_temperature_step):
     """
     Joseph-form update of ``x``, ``p`` in place with an angle innovation ``nu``.
 
     ``add_angle`` and ``add_velocity`` widen the prior's angle and velocity variances
-    first (re-acquisition; 0 otherwise). Then the limits of :func:`_limit_state`.
-    Returns False, changing nothing, if the result is not finite.
+    first (re-acquisition; 0 otherwise). A gain that would move T by more than
+    ``max_temperature_step`` (degC) is scaled down to it, all states alike: the kinetics
+    are steep, and a linearised correction of many degC overshoots the band; the Joseph
+    form keeps the covariance exact for the gain used. Then the limits of
+    :func:`_limit_state`. Returns False, changing nothing, if the result is not finite.
     """
     n = N_EKF
     prior = p.copy()
@@ -439,6 +442,9 @@ def ekf_fuse(x, p, r, nu, add_angle, add_velocity):
     prior[1, 1] += add_velocity
     s = prior[0, 0] + r
     k = prior[:, 0] / s
+    step = abs(k[3] * nu)
+    if step > max_temperature_step:
+        k *= max_temperature_step / step
     xn = x + k * nu
     ikh = np.eye(n)
     ikh[:, 0] -= k
@@ -477,7 +483,7 @@ def warm_up() -> None:
     rk4_step_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 1e-3, 0.0, 0.0)
     ekf_predict(c, m, x, p, np.zeros(N_EKF), 0.0, 1.0, 1e-3, 1,
                 np.zeros((5, N_EKF, N_EKF)))
-    ekf_fuse(x, p, 1e-6, 0.0, 0.0, 0.0)
+    ekf_fuse(x, p, 1e-6, 0.0, 0.0, 0.0, 1.0)
     jacobian_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 0.0, 0.0, np.zeros((N_EKF, N_EKF)))
     process_noise(c, np.zeros(N_EKF), 0.0, 1.0, np.zeros((N_EKF, N_EKF)))
     derivatives(c, m, 0.1, 0.0, 1e8, 30.0, 1.0)

@@ -228,6 +228,9 @@ class EkfParams(Params):
     onset_fraction: float = param(0.003, unit='', lo=1e-4, hi=0.5, description=(
         'how far xi must fall below 1, unexplained by the model, to count as that first '
         'transformation'))
+    max_temperature_step: float = param(0.0, unit='degC', lo=0.0, hi=100.0, description=(
+        'largest correction of T by one measurement (the whole correction is scaled down '
+        'to it); 0: unbounded'))
     gate_sigma: float = param(6.0, unit='', lo=1.0, hi=1e3,
                               description='innovation gate in standard deviations')
     gate_max_consecutive: int = param(5, unit='', lo=0, hi=10000, description=(
@@ -269,6 +272,9 @@ class SlidingModeParams(Params):
                                   description='Phi: boundary-layer width of sat(s/Phi)')
     max_stress: float = param(400e6, unit='Pa', lo=1e6, hi=2e9,
                               description='upper clamp of the stress set-point')
+    over_travel: float = param(0.0, unit='rad', lo=0.0, hi=3.0, description=(
+        'the arm this far above the set-point gets the zero stress set-point (no heating: '
+        'the wire can only lift it further); 0: off'))
 
 
 @dataclass(frozen=True)

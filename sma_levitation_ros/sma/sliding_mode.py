@@ -56,6 +56,10 @@ class SlidingModeController:
             self.saturated = True
             return 0.0
         e = theta - theta_d
+        if 0.0 < p.over_travel < e:         # far above: heating can only lift it further
+            self.surface = omega - omega_d + p.surface_slope * e
+            self.saturated = True
+            return 0.0
         de = omega - omega_d
         s = de + p.surface_slope * e
         self.surface = s

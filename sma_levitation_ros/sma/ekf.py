@@ -28,13 +28,14 @@ import math
 
 import numpy as np
 
-from . import kernels as K
+from . import kernels
 from .model import PhaseMemory, SmaModel
 from .params import EkfParams, SmaModelParams
 
 __all__ = ['SmaEkf', 'EkfHealth', 'rk4_step_xi']
 
-N = K.N_EKF
+#: states [theta, omega, sigma, T, xi, beta (loss scale error), delta (ambient offset)]
+N_STATES = kernels.N_EKF
 #: re-acquisition assumes the angle offset built up over about this time (s)
 REACQUIRE_TIME_S = 0.05
 
@@ -47,7 +48,7 @@ def rk4_step_xi(model: SmaModel, x: tuple[float, ...], voltage: float, mem: Phas
 
     The branch memory follows the kinetics' curve at (sigma, T), not the state xi.
     """
-    return K.rk4_step_xi(model.c, mem.array, *x, voltage, h, beta, delta)
+    return kernels.rk4_step_xi(model.c, mem.array, *x, voltage, h, beta, delta)
 
 
 @dataclass
@@ -86,7 +87,7 @@ class SmaEkf:
         self.mem = PhaseMemory(heating=False, xi_m=1.0, xi_a=0.0)
         self._q = np.array([p.q_angle, p.q_velocity, p.q_stress, p.q_temperature, 0.0,
                             p.q_loss, p.q_ambient])
-        self._work = np.zeros((5, N, N))
+        self._work = np.zeros((5, N_STATES, N_STATES))
         self._max_t_step = (p.max_temperature_step if p.max_temperature_step > 0.0
                             else math.inf)
         self._r = p.angle_noise_std ** 2
@@ -107,8 +108,8 @@ class SmaEkf:
         transformation the kinetics did not predict shows in the stress, which the arm
         motion observes.
         """
-        out = np.zeros((N, N))
-        K.process_noise(self.model.c, self._q, self.params.q_fraction, xi, out)
+        out = np.zeros((N_STATES, N_STATES))
+        kernels.process_noise(self.model.c, self._q, self.params.q_fraction, xi, out)
         return out
 
     def predict(self, voltage: float, dt: float) -> bool:
@@ -116,9 +117,9 @@ class SmaEkf:
         if not (math.isfinite(voltage) and math.isfinite(dt)) or dt <= 0.0:
             self.health.rejected_inputs += 1
             return False
-        if K.ekf_predict(self.model.c, self.mem.array, self.x, self.P, self._q,
-                         self.params.q_fraction, float(voltage), float(dt), self.substeps,
-                         self._work):
+        if kernels.ekf_predict(self.model.c, self.mem.array, self.x, self.P, self._q,
+                               self.params.q_fraction, float(voltage), float(dt), self.substeps,
+                               self._work):
             return True
         self.health.resets += 1
         return False
@@ -150,7 +151,7 @@ class SmaEkf:
             add_angle = nu * nu
             add_velocity = (nu / REACQUIRE_TIME_S) ** 2
             reacquire = True
-        if not K.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity,
+        if not kernels.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity,
                           self._max_t_step):
             self.health.resets += 1
             return False
@@ -165,7 +166,7 @@ class SmaEkf:
     def on_virgin_curve(self) -> bool:
         """Return True while fully martensitic with no transformation since (first heating)."""
         m = self.mem.array
-        return bool(m[K.M_HEATING] != 0.0 and m[K.M_XI_M] >= 1.0 and m[K.M_CAP] >= 1.0)
+        return bool(m[kernels.M_HEATING] != 0.0 and m[kernels.M_XI_M] >= 1.0 and m[kernels.M_CAP] >= 1.0)
 
     def _onset(self) -> None:
         """
@@ -182,14 +183,14 @@ class SmaEkf:
         if not self.on_virgin_curve:
             return
         xi = float(x[4])
-        start = c[K.C_A_S] + x[2] / c[K.C_C_A]
+        start = c[kernels.C_A_S] + x[2] / c[kernels.C_C_A]
         if xi > 1.0 - self.params.onset_fraction or x[3] >= start:
             return                  # no motion yet, or the model transforms too
-        target = start + math.acos(min(max(2.0 * xi - 1.0, -1.0), 1.0)) / c[K.C_AA]
+        target = start + math.acos(min(max(2.0 * xi - 1.0, -1.0), 1.0)) / c[kernels.C_AA]
         p = self.P
         r = self.params.onset_std ** 2
         k = p[:, 3] / (p[3, 3] + r)
-        ikh = np.eye(N)
+        ikh = np.eye(N_STATES)
         ikh[:, 3] -= k
         self.x = x + k * (target - x[3])
         self.P = ikh @ p @ ikh.T + r * np.outer(k, k)

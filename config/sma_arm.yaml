@@ -93,6 +93,12 @@
       max_temperature: 110.0
       # cooling needed to re-enable the amplifier [degC]; range [0, 50], read-only
       cutoff_hysteresis: 5.0
+      # encoder resolution: the measured angle is rounded to a multiple of 2 pi / counts (after the noise); 0: no quantisation; range [0, 2.14748e+09]
+      encoder_counts_per_turn: 0
+      # amplifier DAC step: the applied voltage is rounded to a multiple of it; 0: ideal [V]; range [0, 5]
+      dac_resolution: 0.0
+      # the amplifier applies each command this many samples late; 0: at once [samples]; range [0, 100]
+      transport_delay: 0
     # sample (and control) rate [Hz]; range [10, 100000]
     sample_rate: 1000.0
     node:
@@ -187,10 +193,37 @@
       initial_std_temperature: 2.0
       # initial standard deviation of xi; range [0, 1]
       initial_std_fraction: 0.001
+      # process noise density on beta, the relative error of the convective loss [1/s]; range [0, 10]
+      q_loss: 0.01
+      # process noise density on delta, the offset of the ambient temperature [degC^2/s]; range [0, 100]
+      q_ambient: 0.01
+      # initial standard deviation of beta (the convective loss is h (1 + beta)); range [0, 2]
+      initial_std_loss: 0.15
+      # initial standard deviation of delta (the ambient temperature is ambient_temperature + delta); the wire starts at it [degC]; range [0, 30]
+      initial_std_ambient: 0.0
+      # the first transformation from fully martensitic measures T on the heating curve with this standard deviation (0: off) [degC]; range [0, 50]
+      onset_std: 1.0
+      # how far xi must fall below 1, unexplained by the model, to count as that first transformation; range [0.0001, 0.5]
+      onset_fraction: 0.003
+      # largest correction of T by one measurement (the whole correction is scaled down to it); 0: unbounded [degC]; range [0, 100]
+      max_temperature_step: 0.2
       # innovation gate in standard deviations; range [1, 1000]
       gate_sigma: 6.0
       # after this many gated measurements in a row the filter re-acquires (covariance inflated by the innovation); range [0, 10000]
       gate_max_consecutive: 5
+    governor:
+      # fastest heating, in the estimator's heat balance, once T may have reached the heating curve (its estimate plus margin_std combined standard deviations) [degC/s]; range [1, 10000]
+      rate: 40.0
+      # before the first transformation: uncertainty of where the heating curve lies, beyond the estimate's own (ambient, transformation temperatures, stress influence) [degC]; range [0, 100]
+      kinetics_std: 12.0
+      # the same after the first transformation has located the curve [degC]; range [0, 100]
+      calibrated_std: 2.0
+      # margin in combined standard deviations before the heating curve; range [0, 10]
+      margin_std: 2.0
+      # while the stress loop holds, T is kept this far below the heating curve (no further transformation); 0: off [degC]; range [0, 50]
+      hold_margin: 1.0
+      # time in which the hold limit brings T back to hold_margin below the curve [s]; range [0.001, 10]
+      hold_time: 0.05
     # amplifier limit: a wire_voltage command is clamped to [0, max_voltage] before the prediction, as the amplifier clamps it [V]; range [0, 100], read-only
     max_voltage: 20.0
     # real time, a measurement without effort: a command older than this is predicted as 0 V, as the amplifier (sma_arm_sim's node.command_timeout) applies it [s]; range [0.001, 10]
@@ -234,6 +267,8 @@
       boundary_layer: 0.3
       # upper clamp of the stress set-point [Pa]; range [1e+06, 2e+09]
       max_stress: 400000000.0
+      # the arm this far above the set-point gets the zero stress set-point (no heating: the wire can only lift it further); 0: off [rad]; range [0, 3]
+      over_travel: 0.087
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false
@@ -263,6 +298,10 @@
       out_max: 20.0
     # amplifier limit; the PID output must lie within [V]; range [0, 100], read-only
     max_voltage: 20.0
+    # pair each stress estimate with sma_ekf's heating_limit and cap the output by it; false: the PID alone; range any, read-only
+    use_heating_limit: true
+    # the loop holds (the heating governor's hold limit applies too) while the stress set-point is less than this above the estimate [Pa]; range [-1e+09, 1e+09]
+    hold_stress: 500000.0
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

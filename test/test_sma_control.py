@@ -60,7 +60,7 @@ def _random_state(rng: random.Random, inside: bool, smc: SlidingModeParams):
 
 @pytest.mark.parametrize('inside', [True, False], ids=['inside_layer', 'outside_layer'])
 def test_sliding_mode_law_gives_reaching_condition(inside):
-    smc = SlidingModeParams()
+    smc = SlidingModeParams(over_travel=0.0)          # the paper's law alone
     ctrl = SlidingModeController(PARAMS.arm, PARAMS.transmission, smc)
     lam, phi, gain = smc.surface_slope, smc.boundary_layer, smc.gain
     inertia = PARAMS.arm.inertia

@@ -104,7 +104,7 @@ def test_recovers_from_wrong_initial_stress(offset):
     assert math.degrees(plant.x[0]) > 10.0
     assert 0.1 < plant.state.xi < 0.95
     ekf = SmaEkf(PARAMS, EkfParams())
-    ekf.x = truth(plant) + np.array([0.0, 0.0, offset, 0.0, 0.0])
+    ekf.x[:N_STATES] = truth(plant) + np.array([0.0, 0.0, offset, 0.0, 0.0])
     ekf.mem = plant.mem.copy()
     for k in range(501):
         y = plant.measure()
@@ -255,7 +255,7 @@ def test_covariance_stays_symmetric_positive_definite():
         plant.step(volts, DT)
         p = ekf.P
         assert np.array_equal(p, p.T)
-        if k % 10 == 0:
+        if k % 10 == 0 and k:     # delta starts with variance 0 (initial_std_ambient)
             assert _is_spd(p), f'P lost positive definiteness at step {k}'
             d = np.sqrt(np.diag(p))
             min_corr_eig = min(min_corr_eig,

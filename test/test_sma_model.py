@@ -451,21 +451,24 @@ def test_rk4_accuracy_through_transformation():
 
 # ------------------------------------------------- estimator form: Jacobian
 
-_FD_STEPS = np.array([1e-6, 1e-5, 1e2, 1e-5, 1e-7])   # rad, rad/s, Pa, degC, -
-_SCALES = np.array([1.0, 10.0, 1e8, 100.0, 1.0])
+_FD_STEPS = np.array([1e-6, 1e-5, 1e2, 1e-5, 1e-7, 1e-6, 1e-5])   # rad, rad/s, Pa, degC, -, -, degC
+_SCALES = np.array([1.0, 10.0, 1e8, 100.0, 1.0, 0.1, 10.0])
+#: the heat-balance states at which the Jacobian is checked (beta, delta degC)
+_BIAS = (0.1, 2.0)
 _XI_OFFSET = 0.03                                      # "slightly off the curve"
 
 
 def _fd_jacobian_xi(model: SmaModel, x, volts: float, mem: PhaseMemory) -> np.ndarray:
-    """Central differences of derivatives_xi over the 5 states (theta, omega, sigma, T, xi)."""
-    jac = np.zeros((5, 5))
-    for j in range(5):
-        xp, xm = list(x), list(x)
+    """Central differences of derivatives_xi over (theta, omega, sigma, T, xi, beta, delta)."""
+    jac = np.zeros((7, 7))
+    x7 = [*x, *_BIAS]
+    for j in range(7):
+        xp, xm = list(x7), list(x7)
         xp[j] += _FD_STEPS[j]
         xm[j] -= _FD_STEPS[j]
-        fp = np.array(model.derivatives_xi(*xp, volts, mem.copy()))
-        fm = np.array(model.derivatives_xi(*xm, volts, mem.copy()))
-        jac[:, j] = (fp - fm) / (2.0 * _FD_STEPS[j])
+        fp = np.array(model.derivatives_xi(*xp[:5], volts, mem.copy(), *xp[5:]))
+        fm = np.array(model.derivatives_xi(*xm[:5], volts, mem.copy(), *xm[5:]))
+        jac[:5, j] = (fp - fm) / (2.0 * _FD_STEPS[j])
     return jac
 
 
@@ -519,8 +522,8 @@ def test_jacobian_xi_matches_finite_differences(name, x, volts, mem, in_band):
     assert (xi_t != 0.0) == in_band                  # the case is where it claims to be
     assert x[0] > 0.0 and x[2] > 0.0                 # off the stop, wire taut
     assert 0.0 <= x[4] <= 1.0
-    jac = np.array(model.jacobian_xi(*x, volts, mem))
-    assert jac.shape == (5, 5)
+    jac = np.array(model.jacobian_xi(*x, volts, mem, *_BIAS))
+    assert jac.shape == (7, 7)
     assert np.all(np.isfinite(jac))
     fd = _fd_jacobian_xi(model, x, volts, mem)
     # Compare in scaled units so that a tolerance means the same for every entry.
@@ -538,7 +541,10 @@ def test_jacobian_xi_matches_finite_differences(name, x, volts, mem, in_band):
         assert abs(fd[4, 3]) > 0.0
     else:
         # Flat part of the hysteresis: the kinetics do not move xi.
-        np.testing.assert_array_equal(jac[4], np.zeros(5))
+        np.testing.assert_array_equal(jac[4], np.zeros(7))
+    # The heat balance: T' falls with the loss scale and rises with the ambient offset.
+    assert fd[3, 5] < 0.0 < fd[3, 6]
+    np.testing.assert_array_equal(jac[5:], np.zeros((2, 7)))
 
 
 @pytest.mark.parametrize('name,x,volts,mem,in_band', _jacobian_cases(),

@@ -107,7 +107,7 @@ def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int
     """Count the subscribers each topic needs before the run starts (the recorder's too)."""
     smc = controller == 'smc'
     need = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
-            'state_estimate': 2 if smc else 1}
+            'state_estimate': 2 if smc else 1, 'heating_limit': 2 if smc else 1}
     if smc:
         need.update({'stress_setpoint': 2, 'stress_estimate': 2})
     if lockstep:   # every sim-time node's clock, sma_setpoint's own, and the recorder's two

@@ -222,6 +222,13 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('state_estimate', _JS, 'θ̂ (rad), ω̂ (rad/s)'),
         TopicInfo('stress_estimate', _FP, 'σ̂ (Pa), variance (Pa²)'),
         TopicInfo('temperature_estimate', _TEMP, 'T̂ (°C), variance (°C²)'),
+        TopicInfo('heat_balance_estimate', _JS,
+                  'names `loss_scale_error`, `ambient_offset`: position = β̂ (the convective '
+                  'loss is the model\'s × (1 + β̂)), δ̂ (°C, the ambient temperature is the '
+                  'model\'s + δ̂)'),
+        TopicInfo('heating_limit', _JS,
+                  'names `approach`, `hold`: effort = the heating governor\'s voltage limits '
+                  '(V) for the next sample; stamp = the estimate\'s'),
         TopicInfo('stress_setpoint', _FP, 'σ_d (Pa)'),
         TopicInfo('true_state', _JS, 'true θ (rad), ω (rad/s)'),
         TopicInfo('true_stress', _FP, 'true σ (Pa)'),
@@ -317,8 +324,10 @@ EXECUTABLES: tuple[Executable, ...] = (
                'true_martensite_fraction') + (_CLOCK_PUB, _DIAG_PUB) + _subs('wire_voltage'),
          live=('sensor.angle_noise_std',), services=(_START_SIM,), sim=True),
     _exe('sma_ekf', 'sma', 'sma_ekf', 'SmaEkfNode', SmaEkfConfig,
-         'EKF on θ, ω, σ, T, ξ from the angle and the applied voltage',
-         _pubs('state_estimate', 'stress_estimate', 'temperature_estimate') + (_DIAG_PUB,)
+         'EKF on θ, ω, σ, T, ξ and the heat balance (β, δ) from the angle and the applied '
+         'voltage; heating governor',
+         _pubs('state_estimate', 'stress_estimate', 'temperature_estimate',
+               'heat_balance_estimate', 'heating_limit') + (_DIAG_PUB,)
          + _subs('joint_states', 'wire_voltage'), deactivate=_STOP_OUTPUT),
     _exe('sma_sliding_mode', 'sma', 'sma_sliding_mode', 'SmaSlidingModeNode',
          SmaSlidingModeConfig,
@@ -326,9 +335,11 @@ EXECUTABLES: tuple[Executable, ...] = (
          _pubs('stress_setpoint') + (_DIAG_PUB,) + _subs('state_estimate', 'angle_setpoint'),
          live=('smc.',), deactivate=_STOP_OUTPUT),
     _exe('sma_stress_pid', 'sma', 'sma_stress_pid', 'SmaStressPidNode', StressPidParams,
-         'stress set-point + estimate → wire voltage, clamped to `[0, max_voltage]`',
-         _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('stress_setpoint', 'stress_estimate'),
-         live=('pid.',), deactivate=_ZERO_VOLT),
+         'stress set-point + estimate → wire voltage, capped by the heating limit, clamped '
+         'to `[0, max_voltage]`',
+         _pubs('wire_voltage') + (_DIAG_PUB,)
+         + _subs('stress_setpoint', 'stress_estimate', 'heating_limit'),
+         live=('pid.', 'hold_stress'), deactivate=_ZERO_VOLT),
     _exe('sma_setpoint', 'sma', 'sma_setpoint', 'SmaSetpointNode', SmaSetpointConfig,
          'step / repeating step / ramp / sine with analytic derivatives',
          _pubs('angle_setpoint') + (_DIAG_PUB, Endpoint('/clock', SUB, 'clock', LOCKSTEP)),

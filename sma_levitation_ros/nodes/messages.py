@@ -12,7 +12,7 @@ from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from .stamps import sec_to_stamp, stamp_to_sec
 
 __all__ = ['InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_stamp', 'read_joint',
-           'read_scalar', 'JointWriter', 'ScalarWriter']
+           'read_scalar', 'read_named', 'JointWriter', 'NamedWriter', 'ScalarWriter']
 
 #: finite values beyond these are not readings of this arm: refused as malformed
 ANGLE_BOUND = 2.0 * math.pi         # rad (a full turn)
@@ -158,3 +158,44 @@ class ScalarWriter:
             m.temperature = value
         m.variance = variance
         return m
+
+
+class NamedWriter:
+    """One reusable JointState carrying named values in one field (position or effort)."""
+
+    def __init__(self, names: tuple[str, ...], field: str) -> None:
+        """Message with ``names``, their values in ``field`` and the other fields empty."""
+        self.msg = JointState()
+        self.msg.name = list(names)
+        self._values = [0.0] * len(names)
+        setattr(self.msg, field, self._values)
+        self._field = field
+
+    def fill(self, t: float, *values: float) -> JointState:
+        """Set stamp and values (never NaN: callers check); return the message."""
+        sec_to_stamp(t, self.msg.header.stamp)
+        setattr(self.msg, self._field, [float(v) for v in values])
+        return self.msg
+
+
+def read_named(msg: JointState, names: tuple[str, ...], field: str) -> tuple[float, list[float]]:
+    """
+    (stamp s, values) of ``names`` in ``field`` of a JointState written by :class:`NamedWriter`.
+
+    :raises InputError: a name missing, arrays of the wrong length, a malformed stamp or a
+        non-finite value.
+    """
+    have = list(msg.name)
+    values = getattr(msg, field)
+    if len(values) != len(have):
+        raise InputError(f'{len(values)} values in {field} for {len(have)} names')
+    out = []
+    for name in names:
+        try:
+            v = float(values[have.index(name)])
+        except ValueError:
+            raise InputError(f'no {name!r} in {have}') from None
+        if not math.isfinite(v):
+            raise InputError(f'{name} is {v}')
+        out.append(v)
+    return read_stamp(msg.header.stamp), out

@@ -3,6 +3,11 @@
 """
 sma_ekf: angle measurements and the applied voltage -> theta, omega, sigma, T estimates.
 
+Besides the state it publishes what the filter learns about the wire's heat balance
+(``heat_balance_estimate``: the relative error of the convective loss and the offset of
+the ambient temperature) and the heating governor's two voltage limits
+(``heating_limit``, :mod:`..sma.governor`), which sma_stress_pid applies.
+
 dt comes from the measurement stamps. The prediction over a measurement interval uses,
 first choice, the voltage the amplifier applied over it, when the measurement carries it
 (joint_states effort, V: the simulator's does, a rig whose DAQ samples the amplifier's
@@ -37,13 +42,20 @@ from std_msgs.msg import Float64
 from .diagnostics import ERROR, OK, ThrottledWarnings, WARN
 from .endpoints import Endpoints
 from .lifecycle import ManagedNode
-from .messages import check_stamp, InputError, JointWriter, read_joint, ScalarWriter
+from .messages import (check_stamp, InputError, JointWriter, NamedWriter, read_joint,
+                       ScalarWriter)
 from .runtime import run_node
 from .stamps import now_sec
 from ..sma.ekf import SmaEkf
+from ..sma.governor import HeatingGovernor
 from ..sma.params import EstimatorLoopParams, SmaEkfConfig
 
-__all__ = ['SmaEkfNode', 'main']
+__all__ = ['SmaEkfNode', 'main', 'HEAT_BALANCE_NAMES', 'HEATING_LIMIT_NAMES']
+
+#: heat_balance_estimate: JointState names, values in position (1, degC)
+HEAT_BALANCE_NAMES = ('loss_scale_error', 'ambient_offset')
+#: heating_limit: JointState names, values in effort (V)
+HEATING_LIMIT_NAMES = ('approach', 'hold')
 
 #: prediction sub-step for long gaps (s)
 MAX_STEP_S = 1e-3
@@ -61,12 +73,18 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         self.max_voltage = 0.0
         self.command_timeout = 0.0
         self.ekf: SmaEkf | None = None
+        self.governor: HeatingGovernor | None = None
         self.pub_state: Publisher | None = None
+        self.pub_balance: Publisher | None = None
+        self.pub_limit: Publisher | None = None
         self.pub_stress: Publisher | None = None
         self.pub_temp: Publisher | None = None
         self._w_state = JointWriter('')
         self._w_stress = ScalarWriter(FluidPressure)
         self._w_temp = ScalarWriter(Temperature)
+        self._w_balance = NamedWriter(HEAT_BALANCE_NAMES, 'position')
+        self._w_limit = NamedWriter(HEATING_LIMIT_NAMES, 'effort')
+        self._limits = (0.0, 0.0)
         self.warn = ThrottledWarnings(self)
         self.voltage = 0.0
         #: real time: (arrival time s, voltage) of recent commands, oldest first
@@ -90,7 +108,10 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         self.max_voltage = cfg.max_voltage
         self.command_timeout = cfg.command_timeout
         self.ekf = SmaEkf(cfg.model, cfg.ekf)
+        self.governor = HeatingGovernor(cfg.governor, cfg.max_voltage)
         self.pub_state = endpoints.publisher(JointState, 'state_estimate')
+        self.pub_balance = endpoints.publisher(JointState, 'heat_balance_estimate')
+        self.pub_limit = endpoints.publisher(JointState, 'heating_limit')
         self.pub_stress = endpoints.publisher(FluidPressure, 'stress_estimate')
         self.pub_temp = endpoints.publisher(Temperature, 'temperature_estimate')
         endpoints.gated_subscription(JointState, 'joint_states', self._on_measurement)
@@ -170,7 +191,12 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         self.t_last = t
         self._voltages_since_estimate = 0
         x, p = ekf.x, ekf.P
-        assert self.pub_state and self.pub_stress and self.pub_temp
+        assert self.pub_state and self.pub_stress and self.pub_temp and self.governor
+        assert self.pub_balance and self.pub_limit
+        limits = self.governor.limits(ekf)
+        self._limits = (limits.approach, limits.hold)
+        self.pub_limit.publish(self._w_limit.fill(t, *self._limits))
+        self.pub_balance.publish(self._w_balance.fill(t, float(x[5]), float(x[6])))
         self.pub_state.publish(self._w_state.fill(t, float(x[0]), float(x[1])))
         self.pub_stress.publish(self._w_stress.fill(t, float(x[2]), float(p[2, 2])))
         self.pub_temp.publish(self._w_temp.fill(t, float(x[3]), float(p[3, 3])))
@@ -240,6 +266,12 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         v['filter_resets'] = h.resets
         v['covariance_trace'] = float(self.ekf.P.trace())
         v['last_nis'] = self.ekf.last_nis
+        v['loss_scale_error'] = float(self.ekf.x[5])
+        v['ambient_offset_degC'] = float(self.ekf.x[6])
+        v['onset_corrections'] = h.onset_corrections
+        v['before_first_transformation'] = self.ekf.on_virgin_curve
+        v['heating_limit_approach_V'] = self._limits[0]
+        v['heating_limit_hold_V'] = self._limits[1]
         if self.t_last is None:
             self.diag.report(WARN, 'no measurement yet')
         elif self.diag.level == ERROR:

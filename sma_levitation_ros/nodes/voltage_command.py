@@ -118,9 +118,12 @@ class VoltageCommandNode(ManagedNode[C]):
         assert self.pid is not None
         self.pid.set_params(cfg.pid)
 
-    def command(self, t: float, setpoint: float, measurement: float) -> None:
+    def command(self, t: float, setpoint: float, measurement: float,
+                out_max: float | None = None) -> None:
         """
         Run the PID for the sample stamped t and publish the clamped voltage.
+
+        :param out_max: this sample's upper output limit (V), if lower than the PID's.
 
         Real time: a pair whose inputs are input_timeout apart waits for the watchdog;
         an input older than input_timeout when it is handled (it waited in a queue while
@@ -144,7 +147,7 @@ class VoltageCommandNode(ManagedNode[C]):
                       f'{self.input_timeout:g} s only')
             dt = self.input_timeout
         self.t_prev = t
-        v = self.pid.update(setpoint, measurement, dt)
+        v = self.pid.update(setpoint, measurement, dt, out_max=out_max)
         pair.done()
         self.safe = False
         self.publish(v)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .config import SmaConfig
 from .ekf import SmaEkf
-from .governor import HeatingGovernor
+from .governor import HeatingGovernor, HeatingLimits, voltage_limit
 from .plant import SmaArmPlant
 from .sliding_mode import SlidingModeController
 from ..control.pid import Pid
@@ -40,16 +40,20 @@ class StressLoop:
         sm = cfg.sliding_mode
         self.smc = SlidingModeController(sm.arm, sm.transmission, sm.smc)
         self.pid = Pid(cfg.stress_pid.pid)
+        self.hold_stress = cfg.stress_pid.hold_stress
         self.sigma_ref = 0.0
 
     def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
-                theta_measured: float, dt: float, limit: float | None = None) -> float:
+                theta_measured: float, dt: float,
+                limits: HeatingLimits | None = None) -> float:
         """
         Return the wire voltage in V from set-point (theta_d, omega_d, accel_d) and estimate.
 
-        :param limit: the heating governor's voltage limit (V) for this sample, if any.
+        :param limits: the heating governor's limits for this sample, if any.
         """
         self.sigma_ref = self.smc.stress_setpoint(est[0], est[1], *ref)
+        limit = (None if limits is None else
+                 voltage_limit(limits, self.sigma_ref - est[2] < self.hold_stress))
         return self.pid.update(self.sigma_ref, est[2], dt, out_max=limit)
 
 
@@ -62,7 +66,8 @@ class PositionLoop:
         self.sigma_ref = float('nan')
 
     def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
-                theta_measured: float, dt: float, limit: float | None = None) -> float:
+                theta_measured: float, dt: float,
+                limits: HeatingLimits | None = None) -> float:
         """Return the wire voltage in V from the angle set-point and the measured angle."""
         return self.pid.update(ref[0], theta_measured, dt)
 
@@ -87,7 +92,6 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
     rows: list[tuple[float, ...]] = []
     append = rows.append
-    hold_error = math.radians(cfg.ekf.governor.hold_error)
     nis = np.zeros(n) if consistency else None
     nees = np.zeros(n) if consistency else None
     for k in range(n):
@@ -102,8 +106,7 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
             err = np.array([*plant.x, plant.xi]) - ekf.x[:5]
             nees[k] = float(err @ np.linalg.solve(ekf.P[:5, :5], err))
         ref = reference.sample(t)
-        hold = est[0] - ref[0] > -hold_error
-        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limit(ekf, hold)))
+        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limits(ekf)))
         th, om, sg, tp = plant.x
         append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
                 voltage, est[0], est[1]))

@@ -11,41 +11,51 @@ influence move that band by several degC. Two limits, the smaller applies:
   variance of T plus ``kinetics_std`` before the first transformation, ``calibrated_std``
   after it) reaches the heating curve at the estimated xi, heat at most at ``rate`` in the
   estimator's heat balance;
-- hold: while the arm is at or above its set-point, bring T-hat back to ``hold_margin``
-  below that curve within ``hold_time``, so that holding never transforms further.
+- hold: while the stress loop holds (its set-point is at most ``hold_stress`` above the
+  stress estimate: no more lift wanted), bring T-hat back to ``hold_margin`` below that
+  curve within ``hold_time``, so that holding never transforms the wire further.
+
+sma_ekf computes both and publishes them; sma_stress_pid applies them.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from . import kernels
 from .ekf import SmaEkf
 from .params import HeatingGovernorParams
 
-__all__ = ['HeatingGovernor']
+__all__ = ['HeatingGovernor', 'HeatingLimits', 'voltage_limit']
+
+
+class HeatingLimits(NamedTuple):
+    """The governor's two voltage limits (V) for the next sample."""
+
+    approach: float
+    """applies always"""
+    hold: float
+    """applies too while the stress loop holds (:func:`voltage_limit`)"""
 
 
 class HeatingGovernor:
-    """Upper limit of the wire voltage from the estimator's state and covariance."""
+    """Upper limits of the wire voltage from the estimator's state and covariance."""
 
     def __init__(self, params: HeatingGovernorParams, max_voltage: float) -> None:
         """
-        :param params: rate, kinetics uncertainty and margin.
+        :param params: rate, uncertainty, margins.
         :param max_voltage: the amplifier limit (V): the limit when nothing restricts it.
         """
         self.params = params
         self.max_voltage = max_voltage
-        self.limiting = False
 
-    def limit(self, ekf: SmaEkf, hold: bool = False) -> float:
-        """Return the largest voltage (V) the wire may take over the next sample."""
+    def limits(self, ekf: SmaEkf) -> HeatingLimits:
+        """Return the approach and hold limits (V) for the next sample."""
         p = self.params
-        self.limiting = False
         x, c, m = ekf.x, ekf.model.c, ekf.mem.array
-        virgin = ekf.on_virgin_curve
         temp = float(x[3])
-        kin = p.kinetics_std if virgin else p.calibrated_std
+        kin = p.kinetics_std if ekf.on_virgin_curve else p.calibrated_std
         std = math.sqrt(max(float(ekf.P[3, 3]), 0.0) + kin ** 2)
         start = c[kernels.C_A_S] + float(x[2]) / c[kernels.C_C_A]
         xi_m = m[kernels.M_XI_M]
@@ -54,13 +64,19 @@ class HeatingGovernor:
             start += math.acos(arg) / c[kernels.C_AA]
         h = (1.0 + float(x[5])) * (c[kernels.C_H0] + c[kernels.C_H2] * temp * temp)
         loss = h * c[kernels.C_LATERAL_AREA] * (temp - c[kernels.C_T_AMB] - float(x[6]))
-        out = self.max_voltage
-        if hold and p.hold_margin > 0.0:      # stay below the heating curve
-            rate = (start - p.hold_margin - temp) / p.hold_time
+
+        def voltage(rate: float) -> float:
             power = loss + c[kernels.C_HEAT_CAPACITY] * rate
-            out = min(out, math.sqrt(max(power, 0.0) * c[kernels.C_RESISTANCE]))
-        if temp + p.margin_std * std >= start:
-            power = loss + c[kernels.C_HEAT_CAPACITY] * p.rate
-            out = min(out, math.sqrt(max(power, 0.0) * c[kernels.C_RESISTANCE]))
-        self.limiting = out < self.max_voltage
-        return out
+            return min(self.max_voltage,
+                       math.sqrt(max(power, 0.0) * c[kernels.C_RESISTANCE]))
+
+        approach = (voltage(p.rate) if temp + p.margin_std * std >= start
+                    else self.max_voltage)
+        hold = (voltage((start - p.hold_margin - temp) / p.hold_time) if p.hold_margin > 0.0
+                else self.max_voltage)
+        return HeatingLimits(approach, hold)
+
+
+def voltage_limit(limits: HeatingLimits, holding: bool) -> float:
+    """The voltage limit (V) that applies: both limits while holding, else the approach one."""
+    return min(limits.approach, limits.hold) if holding else limits.approach

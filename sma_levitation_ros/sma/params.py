@@ -297,13 +297,10 @@ class HeatingGovernorParams(Params):
     margin_std: float = param(2.0, unit='', lo=0.0, hi=10.0, description=(
         'margin in combined standard deviations before the heating curve'))
     hold_margin: float = param(1.0, unit='degC', lo=0.0, hi=50.0, description=(
-        'at the set-point (hold), T is kept this far below the heating curve: heat more only '
-        'when the arm has fallen below the set-point; 0: off'))
+        'while the stress loop holds, T is kept this far below the heating curve (no further '
+        'transformation); 0: off'))
     hold_time: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description=(
         'time in which the hold limit brings T back to hold_margin below the curve'))
-    hold_error: float = param(0.1, unit='deg', lo=0.0, hi=10.0, description=(
-        'the arm counts as holding while its estimate is at most this far below the '
-        'set-point'))
 
 
 @dataclass(frozen=True)
@@ -332,6 +329,12 @@ class StressPidParams(Params):
                            antiwindup_gain=10.0, out_min=0.0, out_max=20.0)
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
                                description='amplifier limit; the PID output must lie within')
+    use_heating_limit: bool = param(True, unit='', read_only=True, description=(
+        "pair each stress estimate with sma_ekf's heating_limit and cap the output by it; "
+        'false: the PID alone'))
+    hold_stress: float = param(0.5e6, unit='Pa', lo=-1e9, hi=1e9, description=(
+        'the loop holds (the heating governor\'s hold limit applies too) while the stress '
+        'set-point is less than this above the estimate'))
     loop: StressLoopParams = group(StressLoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:

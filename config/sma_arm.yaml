@@ -194,9 +194,9 @@
       # initial standard deviation of xi; range [0, 1]
       initial_std_fraction: 0.001
       # process noise density on beta, the relative error of the convective loss [1/s]; range [0, 10]
-      q_loss: 0.01
+      q_loss: 0.001
       # process noise density on delta, the offset of the ambient temperature [degC^2/s]; range [0, 100]
-      q_ambient: 0.01
+      q_ambient: 0.001
       # initial standard deviation of beta (the convective loss is h (1 + beta)); range [0, 2]
       initial_std_loss: 0.15
       # initial standard deviation of delta (the ambient temperature is ambient_temperature + delta); the wire starts at it [degC]; range [0, 30]
@@ -220,7 +220,7 @@
       calibrated_std: 2.0
       # margin in combined standard deviations before the heating curve; range [0, 10]
       margin_std: 2.0
-      # while the stress loop holds, T is kept this far below the heating curve (no further transformation); 0: off [degC]; range [0, 50]
+      # while the arm holds its set-point, T is kept this far below the heating curve (no further transformation); 0: off [degC]; range [0, 50]
       hold_margin: 1.0
       # time in which the hold limit brings T back to hold_margin below the curve [s]; range [0.001, 10]
       hold_time: 0.05
@@ -267,8 +267,12 @@
       boundary_layer: 0.3
       # upper clamp of the stress set-point [Pa]; range [1e+06, 2e+09]
       max_stress: 400000000.0
+      # the arm holds (the heating governor's hold limit applies too) while its estimate is at most this far below the set-point [rad]; range [0, 1]
+      hold_error: 0.0017
       # the arm this far above the set-point gets the zero stress set-point (no heating: the wire can only lift it further); 0: off [rad]; range [0, 3]
       over_travel: 0.087
+    # join each state estimate with sma_ekf's heating_limit and publish voltage_limit (the approach limit, and the hold limit while holding); false: neither; range any, read-only
+    use_heating_limit: true
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false
@@ -298,10 +302,8 @@
       out_max: 20.0
     # amplifier limit; the PID output must lie within [V]; range [0, 100], read-only
     max_voltage: 20.0
-    # pair each stress estimate with sma_ekf's heating_limit and cap the output by it; false: the PID alone; range any, read-only
+    # join each stress set-point with sma_sliding_mode's voltage_limit and cap the output by it; false: the PID alone; range any, read-only
     use_heating_limit: true
-    # the loop holds (the heating governor's hold limit applies too) while the stress set-point is less than this above the estimate [Pa]; range [-1e+09, 1e+09]
-    hold_stress: 500000.0
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false

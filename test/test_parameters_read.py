@@ -27,6 +27,7 @@ from rostools import RosHarness
 from sensor_msgs.msg import FluidPressure, JointState
 from sma_levitation_ros import interfaces, params as params_module
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
+from sma_levitation_ros.nodes.messages import HEATING_LIMIT_NAMES, VOLTAGE_LIMIT_NAMES
 from sma_levitation_ros.nodes.plate_sim import coil_voltage_msg, GAP_NAMES
 from sma_levitation_ros.nodes.stamps import now_sec, sec_to_stamp
 from sma_levitation_ros.params import param, Params
@@ -128,6 +129,12 @@ def _gaps(t: float) -> JointState:
     return m
 
 
+def _named(t: float, names: tuple[str, ...], value: float) -> JointState:
+    m = JointState(name=list(names), effort=[value] * len(names))
+    sec_to_stamp(t, m.header.stamp)
+    return m
+
+
 def _clock(t: float) -> Clock:
     m = Clock()
     sec_to_stamp(t, m.clock)
@@ -142,6 +149,8 @@ INPUTS: dict[str, Callable[[float], Any]] = {
     'state_estimate': _joint,
     'stress_setpoint': lambda t: _pressure(t, 200e6),
     'stress_estimate': lambda t: _pressure(t, 170e6),
+    'heating_limit': lambda t: _named(t, HEATING_LIMIT_NAMES, 20.0),
+    'voltage_limit': lambda t: _named(t, VOLTAGE_LIMIT_NAMES, 20.0),
     'gap_sensors': _gaps,
     'coil_voltage': lambda t: coil_voltage_msg([0.0] * 5),
     '/clock': _clock,

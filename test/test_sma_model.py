@@ -451,7 +451,8 @@ def test_rk4_accuracy_through_transformation():
 
 # ------------------------------------------------- estimator form: Jacobian
 
-_FD_STEPS = np.array([1e-6, 1e-5, 1e2, 1e-5, 1e-7, 1e-6, 1e-5])   # rad, rad/s, Pa, degC, -, -, degC
+#: rad, rad/s, Pa, degC, -, -, degC
+_FD_STEPS = np.array([1e-6, 1e-5, 1e2, 1e-5, 1e-7, 1e-6, 1e-5])
 _SCALES = np.array([1.0, 10.0, 1e8, 100.0, 1.0, 0.1, 10.0])
 #: the heat-balance states at which the Jacobian is checked (beta, delta degC)
 _BIAS = (0.1, 2.0)

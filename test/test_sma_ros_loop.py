@@ -18,6 +18,7 @@ from sma_levitation_ros.engine.sma_ros import run_sma_ros
 from sma_levitation_ros.sma.closed_loop import simulate
 from sma_levitation_ros.sma.config import SmaConfig
 from sma_levitation_ros.sma.report import read_csv
+from sma_levitation_ros.sma.robustness import apply
 import yaml
 
 CONTRACT = {
@@ -26,6 +27,8 @@ CONTRACT = {
     'state_estimate': 'sensor_msgs/msg/JointState',
     'stress_estimate': 'sensor_msgs/msg/FluidPressure',
     'temperature_estimate': 'sensor_msgs/msg/Temperature',
+    'heat_balance_estimate': 'sensor_msgs/msg/JointState',
+    'heating_limit': 'sensor_msgs/msg/JointState',
     'stress_setpoint': 'sensor_msgs/msg/FluidPressure',
     'true_state': 'sensor_msgs/msg/JointState', 'true_stress': 'sensor_msgs/msg/FluidPressure',
     'true_temperature': 'sensor_msgs/msg/Temperature',
@@ -152,3 +155,18 @@ def test_realtime_table_voltage_is_what_the_amplifier_applied(tmp_path):
     table, _ = bag_to_table(tmp_path / 'b', lockstep=False)
     assert math.isnan(table['V'][0]) and math.isnan(table['V'][1])
     assert table['V'][2:].tolist() == [5.0, 6.0, 7.0]
+
+
+@pytest.mark.parametrize('corner', [{'ambient_degC': 35.0}, {'h0_scale': 0.7}],
+                         ids=['ambient_35C', 'h0_x0.7'])
+def test_lockstep_nodes_equal_the_core_loop_on_a_plant_that_is_not_its_model(tmp_path,
+                                                                             corner):
+    """The governor, the bias states and the hold run in the nodes as in the core."""
+    cfg = apply(SmaConfig(), corner)
+    table, stats = run_sma_ros(cfg, 'step:40', 'smc', 2.5, tmp_path / 'run')
+    core = simulate(cfg, parse_reference('step:40'), 'smc', 2.5)
+    assert len(table['t']) == len(core['t']) == 2501
+    err_theta = math.degrees(float(np.abs(table['theta'] - core['theta']).max()))
+    err_volts = float(np.abs(table['V'] - core['V']).max())
+    print(f'{corner}: ros vs core {err_theta:.3g} deg, {err_volts:.3g} V')
+    assert err_theta < 1e-6 and err_volts < 1e-6

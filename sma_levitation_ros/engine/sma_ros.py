@@ -109,7 +109,7 @@ def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int
     need = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
             'state_estimate': 2 if smc else 1, 'heating_limit': 2 if smc else 1}
     if smc:
-        need.update({'stress_setpoint': 2, 'stress_estimate': 2})
+        need.update({'stress_setpoint': 2, 'stress_estimate': 2, 'voltage_limit': 2})
     if lockstep:   # every sim-time node's clock, sma_setpoint's own, and the recorder's two
         need['/clock'] = n_procs + 2
     return need

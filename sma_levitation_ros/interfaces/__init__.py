@@ -224,11 +224,15 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('temperature_estimate', _TEMP, 'T̂ (°C), variance (°C²)'),
         TopicInfo('heat_balance_estimate', _JS,
                   'names `loss_scale_error`, `ambient_offset`: position = β̂ (the convective '
-                  'loss is the model\'s × (1 + β̂)), δ̂ (°C, the ambient temperature is the '
-                  'model\'s + δ̂)'),
+                  "loss is the model's × (1 + β̂)), δ̂ (°C, the ambient temperature is the "
+                  "model's + δ̂)"),
         TopicInfo('heating_limit', _JS,
-                  'names `approach`, `hold`: effort = the heating governor\'s voltage limits '
-                  '(V) for the next sample; stamp = the estimate\'s'),
+                  "names `approach`, `hold`: effort = the heating governor's voltage limits "
+                  "(V) for the next sample; stamp = the estimate's"),
+        TopicInfo('voltage_limit', _JS,
+                  'name `limit`: effort = the heating limit that applies to the next command '
+                  '(V): the approach one, and the hold one too while the arm holds its '
+                  "set-point; stamp = the stress set-point's"),
         TopicInfo('stress_setpoint', _FP, 'σ_d (Pa)'),
         TopicInfo('true_state', _JS, 'true θ (rad), ω (rad/s)'),
         TopicInfo('true_stress', _FP, 'true σ (Pa)'),
@@ -331,15 +335,17 @@ EXECUTABLES: tuple[Executable, ...] = (
          + _subs('joint_states', 'wire_voltage'), deactivate=_STOP_OUTPUT),
     _exe('sma_sliding_mode', 'sma', 'sma_sliding_mode', 'SmaSlidingModeNode',
          SmaSlidingModeConfig,
-         'eq. 14: angle set-point + estimate → stress set-point',
-         _pubs('stress_setpoint') + (_DIAG_PUB,) + _subs('state_estimate', 'angle_setpoint'),
+         'eq. 14: angle set-point + estimate → stress set-point; the heating limit that '
+         'applies (hold or not)',
+         _pubs('stress_setpoint', 'voltage_limit') + (_DIAG_PUB,)
+         + _subs('state_estimate', 'heating_limit', 'angle_setpoint'),
          live=('smc.',), deactivate=_STOP_OUTPUT),
     _exe('sma_stress_pid', 'sma', 'sma_stress_pid', 'SmaStressPidNode', StressPidParams,
-         'stress set-point + estimate → wire voltage, capped by the heating limit, clamped '
+         'stress set-point + estimate → wire voltage, capped by `voltage_limit`, clamped '
          'to `[0, max_voltage]`',
          _pubs('wire_voltage') + (_DIAG_PUB,)
-         + _subs('stress_setpoint', 'stress_estimate', 'heating_limit'),
-         live=('pid.', 'hold_stress'), deactivate=_ZERO_VOLT),
+         + _subs('stress_setpoint', 'stress_estimate', 'voltage_limit'),
+         live=('pid.',), deactivate=_ZERO_VOLT),
     _exe('sma_setpoint', 'sma', 'sma_setpoint', 'SmaSetpointNode', SmaSetpointConfig,
          'step / repeating step / ramp / sine with analytic derivatives',
          _pubs('angle_setpoint') + (_DIAG_PUB, Endpoint('/clock', SUB, 'clock', LOCKSTEP)),

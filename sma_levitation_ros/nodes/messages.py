@@ -11,8 +11,16 @@ from sensor_msgs.msg import FluidPressure, JointState, Temperature
 
 from .stamps import sec_to_stamp, stamp_to_sec
 
-__all__ = ['InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_stamp', 'read_joint',
+__all__ = ['HEAT_BALANCE_NAMES', 'HEATING_LIMIT_NAMES', 'VOLTAGE_LIMIT_NAMES',
+           'InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_stamp', 'read_joint',
            'read_scalar', 'read_named', 'JointWriter', 'NamedWriter', 'ScalarWriter']
+
+#: heat_balance_estimate: JointState names, values in position (1, degC)
+HEAT_BALANCE_NAMES = ('loss_scale_error', 'ambient_offset')
+#: heating_limit: JointState names, values in effort (V)
+HEATING_LIMIT_NAMES = ('approach', 'hold')
+#: voltage_limit: JointState name, the value in effort (V)
+VOLTAGE_LIMIT_NAMES = ('limit',)
 
 #: finite values beyond these are not readings of this arm: refused as malformed
 ANGLE_BOUND = 2.0 * math.pi         # rad (a full turn)

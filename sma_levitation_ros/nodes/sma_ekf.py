@@ -6,7 +6,7 @@ sma_ekf: angle measurements and the applied voltage -> theta, omega, sigma, T es
 Besides the state it publishes what the filter learns about the wire's heat balance
 (``heat_balance_estimate``: the relative error of the convective loss and the offset of
 the ambient temperature) and the heating governor's two voltage limits
-(``heating_limit``, :mod:`..sma.governor`), which sma_stress_pid applies.
+(``heating_limit``, :mod:`..sma.governor`), which sma_sliding_mode passes on.
 
 dt comes from the measurement stamps. The prediction over a measurement interval uses,
 first choice, the voltage the amplifier applied over it, when the measurement carries it
@@ -42,20 +42,15 @@ from std_msgs.msg import Float64
 from .diagnostics import ERROR, OK, ThrottledWarnings, WARN
 from .endpoints import Endpoints
 from .lifecycle import ManagedNode
-from .messages import (check_stamp, InputError, JointWriter, NamedWriter, read_joint,
-                       ScalarWriter)
+from .messages import (check_stamp, HEAT_BALANCE_NAMES, HEATING_LIMIT_NAMES, InputError,
+                       JointWriter, NamedWriter, read_joint, ScalarWriter)
 from .runtime import run_node
 from .stamps import now_sec
 from ..sma.ekf import SmaEkf
 from ..sma.governor import HeatingGovernor
 from ..sma.params import EstimatorLoopParams, SmaEkfConfig
 
-__all__ = ['SmaEkfNode', 'main', 'HEAT_BALANCE_NAMES', 'HEATING_LIMIT_NAMES']
-
-#: heat_balance_estimate: JointState names, values in position (1, degC)
-HEAT_BALANCE_NAMES = ('loss_scale_error', 'ambient_offset')
-#: heating_limit: JointState names, values in effort (V)
-HEATING_LIMIT_NAMES = ('approach', 'hold')
+__all__ = ['SmaEkfNode', 'main']
 
 #: prediction sub-step for long gaps (s)
 MAX_STEP_S = 1e-3

@@ -3,6 +3,11 @@
 """
 sma_sliding_mode: angle set-point + state estimate -> wire stress set-point (eq. 14).
 
+With ``use_heating_limit`` (default) each state estimate is joined with sma_ekf's
+``heating_limit`` of the same stamp, and beside each stress set-point the node publishes
+``voltage_limit``: the governor's approach limit, and its hold limit too while the arm
+holds its set-point (:meth:`~..sma.sliding_mode.SlidingModeController.holding`).
+
 lambda, K and Phi are live-tunable (``ros2 param set``). A stale estimate or set-point
 stops the output (the stress PID then commands 0 V) and raises an ERROR diagnostic. An
 input that is non-finite, stamped in the future or back in time is refused (counted,
@@ -24,10 +29,12 @@ from sensor_msgs.msg import FluidPressure, JointState
 from .diagnostics import ThrottledWarnings
 from .endpoints import Endpoints
 from .lifecycle import ManagedNode
-from .messages import InputError, read_joint, ScalarWriter
+from .messages import (HEATING_LIMIT_NAMES, InputError, NamedWriter, read_joint, read_named,
+                       ScalarWriter, VOLTAGE_LIMIT_NAMES)
 from .runtime import run_node
 from .stamps import now_sec
-from .sync import InputPair
+from .sync import Attached, InputPair
+from ..sma.governor import HeatingLimits, voltage_limit
 from ..sma.params import LoopParams, SmaSlidingModeConfig
 from ..sma.sliding_mode import SlidingModeController
 
@@ -45,6 +52,10 @@ class SmaSlidingModeNode(ManagedNode[SmaSlidingModeConfig]):
         self.pub: Publisher | None = None
         self.inputs = InputPair(False)
         self._w = ScalarWriter(FluidPressure)
+        self._w_limit = NamedWriter(VOLTAGE_LIMIT_NAMES, 'effort')
+        self.pub_limit: Publisher | None = None
+        self._estimate = Attached(True)
+        self.holding = False
         self.warn = ThrottledWarnings(self)
         self.rejected = 0
         self.late = 0
@@ -60,6 +71,11 @@ class SmaSlidingModeNode(ManagedNode[SmaSlidingModeConfig]):
         self.input_stats.checked = ('state_estimate',)
         self.law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
         self.pub = endpoints.publisher(FluidPressure, 'stress_setpoint')
+        self._estimate = Attached(cfg.use_heating_limit)
+        self.pub_limit = None
+        if cfg.use_heating_limit:
+            self.pub_limit = endpoints.publisher(JointState, 'voltage_limit')
+            endpoints.gated_subscription(JointState, 'heating_limit', self._on_limit)
         endpoints.gated_subscription(JointState, 'state_estimate', self._on_estimate)
         endpoints.gated_subscription(JointState, 'angle_setpoint', self._on_setpoint)
         self.inputs = InputPair(cfg.loop.lockstep)
@@ -77,7 +93,23 @@ class SmaSlidingModeNode(ManagedNode[SmaSlidingModeConfig]):
     def _on_estimate(self, msg: JointState) -> None:
         try:
             t, th, om, _ = read_joint(msg, self.loop.joint_name, need_velocity=True)
-            ready = self.inputs.set_primary(t, (th, om), now_sec(self))
+        except InputError as exc:
+            return self._reject(f'state_estimate: {exc}')
+        self._primary(self._estimate.value(t, (th, om)))
+
+    def _on_limit(self, msg: JointState) -> None:
+        try:
+            t, (approach, hold) = read_named(msg, HEATING_LIMIT_NAMES, 'effort')
+        except InputError as exc:
+            return self._reject(f'heating_limit: {exc}')
+        self._primary(self._estimate.attachment(t, HeatingLimits(approach, hold)))
+
+    def _primary(self, joined: tuple[float, Any, HeatingLimits | None] | None) -> None:
+        if joined is None:
+            return
+        t, (th, om), limits = joined
+        try:
+            ready = self.inputs.set_primary(t, (th, om, limits), now_sec(self))
         except InputError as exc:
             return self._reject(f'state_estimate: {exc}')
         if ready:
@@ -101,12 +133,15 @@ class SmaSlidingModeNode(ManagedNode[SmaSlidingModeConfig]):
         if not pair.lockstep and pair.now - t > self.loop.input_timeout:
             self.late += 1              # waited in a queue past the timeout: not acted on
             return
-        th, om = pair.primary
+        th, om, limits = pair.primary
         assert self.law is not None and self.pub is not None
         sigma = self.law.stress_setpoint(th, om, *pair.secondary)
         pair.done()
         if not math.isfinite(sigma):        # finite inputs cannot give this; never publish it
             return self._reject(f'non-finite stress set-point from {pair.primary}')
+        if self.pub_limit is not None and limits is not None:
+            self.holding = self.law.holding(th, pair.secondary[0])
+            self.pub_limit.publish(self._w_limit.fill(t, voltage_limit(limits, self.holding)))
         self.pub.publish(self._w.fill(t, sigma))
         self.published += 1
 
@@ -120,6 +155,7 @@ class SmaSlidingModeNode(ManagedNode[SmaSlidingModeConfig]):
         v = self.diag.values
         v['surface'] = self.law.surface
         v['saturated'] = self.law.saturated
+        v['holding'] = self.holding
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
                                 stale_inputs=self.stale, late_inputs=self.late)
 

@@ -8,7 +8,7 @@ from typing import Any
 
 from .messages import check_stamp
 
-__all__ = ['InputPair']
+__all__ = ['InputPair', 'Attached']
 
 
 class InputPair:
@@ -71,3 +71,41 @@ class InputPair:
     def done(self) -> None:
         """Mark the current primary stamp as computed."""
         self.t_done = self.t_primary
+
+
+class Attached:
+    """
+    A stamped input joined with the one its publisher sends beside it (the same stamp).
+
+    :meth:`value` and :meth:`attachment` store their message's content; each returns
+    ``(t, value, attachment)`` once both of one stamp are there (then forgets the value),
+    else None. Without ``attach`` the value passes alone, its attachment None.
+    """
+
+    def __init__(self, attach: bool) -> None:
+        """Empty."""
+        self.attach = attach
+        self._value: tuple[float, Any] | None = None
+        self._attachment: tuple[float, Any] | None = None
+
+    def value(self, t: float, value: Any) -> tuple[float, Any, Any] | None:
+        """Store the value stamped t; the joined triple if complete."""
+        self._value = (t, value)
+        return self._join()
+
+    def attachment(self, t: float, value: Any) -> tuple[float, Any, Any] | None:
+        """Store the attachment stamped t; the joined triple if complete."""
+        self._attachment = (t, value)
+        return self._join()
+
+    def _join(self) -> tuple[float, Any, Any] | None:
+        if self._value is None:
+            return None
+        t, value = self._value
+        extra = None
+        if self.attach:
+            if self._attachment is None or self._attachment[0] != t:
+                return None
+            extra = self._attachment[1]
+        self._value = None
+        return t, value, extra

@@ -11,7 +11,6 @@ next period.
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np
@@ -40,7 +39,6 @@ class StressLoop:
         sm = cfg.sliding_mode
         self.smc = SlidingModeController(sm.arm, sm.transmission, sm.smc)
         self.pid = Pid(cfg.stress_pid.pid)
-        self.hold_stress = cfg.stress_pid.hold_stress
         self.sigma_ref = 0.0
 
     def voltage(self, ref: tuple[float, float, float], est: Sequence[float],
@@ -53,7 +51,7 @@ class StressLoop:
         """
         self.sigma_ref = self.smc.stress_setpoint(est[0], est[1], *ref)
         limit = (None if limits is None else
-                 voltage_limit(limits, self.sigma_ref - est[2] < self.hold_stress))
+                 voltage_limit(limits, self.smc.holding(est[0], ref[0])))
         return self.pid.update(self.sigma_ref, est[2], dt, out_max=limit)
 
 

@@ -9,7 +9,8 @@ convective loss is scaled by 1 + beta and the ambient temperature offset by delt
 (degC); both are slowly varying states, so a wire that cools faster or slower than the
 model, or a room warmer or colder, is learned from the motion instead of biasing T and
 sigma. The wire starts at the ambient temperature: the initial uncertainty of T and
-delta is one (fully correlated), so the first transformation also corrects the ambient. The martensite fraction xi *is* a filter state (with process
+delta is one (fully correlated), so the first transformation also corrects the ambient.
+The martensite fraction xi *is* a filter state (with process
 noise): in the flat parts of the hysteresis (a minor loop retracing) the kinetics do
 not tie xi to (sigma, T), and a filter holding xi = f(sigma, T) then has no way to
 explain motion caused by a transformation it did not predict; with xi in the state,
@@ -152,7 +153,7 @@ class SmaEkf:
             add_velocity = (nu / REACQUIRE_TIME_S) ** 2
             reacquire = True
         if not kernels.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity,
-                          self._max_t_step):
+                                self._max_t_step):
             self.health.resets += 1
             return False
         self._gated_run = 0
@@ -166,7 +167,8 @@ class SmaEkf:
     def on_virgin_curve(self) -> bool:
         """Return True while fully martensitic with no transformation since (first heating)."""
         m = self.mem.array
-        return bool(m[kernels.M_HEATING] != 0.0 and m[kernels.M_XI_M] >= 1.0 and m[kernels.M_CAP] >= 1.0)
+        return bool(m[kernels.M_HEATING] != 0.0 and m[kernels.M_XI_M] >= 1.0
+                    and m[kernels.M_CAP] >= 1.0)
 
     def _onset(self) -> None:
         """

@@ -11,11 +11,12 @@ influence move that band by several degC. Two limits, the smaller applies:
   variance of T plus ``kinetics_std`` before the first transformation, ``calibrated_std``
   after it) reaches the heating curve at the estimated xi, heat at most at ``rate`` in the
   estimator's heat balance;
-- hold: while the stress loop holds (its set-point is at most ``hold_stress`` above the
-  stress estimate: no more lift wanted), bring T-hat back to ``hold_margin`` below that
-  curve within ``hold_time``, so that holding never transforms the wire further.
+- hold: while the arm holds its set-point (:meth:`.sliding_mode.SlidingModeController.holding`),
+  bring T-hat back to ``hold_margin`` below that curve within ``hold_time``, so that
+  holding never transforms the wire further.
 
-sma_ekf computes both and publishes them; sma_stress_pid applies them.
+sma_ekf computes both (``heating_limit``), sma_sliding_mode picks the one that applies
+(``voltage_limit``), sma_stress_pid caps its output by it.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class HeatingLimits(NamedTuple):
     approach: float
     """applies always"""
     hold: float
-    """applies too while the stress loop holds (:func:`voltage_limit`)"""
+    """applies too while the arm holds its set-point (:func:`voltage_limit`)"""
 
 
 class HeatingGovernor:
@@ -44,6 +45,8 @@ class HeatingGovernor:
 
     def __init__(self, params: HeatingGovernorParams, max_voltage: float) -> None:
         """
+        Build the governor.
+
         :param params: rate, uncertainty, margins.
         :param max_voltage: the amplifier limit (V): the limit when nothing restricts it.
         """
@@ -51,7 +54,7 @@ class HeatingGovernor:
         self.max_voltage = max_voltage
 
     def limits(self, ekf: SmaEkf) -> HeatingLimits:
-        """Return the approach and hold limits (V) for the next sample."""
+        """Compute the approach and hold voltage limits (V) for the next sample."""
         p = self.params
         x, c, m = ekf.x, ekf.model.c, ekf.mem.array
         temp = float(x[3])
@@ -78,5 +81,5 @@ class HeatingGovernor:
 
 
 def voltage_limit(limits: HeatingLimits, holding: bool) -> float:
-    """The voltage limit (V) that applies: both limits while holding, else the approach one."""
+    """Return the limit (V) that applies: both while holding, else the approach one."""
     return min(limits.approach, limits.hold) if holding else limits.approach

@@ -371,7 +371,7 @@ def process_noise(c, q, q_fraction, xi, out):
 
 @njit(**_JIT)
 def _limit_state(x):
-    """The stop (theta >= 0), sigma >= 0, xi in [0, 1], the heat-balance corrections bounded."""
+    """Apply the stop (theta >= 0), sigma >= 0, xi in [0, 1], bound the heat balance."""
     if x[0] < 0.0:
         x[0] = 0.0
     if x[2] < 0.0:

@@ -231,8 +231,8 @@ class SmaModel:
         :param beta: relative error of the convective loss (the loss is scaled by 1 + beta).
         :param delta: offset of the ambient temperature (degC).
         """
-        return kernels.derivatives_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage,
-                                beta, delta)
+        return kernels.derivatives_xi(self.c, mem.array, theta, omega, sigma, temp, xi,
+                                      voltage, beta, delta)
 
     def jacobian_xi(self, theta: float, omega: float, sigma: float, temp: float, xi: float,
                     voltage: float, mem: PhaseMemory, beta: float = 0.0,
@@ -244,6 +244,6 @@ class SmaModel:
         delta (constants) are zero.
         """
         jac = np.zeros((kernels.N_EKF, kernels.N_EKF))
-        kernels.jacobian_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage, beta, delta,
-                      jac)
+        kernels.jacobian_xi(self.c, mem.array, theta, omega, sigma, temp, xi, voltage, beta,
+                            delta, jac)
         return jac

@@ -257,9 +257,9 @@ class EkfParams(Params):
                                            description='initial standard deviation of T')
     initial_std_fraction: float = param(1e-3, unit='', lo=0.0, hi=1.0,
                                         description='initial standard deviation of xi')
-    q_loss: float = param(1e-2, unit='1/s', lo=0.0, hi=10.0, description=(
+    q_loss: float = param(1e-3, unit='1/s', lo=0.0, hi=10.0, description=(
         'process noise density on beta, the relative error of the convective loss'))
-    q_ambient: float = param(1e-2, unit='degC^2/s', lo=0.0, hi=100.0, description=(
+    q_ambient: float = param(1e-3, unit='degC^2/s', lo=0.0, hi=100.0, description=(
         'process noise density on delta, the offset of the ambient temperature'))
     initial_std_loss: float = param(0.15, unit='', lo=0.0, hi=2.0, description=(
         'initial standard deviation of beta (the convective loss is h (1 + beta))'))
@@ -287,7 +287,7 @@ class HeatingGovernorParams(Params):
     """Upper limit of the wire voltage from the estimate and its covariance."""
 
     rate: float = param(40.0, unit='degC/s', lo=1.0, hi=1e4, description=(
-        'fastest heating, in the estimator\'s heat balance, once T may have reached the '
+        "fastest heating, in the estimator's heat balance, once T may have reached the "
         'heating curve (its estimate plus margin_std combined standard deviations)'))
     kinetics_std: float = param(12.0, unit='degC', lo=0.0, hi=100.0, description=(
         'before the first transformation: uncertainty of where the heating curve lies, '
@@ -297,8 +297,8 @@ class HeatingGovernorParams(Params):
     margin_std: float = param(2.0, unit='', lo=0.0, hi=10.0, description=(
         'margin in combined standard deviations before the heating curve'))
     hold_margin: float = param(1.0, unit='degC', lo=0.0, hi=50.0, description=(
-        'while the stress loop holds, T is kept this far below the heating curve (no further '
-        'transformation); 0: off'))
+        'while the arm holds its set-point, T is kept this far below the heating curve (no '
+        'further transformation); 0: off'))
     hold_time: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description=(
         'time in which the hold limit brings T back to hold_margin below the curve'))
 
@@ -315,6 +315,9 @@ class SlidingModeParams(Params):
                                   description='Phi: boundary-layer width of sat(s/Phi)')
     max_stress: float = param(400e6, unit='Pa', lo=1e6, hi=2e9,
                               description='upper clamp of the stress set-point')
+    hold_error: float = param(0.0017, unit='rad', lo=0.0, hi=1.0, description=(
+        "the arm holds (the heating governor's hold limit applies too) while its estimate "
+        'is at most this far below the set-point'))
     over_travel: float = param(0.087, unit='rad', lo=0.0, hi=3.0, description=(
         'the arm this far above the set-point gets the zero stress set-point (no heating: '
         'the wire can only lift it further); 0: off'))
@@ -330,11 +333,8 @@ class StressPidParams(Params):
     max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
                                description='amplifier limit; the PID output must lie within')
     use_heating_limit: bool = param(True, unit='', read_only=True, description=(
-        "pair each stress estimate with sma_ekf's heating_limit and cap the output by it; "
-        'false: the PID alone'))
-    hold_stress: float = param(0.5e6, unit='Pa', lo=-1e9, hi=1e9, description=(
-        'the loop holds (the heating governor\'s hold limit applies too) while the stress '
-        'set-point is less than this above the estimate'))
+        "join each stress set-point with sma_sliding_mode's voltage_limit and cap the "
+        'output by it; false: the PID alone'))
     loop: StressLoopParams = group(StressLoopParams, 'inputs (ROS node)')
 
     def validate(self) -> None:
@@ -420,6 +420,9 @@ class SmaSlidingModeConfig(Params):
     arm: ArmParams = group(ArmParams, 'rigid arm (controller model)')
     transmission: TransmissionParams = group(TransmissionParams, 'wire to arm')
     smc: SlidingModeParams = group(SlidingModeParams, 'sliding-mode gains')
+    use_heating_limit: bool = param(True, unit='', read_only=True, description=(
+        "join each state estimate with sma_ekf's heating_limit and publish voltage_limit "
+        '(the approach limit, and the hold limit while holding); false: neither'))
     loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
 
 

@@ -58,7 +58,7 @@ class Uncertainty:
     to_si: float = 1.0
 
     def nominal(self, cfg: SmaConfig) -> float:
-        """The value that leaves ``cfg`` unchanged (in the range's unit)."""
+        """Return the value that leaves ``cfg`` unchanged (in the range's unit)."""
         if self.mode == 'scale':
             return 1.0
         if self.mode == 'shift':
@@ -66,7 +66,7 @@ class Uncertainty:
         return float(flatten(getattr(cfg, self.section))[self.keys[0]]) / self.to_si
 
     def draw(self, rng: random.Random) -> float:
-        """A value uniformly inside the range (in log for ``log``; whole for ``integer``)."""
+        """Draw a value inside the range (uniform; in log for ``log``; whole for ``integer``)."""
         if self.integer:
             return float(rng.randint(int(self.lo), int(self.hi)))
         if self.log:
@@ -155,7 +155,7 @@ def apply(cfg: SmaConfig, values: Mapping[str, float],
 
 def corner_cases(setpoints_deg: Iterable[float] = (20.0, 40.0, 60.0),
                  uncertainties: Sequence[Uncertainty] = UNCERTAINTY_SET) -> list[Case]:
-    """The nominal plant and each parameter alone at each end of its range, per set-point."""
+    """Return the nominal plant and each parameter alone at each end, per set-point."""
     out = []
     for deg in setpoints_deg:
         out.append(Case('nominal', 'nominal', {}, float(deg)))
@@ -295,7 +295,8 @@ def summarize(rows: Sequence[Mapping[str, Any]],
         edges = np.linspace(u.lo, u.hi, bins + 1)
         per_bin = []
         for k in range(bins):
-            inside = (x >= edges[k]) & ((x < edges[k + 1]) if k < bins - 1 else (x <= edges[k + 1]))
+            upper = (x < edges[k + 1]) if k < bins - 1 else (x <= edges[k + 1])
+            inside = (x >= edges[k]) & upper
             sel = [r for r, m in zip(draws, inside) if m]
             per_bin.append({'from': float(edges[k]), 'to': float(edges[k + 1]),
                             'draws': len(sel), 'pass_rate': rate(sel)})

@@ -37,6 +37,10 @@ class SlidingModeController:
         """Retune lambda, K, Phi (live)."""
         self.params = params
 
+    def holding(self, theta: float, theta_d: float) -> bool:
+        """Whether the arm (estimate, rad) holds its set-point: at most hold_error below it."""
+        return theta - theta_d > -self.params.hold_error
+
     def stress_setpoint(self, theta: float, omega: float, theta_d: float,
                         omega_d: float, accel_d: float) -> float:
         """

@@ -54,7 +54,7 @@ class HeatingGovernor:
         self.max_voltage = max_voltage
 
     def limits(self, ekf: SmaEkf) -> HeatingLimits:
-        """Compute the approach and hold voltage limits (V) for the next sample."""
+        """Compute the approach and hold caps of the next voltage, in V."""
         p = self.params
         x, c, m = ekf.x, ekf.model.c, ekf.mem.array
         temp = float(x[3])

@@ -196,7 +196,7 @@
       # process noise density on beta, the relative error of the convective loss [1/s]; range [0, 10]
       q_loss: 0.001
       # process noise density on delta, the offset of the ambient temperature [degC^2/s]; range [0, 100]
-      q_ambient: 0.001
+      q_ambient: 0.01
       # initial standard deviation of beta (the convective loss is h (1 + beta)); range [0, 2]
       initial_std_loss: 0.15
       # initial standard deviation of delta (the ambient temperature is ambient_temperature + delta); the wire starts at it [degC]; range [0, 30]

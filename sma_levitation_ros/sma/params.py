@@ -259,7 +259,7 @@ class EkfParams(Params):
                                         description='initial standard deviation of xi')
     q_loss: float = param(1e-3, unit='1/s', lo=0.0, hi=10.0, description=(
         'process noise density on beta, the relative error of the convective loss'))
-    q_ambient: float = param(1e-3, unit='degC^2/s', lo=0.0, hi=100.0, description=(
+    q_ambient: float = param(1e-2, unit='degC^2/s', lo=0.0, hi=100.0, description=(
         'process noise density on delta, the offset of the ambient temperature'))
     initial_std_loss: float = param(0.15, unit='', lo=0.0, hi=2.0, description=(
         'initial standard deviation of beta (the convective loss is h (1 + beta))'))

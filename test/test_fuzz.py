@@ -304,7 +304,8 @@ def test_ekf(ros, lockstep):
 
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_sliding_mode(ros, lockstep):
-    node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': lockstep})
+    node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': lockstep,
+                                            'use_heating_limit': False})
     f = Fuzzer(3, lambda: now_sec(node), not lockstep)
     out = fuzz(ros, node, {'state_estimate': lambda: f.joint(('arm',), 0.5),
                            'angle_setpoint': lambda: f.joint(('arm',), 0.5, effort=True)},
@@ -323,7 +324,8 @@ def test_sliding_mode(ros, lockstep):
                                            (SmaStressPidNode, True),
                                            (SmaPositionPidNode, False)])
 def test_voltage_command_nodes(ros, cls, lockstep):
-    node = ros.start(cls, **{'loop.lockstep': lockstep})
+    extra = {'use_heating_limit': False} if cls is SmaStressPidNode else {}
+    node = ros.start(cls, **{'loop.lockstep': lockstep, **extra})
     f = Fuzzer(4, lambda: now_sec(node), not lockstep)
     if cls is SmaStressPidNode:
         inputs = {'stress_setpoint': lambda: f.scalar(FluidPressure, 50e6, 150e6),

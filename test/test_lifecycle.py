@@ -66,6 +66,10 @@ def pressure(t: float, value: float) -> FluidPressure:
     return _stamp(FluidPressure(fluid_pressure=value), t)
 
 
+def named(t: float, names: tuple[str, ...], value: float) -> JointState:
+    return _stamp(JointState(name=list(names), effort=[value] * len(names)), t)
+
+
 def gaps(t: float) -> JointState:
     return _stamp(JointState(name=list(GAP_NAMES), position=[1e-4] * 5, effort=[0.0] * 5), t)
 
@@ -77,9 +81,11 @@ CASES: dict[str, tuple[str, Any, Callable[[float], list[tuple[str, Any]]]]] = {
                            ('joint_states', joint(t, 0.01))]),
     'sma_sliding_mode': ('stress_setpoint', FluidPressure,
                          lambda t: [('state_estimate', joint(t, 0.0)),
+                                    ('heating_limit', named(t, ('approach', 'hold'), 20.0)),
                                     ('angle_setpoint', joint(t, 0.1))]),
     'sma_stress_pid': ('wire_voltage', Float64,
                        lambda t: [('stress_setpoint', pressure(t, 200e6)),
+                                  ('voltage_limit', named(t, ('limit',), 20.0)),
                                   ('stress_estimate', pressure(t, 170e6))]),
     'sma_position_pid': ('wire_voltage', Float64,
                          lambda t: [('joint_states', joint(t, 0.0)),
@@ -386,6 +392,7 @@ def test_sma_nodes_check_the_rate_of_their_per_sample_input_only(ros):
     from sensor_msgs.msg import JointState
     from sma_levitation_ros.nodes.sma_sliding_mode import SmaSlidingModeNode
     node = ros.start(SmaSlidingModeNode, **{'loop.expected_rate': 500.0,
+                                            'use_heating_limit': False,
                                             'loop.input_timeout': 1.0})
     assert node.input_stats.expected_rate == 500.0
     assert node.input_stats.checked == ('state_estimate',)

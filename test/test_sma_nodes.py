@@ -51,6 +51,13 @@ def pressure(t: float, value: float) -> FluidPressure:
     return m
 
 
+def named(t: float, names: tuple[str, ...], efforts: tuple[float, ...]) -> JointState:
+    m = JointState(name=list(names), effort=list(efforts))
+    m.header.stamp.sec = int(math.floor(t))
+    m.header.stamp.nanosec = int(round((t - math.floor(t)) * 1e9))
+    return m
+
+
 def stamp(m) -> float:
     return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
 
@@ -237,18 +244,27 @@ def test_realtime_ekf_predicts_each_stretch_with_the_command_then_in_force(ros):
 def test_sliding_mode_node_is_the_core_law(ros):
     node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': True})
     out = ros.listen(FluidPressure, 'stress_setpoint')
+    limit_out = ros.listen(JointState, 'voltage_limit')
     est = ros.publisher(JointState, 'state_estimate')
     sp = ros.publisher(JointState, 'angle_setpoint')
-    ros.wait_matched([est, sp], [])
+    lim = ros.publisher(JointState, 'heating_limit')
+    ros.wait_matched([est, sp, lim], [])
     cfg = SmaSlidingModeConfig()
     law = SlidingModeController(cfg.arm, cfg.transmission, cfg.smc)
     est.publish(joint(0.010, 0.30, 0.5))
-    ros.spin_for(0.2)
-    assert out == []                              # lockstep: waits for the set-point
     sp.publish(joint(0.010, 0.70, 0.1, 0.2))
-    assert ros.spin_until(lambda: len(out) == 1)
+    ros.spin_for(0.2)
+    assert out == []                        # lockstep: waits for the estimate's heating limit
+    lim.publish(named(0.010, ('approach', 'hold'), (7.0, 3.0)))
+    assert ros.spin_until(lambda: len(out) == 1 and len(limit_out) == 1)
     assert out[0].fluid_pressure == pytest.approx(law.stress_setpoint(0.30, 0.5, 0.70, 0.1, 0.2))
-    assert stamp(out[0]) == pytest.approx(0.010)
+    assert stamp(out[0]) == pytest.approx(0.010) == stamp(limit_out[0])
+    assert list(limit_out[0].effort) == [7.0]       # far below the set-point: approach only
+    est.publish(joint(0.011, 0.70, 0.0))
+    sp.publish(joint(0.011, 0.70, 0.0, 0.0))
+    lim.publish(named(0.011, ('approach', 'hold'), (7.0, 3.0)))
+    assert ros.spin_until(lambda: len(limit_out) == 2)
+    assert list(limit_out[1].effort) == [3.0]       # at the set-point: the hold limit too
     # gains are live; an out-of-range value is refused with the range in the reason
     assert set_param(node, 'smc.gain', 0.002).successful
     bad = set_param(node, 'smc.surface_slope', -1.0)
@@ -259,8 +275,25 @@ def test_sliding_mode_node_is_the_core_law(ros):
     assert not res.successful and 'start-up' in res.reason
 
 
+def test_stress_pid_waits_for_the_voltage_limit_and_is_capped_by_it(ros):
+    node = ros.start(SmaStressPidNode, **{'loop.lockstep': True})
+    volts = ros.listen(Float64, 'wire_voltage')
+    sp = ros.publisher(FluidPressure, 'stress_setpoint')
+    est = ros.publisher(FluidPressure, 'stress_estimate')
+    lim = ros.publisher(JointState, 'voltage_limit')
+    ros.wait_matched([sp, est, lim], ['wire_voltage'])
+    sp.publish(pressure(0.010, 300e6))          # far above the estimate: the PID saturates
+    est.publish(pressure(0.010, 100e6))
+    ros.spin_for(0.2)
+    assert volts == []                          # no limit of that stamp yet: nothing
+    lim.publish(named(0.010, ('limit',), (2.5,)))
+    assert ros.spin_until(lambda: len(volts) == 1)
+    assert volts[0].data == pytest.approx(2.5)
+    assert node.pid.saturated
+
+
 def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
-    node = ros.start(SmaStressPidNode, **{'loop.input_timeout': 0.2})
+    node = ros.start(SmaStressPidNode, **{'loop.input_timeout': 0.2, 'use_heating_limit': False})
     volts = ros.listen(Float64, 'wire_voltage')
     diags = ros.listen(DiagnosticArray, '/diagnostics')
     sp = ros.publisher(FluidPressure, 'stress_setpoint')

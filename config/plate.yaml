@@ -52,10 +52,19 @@
       poisson_ratio: 0.3
       # density rho (seed Table 1) [kg/m^3]; range [100, 30000]
       density: 7850.0
-      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
-      modal_damping: 0.005
       # gravitational acceleration g [m/s^2]; range [9.7, 9.9]
       gravity: 9.81
+      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
+      modal_damping: 0.005
+    model:
+      # 'shell': the bent plate as a von Karman plate (bending couples to stretching, so a bend stiffens it) with modes_x x modes_y beam functions; 'kirchhoff': the same basis as a linear plate (no membrane field); 'five-mode': the seed's five modes (the controllers' design model); range one of shell, kirchhoff, five-mode
+      kind: "shell"
+      # beam functions along x (1, 2 rigid, then free-free bending), shell and kirchhoff; range [2, 24]
+      modes_x: 16
+      # beam functions along y (1, 2 rigid, then free-free bending), shell and kirchhoff; range [3, 24]
+      modes_y: 16
+      # bent free-plate modes up to this frequency are simulated (shell and kirchhoff; with the shipped weights modes above about 40 Hz destabilise both controllers) [Hz]; range [1, 500]
+      max_frequency: 30.0
     units:
       # unit 1 x (155 mm) [m]; range [0, 10]
       x1: 0.155
@@ -147,10 +156,10 @@
       poisson_ratio: 0.3
       # density rho (seed Table 1) [kg/m^3]; range [100, 30000]
       density: 7850.0
-      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
-      modal_damping: 0.005
       # gravitational acceleration g [m/s^2]; range [9.7, 9.9]
       gravity: 9.81
+      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
+      modal_damping: 0.005
     units:
       # unit 1 x (155 mm) [m]; range [0, 10]
       x1: 0.155
@@ -208,7 +217,7 @@
     loop:
       # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: zero dynamic voltage and an ERROR diagnostic [s]; range [0.0001, 10]
+      # real time: while the gap input is older than this the node stops commanding (the amplifiers' command timeout takes over, plate_sim: its fallback) and raises an ERROR diagnostic; lockstep: a jump of the sample stamps by more than this restarts the estimator [s]; range [0.0001, 10]
       input_timeout: 0.01
 
 /**/plate_one_dof:
@@ -226,8 +235,6 @@
       poisson_ratio: 0.3
       # density rho (seed Table 1) [kg/m^3]; range [100, 30000]
       density: 7850.0
-      # internal damping as a ratio of the free elastic modes (assumed 0.5 %); rigid modes are undamped; range [0, 1]
-      modal_damping: 0.005
       # gravitational acceleration g [m/s^2]; range [9.7, 9.9]
       gravity: 9.81
     units:
@@ -287,5 +294,5 @@
     loop:
       # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: zero dynamic voltage and an ERROR diagnostic [s]; range [0.0001, 10]
+      # real time: while the gap input is older than this the node stops commanding (the amplifiers' command timeout takes over, plate_sim: its fallback) and raises an ERROR diagnostic; lockstep: a jump of the sample stamps by more than this restarts the estimator [s]; range [0.0001, 10]
       input_timeout: 0.01

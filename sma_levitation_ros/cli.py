@@ -227,8 +227,9 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
     scores = score(result, cfg)
     report = write_run(args.out, result, scores, meta)
     print(f'{args.controller:9s} tilt {report["tilt_deg"]:4.1f} deg  std z1 '
-          f'{report["std_m"][0] * 1e6:6.2f} um  peak {report["spectrum_peak_m"] * 1e6:6.3f} um '
-          f'at {report["spectrum_peak_frequency_Hz"]:4.2f} Hz  touchdowns {report["touchdowns"]}')
+          f'{report["std_m"][0] * 1e6:6.2f} um  resonance {report["resonance_peak_m"] * 1e6:6.3f} '
+          f'um at {report["resonance_peak_frequency_Hz"]:4.2f} Hz  '
+          f'touchdowns {report["touchdowns"]}')
     return 0
 
 

@@ -257,8 +257,9 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
                   'then applies its `fallback`)',
                   sink_note='or the amplifiers'),
         TopicInfo('modal_state', _JS,
-                  'names `mode_1`…`mode_5`: position W_i (m), velocity Ẇ_i (m/s), '
-                  'effort = true dynamic coil current of unit i (A); ground truth'),
+                  "names `mode_1`…`mode_M`, the plant model's M coordinates (5 with "
+                  '`model.kind: five-mode`): position W_i (m), velocity Ẇ_i (m/s); '
+                  'effort = true dynamic coil current of unit i (A, five values); ground truth'),
         TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
         TopicInfo('/diagnostics', _DIAG,
                   'per node: counters, stale inputs, rejected inputs, deadline misses; a '

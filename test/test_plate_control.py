@@ -3,11 +3,14 @@
 """
 Plate controllers and closed loop: modal LQR against the 1-DOF baseline.
 
-Linear checks (observer convergence, closed-loop stability, the stationary gap std of
-the linear loop by the discrete Lyapunov equation) and 20 s nonlinear runs with the
-shipped disturbance and noise seeds: no touchdown; with the plate bent to 7 deg the
-1-DOF loop shows a spectrum peak near the first elastic mode that the modal LQR
-lowers by >= 6 dB, and the modal LQR gives the smaller gap std at sensor 1.
+On the five-mode plant (the controllers' own design model): linear checks (observer
+convergence, closed-loop stability, the stationary gap std of the linear loop by the
+discrete Lyapunov equation) and 20 s nonlinear runs with the shipped disturbance and
+noise seeds: no touchdown; with the plate bent to 7 deg the 1-DOF loop shows a spectrum
+peak near the first elastic mode that the modal LQR lowers by >= 6 dB, and the modal
+LQR gives the smaller gap std at sensor 1. On the shipped shell plant (modes the
+controllers do not know): both levitate 20 s, the runs follow the linear theory, and
+the 1-DOF loop, not the modal LQR, gives the smaller std at sensor 1.
 """
 
 from __future__ import annotations
@@ -28,19 +31,31 @@ from sma_levitation_ros.levitation.lqrd import c2d_zoh
 from sma_levitation_ros.levitation.model import ModelError, PlateModel
 from sma_levitation_ros.params import replace_flat
 
-CFG = PlateConfig()
+SHELL = PlateConfig()
+#: the five-mode plant: the plant the controllers are designed for
+CFG = PlateConfig(sim=replace_flat(SHELL.sim, {'model.kind': 'five-mode'}),
+                  modal_lqr=SHELL.modal_lqr, one_dof=SHELL.one_dof)
 TILT7 = math.radians(7.0)
 DURATION = 20.0
 
 
-@pytest.fixture(scope='module')
-def runs():
+def _runs(cfg):
     out = {}
     for tilt in (0.0, TILT7):
         for ctrl in cl.CONTROLLERS:
-            res = cl.simulate(CFG, ctrl, tilt, DURATION)
-            out[tilt, ctrl] = (res, cl.score(res, cl.with_tilt(CFG, tilt)))
+            res = cl.simulate(cfg, ctrl, tilt, DURATION)
+            out[tilt, ctrl] = (res, cl.score(res, cl.with_tilt(cfg, tilt)))
     return out
+
+
+@pytest.fixture(scope='module')
+def runs():
+    return _runs(CFG)
+
+
+@pytest.fixture(scope='module')
+def shell_runs():
+    return _runs(SHELL)
 
 
 def _linear_loop(cfg, controller):
@@ -142,7 +157,45 @@ def test_bent_plate_one_dof_peak_is_lowered_by_the_modal_lqr(runs):
     el = cl.closed_loop_modes(cl.with_tilt(CFG, TILT7), 'one-dof')
     f_el, zeta = el['elastic_frequency'], el['elastic_damping']
     assert zeta < 0.3 and f_el * (1 - zeta) < hi and f_el * (1 + zeta) > lo
-    assert base['elastic_damping'] == pytest.approx(el['elastic_damping'])
+    # the run's own resonance: an interior maximum of its spectrum in the band, within a
+    # resolution bin (0.5 Hz) or two of the linear loop's, and above the modal LQR there
+    assert base['resonance_kind'] == 'interior maximum'
+    assert lo < base['resonance_frequency'] < hi
+    f, amp = cl.amplitude_spectrum(modal_run_z1(runs), 1e-3, 2.0)
+    assert 20 * math.log10(base['resonance'] / cl.spectrum_at(
+        f, amp, base['resonance_frequency'], 2.0)) >= 6.0
+
+
+def modal_run_z1(runs):
+    res = runs[TILT7, 'modal-lqr'][0]
+    return res['z1'][res['t'] >= 2.0]
+
+
+def test_elastic_pole_is_the_resonance_of_the_frequency_response():
+    # independent of the eigen-analysis: the bent 1-DOF loop's frequency response from a
+    # load shaped as the first bending mode to the bending coordinate, by linear solves
+    # of (z I - A) X = B, peaks at f sqrt(1 - 2 zeta^2), half-power width about 2 zeta f
+    cfg = cl.with_tilt(CFG, TILT7)
+    loop = cl.linear_closed_loop(cfg, 'one-dof')
+    modes = cl.closed_loop_modes(cfg, 'one-dof', loop)
+    f_n, zeta = modes['elastic_frequency'], modes['elastic_damping']
+    lin = loop.model.linear()
+    m = loop.model.count
+    load = np.zeros(lin.a.shape[0])
+    load[m + 4] = 1.0 / loop.model.mass[4]
+    _, g = c2d_zoh(lin.a, load[:, None], loop.sample_period)
+    b = np.zeros(loop.a.shape[0])
+    b[:lin.a.shape[0]] = g[:, 0]
+    c = np.zeros(loop.a.shape[0])
+    c[4] = 1.0
+    freqs = np.linspace(1.0, 15.0, 1401)
+    eye = np.eye(loop.a.shape[0])
+    mag = np.array([abs(c @ np.linalg.solve(np.exp(2j * math.pi * fk * loop.sample_period)
+                                            * eye - loop.a, b)) for fk in freqs])
+    k = int(np.argmax(mag))
+    assert freqs[k] == pytest.approx(f_n * math.sqrt(1 - 2 * zeta ** 2), rel=0.05)
+    half = freqs[mag >= mag[k] / math.sqrt(2.0)]
+    assert (half[-1] - half[0]) / f_n == pytest.approx(2 * zeta, rel=0.2)
 
 
 def test_flat_plate_modal_lqr_is_better_too(runs):
@@ -222,6 +275,23 @@ def test_runs_are_deterministic_and_seeded():
                         modal_lqr=CFG.modal_lqr, one_dof=CFG.one_dof)
     c = cl.simulate(other, 'one-dof', 0.0, 0.5)
     assert not np.array_equal(a['z1'], c['z1'])
+
+
+def test_both_loops_levitate_the_shell_plate(shell_runs):
+    for (tilt, ctrl), (res, sc) in shell_runs.items():
+        assert res['touchdown'] is None, (tilt, ctrl)
+        assert res['t'][-1] == pytest.approx(DURATION)
+        assert sc['min_clearance'] > 3e-3 and res['saturated_samples'] == 0
+        # the nonlinear run follows the linear loop of the shell plant (18 s of data)
+        assert sc['std'] == pytest.approx(
+            cl.linear_gap_std(cl.with_tilt(SHELL, tilt), ctrl), rel=0.15), (tilt, ctrl)
+    # modes the design models do not have: the 1-DOF loop is the better one here, and
+    # the modal LQR is at its worst on the nearly flat plate
+    for tilt in (0.0, TILT7):
+        base, modal = shell_runs[tilt, 'one-dof'][1], shell_runs[tilt, 'modal-lqr'][1]
+        assert base['std'][0] < modal['std'][0], tilt
+    assert shell_runs[TILT7, 'modal-lqr'][1]['std'][0] < 0.8 * shell_runs[
+        0.0, 'modal-lqr'][1]['std'][0]
 
 
 def test_one_dof_units_carry_their_static_share():

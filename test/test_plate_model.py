@@ -17,10 +17,12 @@ import numpy as np
 
 import pytest
 
-from sma_levitation_ros.levitation.model import ModelError, N_UNITS, PlateModel, PlateSim
+from sma_levitation_ros.levitation.model import (ModelError, N_UNITS, plant_model, PlateModel,
+                                                 PlateSim)
 from sma_levitation_ros.levitation.params import (AmplifierParams, DisturbanceParams,
                                                   GapLimitsParams, MagnetParams,
-                                                  PlateParams, PlateSensorParams,
+                                                  PlantModelParams, PlateParams,
+                                                  PlateSensorParams, PlateSimConfig,
                                                   UnitsParams)
 
 PLATE = PlateParams()
@@ -30,12 +32,16 @@ QUIET_SENSOR = PlateSensorParams(gap_noise_std=0.0, current_noise_std=0.0)
 NO_DIST = DisturbanceParams(force_std=0.0)
 
 
-def _model(tilt=0.0):
-    return PlateModel(PLATE, UNITS, MagnetParams(tilt=tilt))
+def _model(tilt=0.0, kind='five-mode'):
+    if kind == 'five-mode':
+        return PlateModel(PLATE, UNITS, MagnetParams(tilt=tilt))
+    return plant_model(PlateSimConfig(magnet=MagnetParams(tilt=tilt),
+                                      model=PlantModelParams(kind=kind)))
 
 
-def _sim(tilt=0.0, sensor=QUIET_SENSOR, dist=NO_DIST, ts=1e-3, **amp):
-    return PlateSim(_model(tilt), AmplifierParams(**amp), GapLimitsParams(), sensor, dist, ts)
+def _sim(tilt=0.0, sensor=QUIET_SENSOR, dist=NO_DIST, ts=1e-3, kind='five-mode', **amp):
+    return PlateSim(_model(tilt, kind), AmplifierParams(**amp), GapLimitsParams(), sensor,
+                    dist, ts)
 
 
 def test_reference_constants_follow_from_the_parameters():
@@ -116,42 +122,47 @@ def test_open_loop_poles_are_those_of_the_reference():
     assert unstable[-1] == pytest.approx(56.0, abs=1.5)
 
 
+@pytest.mark.parametrize('kind', ['five-mode', 'shell'])
 @pytest.mark.parametrize('tilt', [0.0, TILT7])
-def test_equilibrium_currents_hold_the_plate_still(tilt):
-    sim = _sim(tilt)
+def test_equilibrium_currents_hold_the_plate_still(tilt, kind):
+    sim = _sim(tilt, kind=kind)
+    m = sim.model.count
     r = sim.rates(sim.equilibrium, np.zeros(5))
-    assert np.max(np.abs(r[5:10])) < 1e-12 * PLATE.gravity * 100
-    assert np.max(np.abs(r[10:])) < 1e-12
+    assert np.max(np.abs(r[m:2 * m])) < 1e-12 * PLATE.gravity * 100
+    assert np.max(np.abs(r[2 * m:])) < 1e-12
     for _ in range(100):                      # 0.1 s at the bias voltages
         assert sim.step(np.zeros(5)) is None
     assert np.max(np.abs(sim.gap_displacement)) < 1e-12
     assert np.max(np.abs(sim.dynamic_current)) < 1e-12
 
 
+@pytest.mark.parametrize('kind', ['five-mode', 'shell'])
 @pytest.mark.parametrize('tilt', [0.0, TILT7])
-def test_linear_model_is_the_jacobian_of_the_simulator(tilt):
-    sim = _sim(tilt)
+def test_linear_model_is_the_jacobian_of_the_simulator(tilt, kind):
+    sim = _sim(tilt, kind=kind)
     lin = sim.model.linear()
     x0 = sim.equilibrium
-    scale = np.r_[np.full(5, 1e-6), np.full(5, 1e-4), np.full(5, 1e-4)]
-    jac = np.zeros((15, 15))
-    for j in range(15):
-        dx = np.zeros(15)
+    m = sim.model.count
+    n = 2 * m + 5
+    scale = np.r_[np.full(m, 1e-6), np.full(m, 1e-4), np.full(5, 1e-4)]
+    jac = np.zeros((n, n))
+    for j in range(n):
+        dx = np.zeros(n)
         dx[j] = scale[j]
         jac[:, j] = (sim.rates(x0 + dx, np.zeros(5)) - sim.rates(x0 - dx, np.zeros(5))) / (
             2 * scale[j])
-    jb = np.zeros((15, 5))
+    jb = np.zeros((n, 5))
     for j in range(5):
         dv = np.zeros(5)
         dv[j] = 1e-3
         jb[:, j] = (sim.rates(x0, dv) - sim.rates(x0, -dv)) / 2e-3
-    for col in range(15):
+    for col in range(n):
         tol = 1e-6 * max(np.abs(lin.a[:, col]).max(), 1.0)
         assert jac[:, col] == pytest.approx(lin.a[:, col], abs=tol)
     assert jb == pytest.approx(lin.b, rel=1e-9, abs=1e-9)
     # outputs: gap displacements and currents of the simulator at a perturbed state
     rng = np.random.default_rng(11)
-    dx = rng.standard_normal(15) * scale
+    dx = rng.standard_normal(n) * scale
     sim.x[:] = x0 + dx
     assert sim.gap_displacement == pytest.approx(lin.c @ dx, rel=1e-9, abs=1e-15)
     assert np.r_[sim.gap_displacement, sim.dynamic_current] == pytest.approx(

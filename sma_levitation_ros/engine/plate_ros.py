@@ -28,7 +28,7 @@ from .common import (fill_stats, free_domain_id, read_bag, RosRunStats, run_loop
 from ..interfaces import published_topics, topic_classes
 from ..levitation.closed_loop import COLUMNS, CONTROLLERS, with_tilt
 from ..levitation.config import PlateConfig
-from ..levitation.model import N_UNITS, PlateModel
+from ..levitation.model import N_UNITS, plant_model
 from ..params import format_params_yaml, replace_flat
 
 __all__ = ['NAMESPACE', 'TOPICS', 'NODE_OF', 'PlateRosRunStats', 'run_plate_ros',
@@ -175,11 +175,11 @@ def bag_to_table(bag: Path, cfg: PlateConfig, *, lockstep: bool,
     m = N_UNITS
     table = {c: np.full(n, np.nan) for c in COLUMNS}
     table['t'] = (stamps - stamps[0]) * 1e-9 if n else np.zeros(0)
-    q = np.array([list(msg.position) for _, msg in samples]).reshape(n, m)
-    s = cfg.sim
-    model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
+    model = plant_model(cfg.sim)
+    w = np.array([list(msg.position) for _, msg in samples]).reshape(n, model.count)
     phic = model.op.cos_tilt[:, None] * model.phi
-    z = q @ phic.T
+    z = w @ phic.T
+    q = w @ model.seed_projection.T
     for j in range(m):
         table[f'q{j + 1}'] = q[:, j].copy()
         table[f'z{j + 1}'] = z[:, j].copy()

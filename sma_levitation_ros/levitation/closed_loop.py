@@ -23,17 +23,20 @@ from . import kernels as K
 from .config import PlateConfig
 from .controllers import DiscreteLqg, modal_lqr, one_dof
 from .lqrd import c2d_zoh
-from .model import ModelError, N_UNITS, PlateModel, PlateSim
+from .modal import SEED_MODES
+from .model import ModalPlant, ModelError, N_UNITS, plant_model, PlateModel, PlateSim
 from .params import ScoreParams
 from ..params import replace_flat
 
 __all__ = ['CONTROLLERS', 'COLUMNS', 'LinearLoop', 'with_tilt', 'build', 'simulate', 'score',
            'amplitude_spectrum', 'linear_closed_loop', 'linear_amplitude_spectrum',
-           'linear_gap_std', 'closed_loop_modes', 'elastic_mode_index', 'try_simulate']
+           'linear_gap_std', 'closed_loop_modes', 'elastic_mode_index', 'try_simulate',
+           'resonance_peak', 'spectrum_at', 'SEED_BENDING']
 
 CONTROLLERS = ('modal-lqr', 'one-dof')
 #: recorded columns (SI: s, m, A, V, m): true gap displacements, dynamic currents,
-#: applied dynamic voltages, modal coordinates about the equilibrium
+#: applied dynamic voltages, the deflection's components along the seed's five shapes
+#: about the equilibrium (heave, pitch, roll, twist, first bending)
 COLUMNS = (('t',) + tuple(f'z{n}' for n in range(1, 6)) + tuple(f'i{n}' for n in range(1, 6))
            + tuple(f'v{n}' for n in range(1, 6)) + tuple(f'q{n}' for n in range(1, 6)))
 
@@ -48,7 +51,9 @@ def with_tilt(cfg: PlateConfig, tilt: float) -> PlateConfig:
 
 def build(cfg: PlateConfig, controller: str) -> tuple[PlateSim, DiscreteLqg]:
     """
-    Build the plant and the named controller, each from its own parameters.
+    Build the plant (``cfg.sim.model`` selects it) and the named controller.
+
+    Each from its own parameters; the controllers always use the five-mode model.
 
     :raises ValueError: unknown controller name.
     :raises ModelError: no equilibrium (tilt past the natural deflection angle).
@@ -56,8 +61,7 @@ def build(cfg: PlateConfig, controller: str) -> tuple[PlateSim, DiscreteLqg]:
     if controller not in CONTROLLERS:
         raise ValueError(f'controller {controller!r} is not one of {", ".join(CONTROLLERS)}')
     s = cfg.sim
-    model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
-    sim = PlateSim(model, s.amplifier, s.limits, s.sensor, s.disturbance,
+    sim = PlateSim(plant_model(s), s.amplifier, s.limits, s.sensor, s.disturbance,
                    1.0 / s.sample_rate)
     ctrl = modal_lqr(cfg.modal_lqr) if controller == 'modal-lqr' else one_dof(cfg.one_dof)
     return sim, ctrl
@@ -147,14 +151,20 @@ def score(result: dict[str, Any], cfg: PlateConfig,
     """
     Scores of one run (after ``params.settle_time``); ``cfg`` at the run's tilt.
 
-    :return: ``std`` (5,) gap std (m), ``peak`` amplitude-spectrum peak of z1 in the band
-        around the free first elastic mode (m), ``peak_frequency`` (Hz), ``band`` (Hz
-        pair), ``elastic_amplitude`` spectrum of z1 at the free elastic frequency
-        (power mean over +-1/segment Hz, m), ``min_gap`` smallest true gap (m),
-        ``min_clearance`` smallest distance to either gap limit (m), ``touchdowns``
-        (0 or 1), ``duration`` (s), and from
-        :func:`closed_loop_modes` of the run's controller ``elastic_frequency`` (Hz),
-        ``elastic_damping`` (ratio) of the linear closed loop.
+    The band is the seed's free first elastic frequency +- ``params.band``.
+
+    :return: ``std`` (5,) gap std (m); ``peak``, ``peak_frequency``: the largest
+        amplitude-spectrum value of z1 in the band (m, Hz; often its lower edge);
+        ``resonance``, ``resonance_frequency``, ``resonance_kind``: the largest interior
+        local maximum of that spectrum in the band ('interior maximum'), or, without one,
+        the spectrum at the linear closed loop's elastic frequency ('at the linear
+        elastic frequency', power mean over +-1/segment Hz); ``band`` (Hz pair);
+        ``elastic_amplitude`` spectrum of z1 at the free elastic frequency (power mean
+        over +-1/segment Hz, m); ``min_gap`` smallest true gap (m); ``min_clearance``
+        smallest distance to either gap limit (m); ``touchdowns`` (0 or 1); ``duration``
+        (s); and, computed from the linearised closed loop of the plant model and the
+        run's controller (:func:`closed_loop_modes`), not measured in the run,
+        ``elastic_frequency`` (Hz) and ``elastic_damping`` (ratio).
     """
     params = params if params is not None else ScoreParams()
     cfg = with_tilt(cfg, result['tilt'])
@@ -174,12 +184,16 @@ def score(result: dict[str, Any], cfg: PlateConfig,
                                    s.limits.max_gap - gap.max())),
         'band': (f_el * (1.0 - params.band), f_el * (1.0 + params.band)),
     }
-    modes = closed_loop_modes(cfg, result['controller'])
-    out['elastic_frequency'] = modes['elastic_frequency']
-    out['elastic_damping'] = modes['elastic_damping']
+    try:
+        modes = closed_loop_modes(cfg, result['controller'])
+        out['elastic_frequency'] = modes['elastic_frequency']
+        out['elastic_damping'] = modes['elastic_damping']
+    except ModelError:              # a plant model with no equilibrium: nothing to say
+        out['elastic_frequency'] = out['elastic_damping'] = math.nan
     if np.count_nonzero(mask) < 16:
         out.update(std=np.full(N_UNITS, math.nan), peak=math.nan, peak_frequency=math.nan,
-                   elastic_amplitude=math.nan)
+                   elastic_amplitude=math.nan, resonance=math.nan,
+                   resonance_frequency=math.nan, resonance_kind='none')
         return out
     zs = z[mask]
     out['std'] = zs.std(axis=0)
@@ -189,9 +203,37 @@ def score(result: dict[str, Any], cfg: PlateConfig,
     j = int(np.argmax(np.where(sel, amp, -1.0)))
     out['peak'] = float(amp[j])
     out['peak_frequency'] = float(f[j])
-    near = np.abs(f - f_el) <= 1.0 / params.segment
-    out['elastic_amplitude'] = float(np.sqrt(np.mean(amp[near] ** 2)))
+    out['elastic_amplitude'] = spectrum_at(f, amp, f_el, params.segment)
+    out.update(zip(('resonance', 'resonance_frequency', 'resonance_kind'),
+                   resonance_peak(f, amp, out['band'], out['elastic_frequency'],
+                                  params.segment)))
     return out
+
+
+def resonance_peak(f: np.ndarray, amp: np.ndarray, band: tuple[float, float],
+                   elastic_frequency: float, segment: float) -> tuple[float, float, str]:
+    """
+    Return the resonance in ``band`` of an amplitude spectrum: (amplitude, frequency, kind).
+
+    The largest local maximum strictly inside the band ('interior maximum'); without
+    one, the power mean of the spectrum over ``elastic_frequency`` +- 1/``segment`` Hz
+    ('at the linear elastic frequency'); NaN and 'none' if that is not known either.
+    """
+    idx = np.flatnonzero((f >= band[0]) & (f <= band[1]))
+    inner = [k for k in idx[1:-1] if amp[k] > amp[k - 1] and amp[k] > amp[k + 1]]
+    if inner:
+        k = max(inner, key=lambda i: amp[i])
+        return float(amp[k]), float(f[k]), 'interior maximum'
+    value = spectrum_at(f, amp, elastic_frequency, segment)
+    if not math.isfinite(value):
+        return math.nan, math.nan, 'none'
+    return value, float(elastic_frequency), 'at the linear elastic frequency'
+
+
+def spectrum_at(f: np.ndarray, amp: np.ndarray, frequency: float, segment: float) -> float:
+    """Power mean of an amplitude spectrum over ``frequency`` +- 1/``segment`` Hz (NaN off it)."""
+    near = np.abs(f - frequency) <= 1.0 / segment
+    return float(np.sqrt(np.mean(amp[near] ** 2))) if np.any(near) else math.nan
 
 
 def elastic_mode_index(model: PlateModel) -> int:
@@ -200,19 +242,23 @@ def elastic_mode_index(model: PlateModel) -> int:
     return int(np.argmax(freq))
 
 
+#: index of the first bending shape X1 Y3 among the seed's five
+SEED_BENDING = SEED_MODES.index((1, 3))
+
+
 @dataclasses.dataclass(frozen=True)
 class LinearLoop:
     """
-    The linear closed loop (plant's 15-state model, ZOH, and the unsaturated controller).
+    The linear closed loop (plant's linear model, ZOH, and the unsaturated controller).
 
-    ``x+ = a x + b w`` with the state ``[plant (15), controller (nc)]`` and the inputs
+    ``x+ = a x + b w`` with the state ``[plant (2 M + 5), controller (nc)]`` and the inputs
     ``w = [disturbance point force (N), gap noise (5, m), current noise (5, A)]``, each a
     new value per sample; ``noise_std`` (11,) are their standard deviations in the plant
-    configuration. ``c_gaps`` (5, 15 + nc) gives the true gap displacements (m);
+    configuration. ``c_gaps`` (5, 2 M + 5 + nc) gives the true gap displacements (m);
     ``model`` is the plant's.
     """
 
-    model: PlateModel
+    model: ModalPlant
     a: np.ndarray
     b: np.ndarray
     c_gaps: np.ndarray
@@ -314,10 +360,11 @@ def closed_loop_modes(cfg: PlateConfig, controller: str,
     """
     Eigen-analysis of the linear closed loop (true plant model, unsaturated).
 
-    The plant's 15-state model is discretised (ZOH) and closed with the controller's
+    The plant's linear model is discretised (ZOH) and closed with the controller's
     state-space form (:func:`linear_closed_loop`). The first elastic mode is the
     oscillatory closed-loop pole that dominates the response of the bending coordinate
-    to a bending-mode force: the pole with the largest resonance contribution
+    (the deflection's component along the seed's first bending shape) to a load with
+    that shape: the pole with the largest resonance contribution
     ``|residue| / |e^(j w Ts) - z_k|``. ``loop``: the :func:`linear_closed_loop` of
     ``cfg`` and ``controller``, if already built.
 
@@ -328,15 +375,19 @@ def closed_loop_modes(cfg: PlateConfig, controller: str,
     model = loop.model
     lin = model.linear()
     ts = loop.sample_period
-    j_el = elastic_mode_index(model)
-    _, g_el = c2d_zoh(lin.a, lin.e_units @ np.linalg.pinv(model.phi.T)[:, [j_el]], ts)
+    m = model.count
+    # the bending coordinate: the deflection's component along the seed's bending shape
+    shape = model.seed_projection[SEED_BENDING]
+    force = np.zeros(lin.a.shape[0])
+    force[m:2 * m] = shape / model.mass      # a load distributed as that shape
+    _, g_el = c2d_zoh(lin.a, force[:, None], ts)
     n = loop.plant_states
     zeig, right = np.linalg.eig(loop.a)
     left = np.linalg.inv(right)              # rows: left eigenvectors, normalised
     s = np.log(zeig.astype(complex)) / ts
     b_el = np.zeros(loop.a.shape[0])
     b_el[:n] = g_el[:, 0]
-    residue = np.abs(right[j_el, :] * (left @ b_el))
+    residue = np.abs((shape @ right[:m, :]) * (left @ b_el))
     on_circle = np.exp(1j * np.abs(s.imag) * ts)
     contribution = residue / np.maximum(np.abs(on_circle - zeig), 1e-300)
     contribution = np.where(s.imag > 1e-9, contribution, 0.0)

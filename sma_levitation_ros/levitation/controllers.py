@@ -26,7 +26,7 @@ from scipy.linalg import solve_discrete_are
 from . import kernels as K
 from .lqrd import c2d_zoh, lqrd
 from .model import N_UNITS, PlateModel
-from .params import ObserverParams, PlateModalLqrConfig, PlateOneDofConfig
+from .params import ObserverParams, PlateModalLqrConfig, PlateOneDofConfig, PlateParams
 
 __all__ = ['DiscreteLqg', 'kalman_gain', 'modal_lqr', 'one_dof', 'lumped_unit_model',
            'unit_masses']
@@ -143,7 +143,7 @@ def _voltage_limits(model: PlateModel, max_voltage: float) -> tuple[np.ndarray, 
     return -max_voltage - bias, max_voltage - bias
 
 
-def _weights(cfg: PlateModalLqrConfig) -> tuple[np.ndarray, np.ndarray]:
+def _weights(cfg: PlateOneDofConfig) -> tuple[np.ndarray, np.ndarray]:
     w = cfg.lqr
     q = np.diag(np.repeat([w.q, w.q_s, w.q_i], N_UNITS))
     return q, np.eye(N_UNITS) * w.r
@@ -211,7 +211,9 @@ def one_dof(cfg: PlateOneDofConfig, model: PlateModel | None = None) -> Discrete
 
     The stacked state is ``[z_1..5, dz_1..5, i_1..5]`` (block structure of 3x3 units).
     """
-    model = model if model is not None else PlateModel(cfg.plate, cfg.units, cfg.magnet)
+    # the lumped design reads the static operating point only, never the plate's damping
+    model = model if model is not None else PlateModel(PlateParams.of(cfg.plate), cfg.units,
+                                                       cfg.magnet)
     ts = 1.0 / cfg.sample_rate
     w, obs = cfg.lqr, cfg.observer
     m = N_UNITS

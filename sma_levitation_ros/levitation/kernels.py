@@ -7,11 +7,12 @@ Every function here runs once or several times per sample in a loop of up to 10 
 so they are compiled with numba (cached on disk after the first import) and multiply
 their small matrices with loops, not BLAS. They work on flat float arrays:
 
-- the plant constants ``c`` (:func:`sim_constants`; scalars ``C_*``, blocks ``O_*``),
-  filled by :class:`~.model.PlateSim`;
-- the plant work array ``work`` (:data:`WORK_SHAPE`; rows ``W_*``): RK4 stages, the
-  state before the last substep, and in row ``W_AUX`` the held accelerations, the gaps
-  after the last substep and the magnet forces;
+- the plant constants ``c`` (:func:`sim_constants`; scalars ``C_*``, blocks at the
+  offsets of :func:`layout` for the model's M modal coordinates), filled by
+  :class:`~.model.PlateSim`; the plant state is ``[W (M), dW (M), I (5)]``;
+- the plant work array ``work`` (``WORK_ROWS`` x :func:`work_width`; rows ``W_*``): RK4
+  stages, the state before the last substep, and in row ``W_AUX`` the held
+  accelerations (M), the gaps after the last substep (5) and the magnet forces (5);
 - the controller constants ``lc`` (:func:`lqg_constants`), filled by
   :class:`~.controllers.DiscreteLqg`.
 
@@ -27,43 +28,71 @@ import math
 from numba import njit
 import numpy as np
 
-N = 5           #: units (and modes)
-NX = 3 * N      #: plant states [W, dW, I]
+N = 5           #: units (and the seed's modes)
 NY = 2 * N      #: measurements [z, i]
+NT = 3 * N      #: ground truth [z, i, seed-shape coordinates]
 
-# plant scalars
-(C_K, C_TWO_K, C_R, C_L_LEAK, C_Z0, C_MIN_GAP, C_MAX_GAP, C_MAX_V) = range(8)
-# plant blocks (offsets into c)
-O_PHIC = 8                      #: diag(cos theta) Phi, (5, 5): z = O_PHIC W
-O_MECH = O_PHIC + N * N         #: [-M^-1 K, -M^-1 C], (5, 10)
-O_FORCE = O_MECH + N * 2 * N    #: -M^-1 Phi_c', (5, 5): modal acc. of the unit forces
-O_OFFSET = O_FORCE + N * N      #: Z0 - Phi_c W_s, (5,): Z = O_PHIC W + O_OFFSET
-O_GRAVITY = O_OFFSET + N        #: M^-1 gravity load, (5,)
-O_DIST = O_GRAVITY + N          #: M^-1 phi at the disturbance point, (5,)
-O_BIAS = O_DIST + N             #: R I0, (5,)
-O_XEQ = O_BIAS + N              #: equilibrium [W_s, 0, I0], (15,)
-N_CONSTANTS = O_XEQ + NX
+# plant scalars (C_M: the number M of modal coordinates, as a float)
+(C_K, C_TWO_K, C_R, C_L_LEAK, C_Z0, C_MIN_GAP, C_MAX_GAP, C_MAX_V, C_M) = range(9)
+#: first block offset; the blocks follow in :func:`layout` order
+O_BLOCKS = 10
 
-# rows of the plant work array
+# rows of the plant work array (width :func:`work_width`)
 W_K1, W_K2, W_K3, W_K4, W_XT, W_XPREV, W_AUX = range(7)
-WORK_SHAPE = (7, NX)
-#: columns of row W_AUX: held accelerations, gaps (m), magnet forces (N)
-A_ACC, A_GAP, A_FORCE = 0, N, 2 * N
+WORK_ROWS = 7
+#: columns of row W_AUX: held accelerations (M), then gaps (m, 5), magnet forces (N, 5)
+A_ACC = 0
 
 _JIT = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
 
+@njit(**_JIT)
+def layout(m):
+    """
+    Offsets of the plant blocks in ``c`` for ``m`` modal coordinates.
+
+    ``(phic, k, c, force, offset, static, dist, bias, xeq, seed, total)``:
+    diag(cos theta) Phi (5, m), -K/M (m), -C/M (m) (diagonal mechanics), -M^-1 Phi_c'
+    (m, 5), Z0 - Phi_c W_s (5), M^-1 static load (m), M^-1 phi at the disturbance point
+    (m), R I0 (5), equilibrium [W_s, 0, I0] (2m + 5), seed-shape projection (5, m); the
+    last is the length of ``c``.
+    """
+    o_phic = O_BLOCKS
+    o_k = o_phic + N * m
+    o_c = o_k + m
+    o_force = o_c + m
+    o_offset = o_force + N * m
+    o_static = o_offset + N
+    o_dist = o_static + m
+    o_bias = o_dist + m
+    o_xeq = o_bias + N
+    o_seed = o_xeq + 2 * m + N
+    return (o_phic, o_k, o_c, o_force, o_offset, o_static, o_dist, o_bias, o_xeq, o_seed,
+            o_seed + N * m)
+
+
+def work_width(m: int) -> int:
+    """Columns of the work array for ``m`` coordinates (states, or the aux row's needs)."""
+    return max(2 * m + N, m + 2 * N)
+
+
 def sim_constants(k: float, r: float, l_leak: float, z0: float, min_gap: float,
-                  max_gap: float, max_voltage: float, phic: np.ndarray, mech: np.ndarray,
-                  force_map: np.ndarray, gap_offset: np.ndarray, gravity: np.ndarray,
-                  dist_map: np.ndarray, bias: np.ndarray, x_eq: np.ndarray) -> np.ndarray:
-    """Pack the plant constants into the flat array ``c`` the kernels read."""
-    c = np.zeros(N_CONSTANTS)
-    c[[C_K, C_TWO_K, C_R, C_L_LEAK, C_Z0, C_MIN_GAP, C_MAX_GAP, C_MAX_V]] = (
-        k, 2.0 * k, r, l_leak, z0, min_gap, max_gap, max_voltage)
-    for off, block in ((O_PHIC, phic), (O_MECH, mech), (O_FORCE, force_map),
-                       (O_OFFSET, gap_offset), (O_GRAVITY, gravity), (O_DIST, dist_map),
-                       (O_BIAS, bias), (O_XEQ, x_eq)):
+                  max_gap: float, max_voltage: float, phic: np.ndarray, stiffness: np.ndarray,
+                  damping: np.ndarray, force_map: np.ndarray, gap_offset: np.ndarray,
+                  static: np.ndarray, dist_map: np.ndarray, bias: np.ndarray,
+                  x_eq: np.ndarray, seed: np.ndarray) -> np.ndarray:
+    """
+    Pack the plant constants into the flat array ``c`` the kernels read.
+
+    ``stiffness`` and ``damping`` are the diagonals of -M^-1 K and -M^-1 C (m,).
+    """
+    m = int(np.asarray(stiffness).size)
+    offsets = layout(m)
+    c = np.zeros(offsets[-1])
+    c[[C_K, C_TWO_K, C_R, C_L_LEAK, C_Z0, C_MIN_GAP, C_MAX_GAP, C_MAX_V, C_M]] = (
+        k, 2.0 * k, r, l_leak, z0, min_gap, max_gap, max_voltage, float(m))
+    for off, block in zip(offsets[:-1], (phic, stiffness, damping, force_map, gap_offset,
+                                         static, dist_map, bias, x_eq, seed)):
         flat = np.ascontiguousarray(block, dtype=float).ravel()
         c[off:off + flat.size] = flat
     return c
@@ -74,11 +103,18 @@ def sim_constants(k: float, r: float, l_leak: float, z0: float, min_gap: float,
 @njit(**_JIT)
 def gaps(c, x, out):
     """Write the true gaps Z_n = (Phi_c W)_n + offset_n (m) into ``out`` (5,)."""
+    m = int(c[C_M])
+    lo = layout(m)
+    _gaps(c, x, out, m, lo[0], lo[4])
+
+
+@njit(**_JIT)
+def _gaps(c, x, out, m, o_phic, o_offset):
     for i in range(N):
         s = 0.0
-        for j in range(N):
-            s += c[O_PHIC + N * i + j] * x[j]
-        out[i] = s + c[O_OFFSET + i]
+        for j in range(m):
+            s += c[o_phic + m * i + j] * x[j]
+        out[i] = s + c[o_offset + i]
 
 
 @njit(**_JIT)
@@ -86,26 +122,35 @@ def truth(c, x, out):
     """
     Write the ground truth into ``out`` (15,).
 
-    Gap displacements Z - Z0 (m), dynamic currents I - I0 (A), modal displacements
-    W - W_s (m).
+    Gap displacements Z - Z0 (m), dynamic currents I - I0 (A), and the deflection's
+    components along the seed's five shapes, about the equilibrium (m).
     """
     gaps(c, x, out)
+    m = int(c[C_M])
+    lo = layout(m)
+    o_xeq, o_seed = lo[8], lo[9]
     z0 = c[C_Z0]
     for i in range(N):
         out[i] -= z0
-        out[N + i] = x[2 * N + i] - c[O_XEQ + 2 * N + i]
-        out[2 * N + i] = x[i] - c[O_XEQ + i]
+        out[N + i] = x[2 * m + i] - c[o_xeq + 2 * m + i]
+        s = 0.0
+        for j in range(m):
+            s += c[o_seed + m * i + j] * (x[j] - c[o_xeq + j])
+        out[2 * N + i] = s
 
 
 @njit(**_JIT)
 def hold_accelerations(c, force, acc):
     """
-    Write the modal accelerations held over a sample into ``acc`` (5,).
+    Write the modal accelerations held over a sample into ``acc`` (M,).
 
-    Gravity and the disturbance point force ``force`` (N, downward).
+    The static load and the disturbance point force ``force`` (N, downward).
     """
-    for i in range(N):
-        acc[i] = c[O_DIST + i] * force + c[O_GRAVITY + i]
+    m = int(c[C_M])
+    lo = layout(m)
+    o_static, o_dist = lo[5], lo[6]
+    for i in range(m):
+        acc[i] = c[o_dist + i] * force + c[o_static + i]
 
 
 @njit(**_JIT)
@@ -116,50 +161,62 @@ def clamp_voltage(c, command, out):
     ``out`` (5,) in V. A non-finite command ``v`` gives the bias voltage on that channel.
     """
     lim = c[C_MAX_V]
+    o_bias = layout(int(c[C_M]))[7]
     for i in range(N):
         v = command[i]
         if not math.isfinite(v):
             v = 0.0
-        v += c[O_BIAS + i]
+        v += c[o_bias + i]
         out[i] = min(max(v, -lim), lim)
 
 
 @njit(**_JIT)
 def rates(c, x, volt, acc, out, frc):
     """
-    dx/dt into ``out`` (15,) at the absolute state ``x``.
+    dx/dt into ``out`` (2M + 5,) at the absolute state ``x``.
 
     ``volt``: total coil voltages (V); ``acc``: held modal accelerations
     (:func:`hold_accelerations`); ``frc`` (5,): scratch, left holding the magnet forces.
     Magnets F = k (I/Z)^2 at Z clamped to min_gap, coils
-    ``(2k/Z + L_leak) dI/dt = V - R I + 2k (I/Z) (dZ/Z)``.
+    ``(2k/Z + L_leak) dI/dt = V - R I + 2k (I/Z) (dZ/Z)``; diagonal modal mechanics.
     """
+    m = int(c[C_M])
+    lo = layout(m)
+    _rates(c, x, volt, acc, out, frc, m, lo[0], lo[1], lo[2], lo[3], lo[4])
+
+
+@njit(**_JIT)
+def _rates(c, x, volt, acc, out, frc, m, o_phic, o_k, o_c, o_force, o_offset):
+    """:func:`rates` with the layout offsets given (the RK4 loop computes them once)."""
     k, two_k, r, l_leak = c[C_K], c[C_TWO_K], c[C_R], c[C_L_LEAK]
     min_gap = c[C_MIN_GAP]
     for i in range(N):
         z = 0.0
         dz = 0.0
-        for j in range(N):
-            p = c[O_PHIC + N * i + j]
+        row = o_phic + m * i
+        for j in range(m):
+            p = c[row + j]
             z += p * x[j]
-            dz += p * x[N + j]
-        z += c[O_OFFSET + i]
+            dz += p * x[m + j]
+        z += c[o_offset + i]
         inv = 1.0 / max(z, min_gap)
-        cur = x[2 * N + i]
+        cur = x[2 * m + i]
         i_z = cur * inv
         frc[i] = i_z * i_z * k
-        out[2 * N + i] = ((cur * -r + volt[i] + dz * inv * i_z * two_k)
+        out[2 * m + i] = ((cur * -r + volt[i] + dz * inv * i_z * two_k)
                           / (inv * two_k + l_leak))
-    for i in range(N):
-        a = 0.0
-        for j in range(2 * N):
-            a += c[O_MECH + 2 * N * i + j] * x[j]
-        a += acc[i]
-        f = 0.0
-        for j in range(N):
-            f += c[O_FORCE + N * i + j] * frc[j]
-        out[N + i] = a + f
-        out[i] = x[N + i]
+    f0, f1, f2, f3, f4 = frc[0], frc[1], frc[2], frc[3], frc[4]
+    for j in range(m):
+        a = c[o_k + j] * x[j] + c[o_c + j] * x[m + j]
+        a += acc[j]
+        col = o_force + N * j
+        f = c[col] * f0
+        f += c[col + 1] * f1
+        f += c[col + 2] * f2
+        f += c[col + 3] * f3
+        f += c[col + 4] * f4
+        out[m + j] = a + f
+        out[j] = x[m + j]
 
 
 @njit(**_JIT)
@@ -183,10 +240,14 @@ def step(c, x, volt, work, command, force, h, substeps):
     state after that substep, ``work[W_XPREV]`` the one before).
     """
     clamp_voltage(c, command, volt)
+    m = int(c[C_M])
+    nx = 2 * m + N
+    lo = layout(m)
+    o_phic, o_k, o_c, o_force, o_offset = lo[0], lo[1], lo[2], lo[3], lo[4]
     aux = work[W_AUX]
-    acc = aux[A_ACC:A_ACC + N]
-    gap = aux[A_GAP:A_GAP + N]
-    frc = aux[A_FORCE:A_FORCE + N]
+    acc = aux[A_ACC:A_ACC + m]
+    gap = aux[m:m + N]
+    frc = aux[m + N:m + 2 * N]
     hold_accelerations(c, force, acc)
     k1, k2, k3, k4 = work[W_K1], work[W_K2], work[W_K3], work[W_K4]
     xt, xprev = work[W_XT], work[W_XPREV]
@@ -194,20 +255,20 @@ def step(c, x, volt, work, command, force, h, substeps):
     sixth = h / 6.0
     min_gap, max_gap = c[C_MIN_GAP], c[C_MAX_GAP]
     for s in range(substeps):
-        xprev[:] = x
-        rates(c, x, volt, acc, k1, frc)
-        for j in range(NX):
+        xprev[:nx] = x
+        _rates(c, x, volt, acc, k1, frc, m, o_phic, o_k, o_c, o_force, o_offset)
+        for j in range(nx):
             xt[j] = k1[j] * half + x[j]
-        rates(c, xt, volt, acc, k2, frc)
-        for j in range(NX):
+        _rates(c, xt, volt, acc, k2, frc, m, o_phic, o_k, o_c, o_force, o_offset)
+        for j in range(nx):
             xt[j] = k2[j] * half + x[j]
-        rates(c, xt, volt, acc, k3, frc)
-        for j in range(NX):
+        _rates(c, xt, volt, acc, k3, frc, m, o_phic, o_k, o_c, o_force, o_offset)
+        for j in range(nx):
             xt[j] = k3[j] * h + x[j]
-        rates(c, xt, volt, acc, k4, frc)
-        for j in range(NX):
+        _rates(c, xt, volt, acc, k4, frc, m, o_phic, o_k, o_c, o_force, o_offset)
+        for j in range(nx):
             x[j] += (k1[j] + (k2[j] + k3[j]) * 2.0 + k4[j]) * sixth
-        gaps(c, x, gap)
+        _gaps(c, x, gap, m, o_phic, o_offset)
         ok = _all_finite(x)
         for i in range(N):
             # a NaN fails both comparisons
@@ -226,10 +287,12 @@ def measure(c, x, noise, out):
     True gap displacements and dynamic currents plus ``noise`` (10,).
     """
     gaps(c, x, out)
+    m = int(c[C_M])
+    o_xeq = layout(m)[8]
     z0 = c[C_Z0]
     for i in range(N):
         out[i] = out[i] - z0 + noise[i]
-        out[N + i] = x[2 * N + i] - c[O_XEQ + 2 * N + i] + noise[N + i]
+        out[N + i] = x[2 * m + i] - c[o_xeq + 2 * m + i] + noise[N + i]
 
 
 # ------------------------------------------------------------------------ controller
@@ -310,8 +373,9 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
     :return: (next k, substep of the touchdown or -1, time, noise_pos, dist_pos,
         saturated samples, last sample saturated, last force).
     """
-    tr = np.empty(NX)
+    tr = np.empty(NT)
     zero = np.zeros(NY)
+    o_bias = layout(int(c[C_M]))[7]
     use_noise = noise.shape[0] > 0
     use_dist = dist.shape[0] > 0
     count = 0
@@ -342,7 +406,7 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
             dist_pos += 1
         s = step(c, x, volt, work, v, force, h, substeps)
         for i in range(N):
-            row[1 + 2 * N + i] = volt[i] - c[O_BIAS + i]
+            row[1 + 2 * N + i] = volt[i] - c[o_bias + i]
         if s >= 0:
             return k, s, time, noise_pos, dist_pos, count, sat, force
         time += ts
@@ -357,8 +421,8 @@ _warm = False
 
 def kernels() -> tuple:
     """Return every compiled kernel of this module (to check their ``signatures``)."""
-    return (gaps, truth, hold_accelerations, clamp_voltage, rates, _all_finite, step,
-            measure, lqg_update, closed_loop)
+    return (layout, gaps, _gaps, truth, hold_accelerations, clamp_voltage, rates, _rates,
+            _all_finite, step, measure, lqg_update, closed_loop)
 
 
 def warm_up() -> None:
@@ -372,24 +436,28 @@ def warm_up() -> None:
     global _warm
     if _warm:
         return
-    c = np.zeros(N_CONSTANTS)
-    c[C_MIN_GAP], c[C_MAX_GAP], c[C_MAX_V], c[C_Z0] = 1e-3, 1.0, 1.0, 0.5
-    x = np.zeros(NX)
+    m = N
+    nx = 2 * m + N
+    c = sim_constants(1.0, 1.0, 0.0, 0.5, 1e-3, 1.0, 1.0, np.zeros((N, m)), np.zeros(m),
+                      np.zeros(m), np.zeros((m, N)), np.full(N, 0.5), np.zeros(m),
+                      np.zeros(m), np.zeros(N), np.zeros(nx), np.zeros((N, m)))
+    x = np.zeros(nx)
     volt = np.zeros(N)
-    work = np.zeros(WORK_SHAPE)
-    out = np.zeros(NX)
+    work = np.zeros((WORK_ROWS, work_width(m)))
+    out = np.zeros(nx)
+    layout(m)
     gaps(c, x, out)
     truth(c, x, out)
-    hold_accelerations(c, 0.0, volt)
+    hold_accelerations(c, 0.0, out)
     clamp_voltage(c, volt, volt)
-    rates(c, x, volt, volt, out, np.zeros(N))
+    rates(c, x, volt, out, np.zeros(nx), np.zeros(N))
     _all_finite(x)
     step(c, x, volt, work, np.zeros(N), 0.0, 1e-4, 1)
     meas = np.zeros(NY)
     measure(c, x, np.zeros(NY), meas)
-    lc = lqg_constants(np.eye(NX), np.zeros((NX, NY)), np.zeros((N, NX)), np.eye(NX),
-                       np.zeros((NX, N)), -np.ones(N), np.ones(N))
-    x_pred, x_est, v = np.zeros(NX), np.zeros(NX), np.zeros(N)
+    lc = lqg_constants(np.eye(3 * N), np.zeros((3 * N, NY)), np.zeros((N, 3 * N)),
+                       np.eye(3 * N), np.zeros((3 * N, N)), -np.ones(N), np.ones(N))
+    x_pred, x_est, v = np.zeros(3 * N), np.zeros(3 * N), np.zeros(N)
     lqg_update(lc, x_pred, x_est, meas, v)
     data = np.zeros((2, 1 + 4 * N))
     for noise, dist in ((np.zeros((1, NY)), np.zeros(1)), (np.zeros((0, NY)), np.zeros(0))):

@@ -31,7 +31,8 @@ from scipy.optimize import brentq
 
 from .params import PlateParams
 
-__all__ = ['SEED_MODES', 'ModalError', 'free_free_roots', 'beam_function', 'PlateModes']
+__all__ = ['SEED_MODES', 'ModalError', 'free_free_roots', 'beam_function',
+           'clamped_function', 'axis_integrals', 'kirchhoff_stiffness', 'PlateModes']
 
 #: (x-function index, y-function index) of the seed's five modes, in seed order
 SEED_MODES: tuple[tuple[int, int], ...] = ((1, 1), (2, 1), (1, 2), (2, 2), (1, 3))
@@ -65,20 +66,25 @@ def free_free_roots(count: int) -> np.ndarray:
     if count < 0:
         raise ModalError(f'count={count} must be >= 0')
 
+    return np.array([_root(k) for k in range(count)], dtype=float)
+
+
+@functools.lru_cache(maxsize=None)
+def _root(k: int) -> float:
+    """Root k (0-based) of ``cos(l) - 1/cosh(l)`` in ((k + 1) pi, (k + 2) pi)."""
     def g(lam: float) -> float:
         return math.cos(lam) - 1.0 / math.cosh(lam)
 
-    roots = [brentq(g, (k + 1) * math.pi, (k + 2) * math.pi, xtol=1e-15, rtol=1e-15)
-             for k in range(count)]
-    return np.array(roots, dtype=float)
+    return float(brentq(g, (k + 1) * math.pi, (k + 2) * math.pi, xtol=1e-15, rtol=1e-15))
 
 
-def _elastic(lam: float, xi: np.ndarray, deriv: int) -> np.ndarray:
+def _elastic(lam: float, xi: np.ndarray, deriv: int, trig_sign: float = 1.0) -> np.ndarray:
     """
-    d^deriv/dxi^deriv of the free-free beam function of root ``lam``.
+    d^deriv/dxi^deriv of the free-free (``trig_sign`` +1) or clamped-clamped (-1) function.
 
-    ``cosh - s sinh`` is evaluated as ``((1+s) e^-u + (1-s) e^u) / 2`` with ``1 - s``
-    computed without cancellation, so high roots stay accurate.
+    Both are ``(cosh u - s sinh u) +- (cos u - s sin u)``, ``u = lam xi``, with the same
+    roots and ``s``. ``cosh - s sinh`` is evaluated as ``((1+s) e^-u + (1-s) e^u) / 2``
+    with ``1 - s`` computed without cancellation, so high roots stay accurate.
     """
     u = lam * xi
     denom = math.sinh(lam) - math.sin(lam)
@@ -91,7 +97,7 @@ def _elastic(lam: float, xi: np.ndarray, deriv: int) -> np.ndarray:
     # trigonometric part: cos(u) - s sin(u), derivative k shifts the phase by k pi/2
     shift = deriv * math.pi / 2.0
     trig = np.cos(u + shift) - s * np.sin(u + shift)
-    return lam ** deriv * (hyper + trig)
+    return lam ** deriv * (hyper + trig_sign * trig)
 
 
 def beam_function(index: int, xi: np.ndarray | float, deriv: int = 0) -> np.ndarray:
@@ -120,6 +126,60 @@ def beam_function(index: int, xi: np.ndarray | float, deriv: int = 0) -> np.ndar
     return _elastic(lam, xi, deriv)
 
 
+def clamped_function(index: int, xi: np.ndarray | float, deriv: int = 0) -> np.ndarray:
+    """
+    Clamped-clamped beam function ``index`` (>= 1) at ``xi`` in [0, 1].
+
+    ``cosh(l xi) - cos(l xi) - s (sinh(l xi) - sin(l xi))`` with root ``l`` of
+    ``cosh(l) cos(l) = 1`` and the free-free ``s``: it and its slope vanish at both ends,
+    mean square 1. The stress-function basis of :mod:`.shell` (free edges carry no
+    membrane traction).
+
+    :param deriv: derivative order with respect to ``xi`` (0..4).
+    :return: values, shape of ``xi`` (divide by span^deriv for 1/m^deriv).
+    """
+    if deriv < 0 or deriv > 4:
+        raise ModalError(f'deriv={deriv} must be in 0..4')
+    if index < 1:
+        raise ModalError(f'clamped function index {index} must be >= 1')
+    lam = float(free_free_roots(index)[-1])
+    return _elastic(lam, np.asarray(xi, dtype=float), deriv, trig_sign=-1.0)
+
+
+def axis_integrals(tables: Sequence[np.ndarray], weights: np.ndarray
+                   ) -> dict[tuple[int, int], np.ndarray]:
+    """
+    Integrals along one axis of products of function derivatives.
+
+    :param tables: ``tables[d]`` the derivative d (0..2) of every function at the
+        quadrature points, shape (points, functions), in physical units.
+    :param weights: quadrature weights (m), shape (points,).
+    :return: ``{(d, k): I}`` with ``I[i, j] = int f_i^(d) f_j^(k)``, each (functions,
+        functions).
+    """
+    return {(d, k): tables[d].T @ (weights[:, None] * tables[k])
+            for d in range(3) for k in range(3)}
+
+
+def kirchhoff_stiffness(ix: dict[tuple[int, int], np.ndarray],
+                        iy: dict[tuple[int, int], np.ndarray], d: float, nu: float
+                        ) -> np.ndarray:
+    """
+    Kirchhoff bending stiffness of the products ``X_i Y_j`` (order ``i * ny + j``).
+
+    ``K = D int (w,xx^2 + w,yy^2 + 2 nu w,xx w,yy + 2 (1 - nu) w,xy^2)`` as second
+    derivatives of the strain energy, from the :func:`axis_integrals` of both axes (N/m);
+    round-off below 1e-12 of the largest entry is dropped (the rigid functions' exact
+    zeros stay zero).
+    """
+    k = d * (np.kron(ix[2, 2], iy[0, 0]) + np.kron(ix[0, 0], iy[2, 2])
+             + nu * (np.kron(ix[2, 0], iy[0, 2]) + np.kron(ix[0, 2], iy[2, 0]))
+             + 2.0 * (1.0 - nu) * np.kron(ix[1, 1], iy[1, 1]))
+    k = 0.5 * (k + k.T)
+    k[np.abs(k) < 1e-12 * max(float(np.abs(k).max()), 1e-300)] = 0.0
+    return k
+
+
 class PlateModes:
     """
     The plate's modal basis: shapes, masses, stiffnesses and frequencies.
@@ -146,40 +206,19 @@ class PlateModes:
         self.flexural_rigidity = plate.youngs_modulus * h ** 3 / (12.0 * (1.0 - nu ** 2))
         self.surface_density = plate.density * h
         self.plate_mass = self.surface_density * a * b
-        n = len(self.modes)
         gx, wx = _gauss_legendre(_QUADRATURE_POINTS)
         xi = 0.5 * (gx + 1.0)
-        w = 0.5 * wx
-        # 1-D integrals over [0, 1] of products of derivatives, per axis
-        fx = {(j, d): beam_function(j, xi, d) for j in {m[0] for m in self.modes}
-              for d in (0, 1, 2)}
-        fy = {(j, d): beam_function(j, xi, d) for j in {m[1] for m in self.modes}
-              for d in (0, 1, 2)}
-
-        def ix(i: int, j: int, di: int, dj: int) -> float:
-            return a * float(np.sum(w * fx[(i, di)] * fx[(j, dj)])) / a ** (di + dj)
-
-        def iy(i: int, j: int, di: int, dj: int) -> float:
-            return b * float(np.sum(w * fy[(i, di)] * fy[(j, dj)])) / b ** (di + dj)
-
-        mass = np.zeros((n, n))
-        stiff = np.zeros((n, n))
-        d = self.flexural_rigidity
-        for p, (px, py) in enumerate(self.modes):
-            for q, (qx, qy) in enumerate(self.modes):
-                mass[p, q] = self.surface_density * ix(px, qx, 0, 0) * iy(py, qy, 0, 0)
-                stiff[p, q] = d * (
-                    ix(px, qx, 2, 2) * iy(py, qy, 0, 0)
-                    + ix(px, qx, 0, 0) * iy(py, qy, 2, 2)
-                    + nu * (ix(px, qx, 2, 0) * iy(py, qy, 0, 2)
-                            + ix(px, qx, 0, 2) * iy(py, qy, 2, 0))
-                    + 2.0 * (1.0 - nu) * ix(px, qx, 1, 1) * iy(py, qy, 1, 1))
-        self.mass_matrix = mass
-        self.mass = np.diag(mass).copy()
-        # the energy integrals of rigid functions are exactly zero; drop round-off
-        scale = max(float(np.max(np.abs(stiff))), 1.0)
-        stiff[np.abs(stiff) < 1e-12 * scale] = 0.0
-        self.stiffness = stiff
+        xs = sorted({m[0] for m in self.modes})
+        ys = sorted({m[1] for m in self.modes})
+        ix = axis_integrals([np.stack([beam_function(j, xi, d) / a ** d for j in xs], -1)
+                             for d in range(3)], 0.5 * a * wx)
+        iy = axis_integrals([np.stack([beam_function(j, xi, d) / b ** d for j in ys], -1)
+                             for d in range(3)], 0.5 * b * wx)
+        pick = [xs.index(jx) * len(ys) + ys.index(jy) for jx, jy in self.modes]
+        sel = np.ix_(pick, pick)
+        self.mass_matrix = self.surface_density * np.kron(ix[0, 0], iy[0, 0])[sel]
+        self.mass = np.diag(self.mass_matrix).copy()
+        self.stiffness = kirchhoff_stiffness(ix, iy, self.flexural_rigidity, nu)[sel]
 
     @property
     def count(self) -> int:

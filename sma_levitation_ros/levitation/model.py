@@ -1,13 +1,18 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Levitated plate: operating point, linear 15-state model and nonlinear simulator.
+Levitated plate: operating point, linear model and nonlinear simulator.
+
+Two plate models share the magnets, coils and simulator: :class:`PlateModel`, the
+seed's five modes (the controllers' design model, and a plant), and
+:class:`.shell.ShellPlateModel`, the bent von Karman plate with x-bending modes (the
+default plant). :func:`plant_model` builds the one ``plate_sim``'s ``model`` selects.
 
 Conventions (SI): ``w`` is the plate deflection, positive downward, i.e. opening the
 gaps; ``z_n`` is the change of gap ``n`` from Z0 measured along the unit's axis; ``i_n``
 and ``v_n`` are the dynamic coil current and voltage (deviations from I0_n and R I0_n).
 
-Linear model (REFERENCE eqs. 3-5, 15-19), states ``x = [W_1..5, dW_1..5, i_1..5]``::
+Linear model (seed eqs. 3-5, 15-19), states ``x = [W_1..M, dW_1..M, i_1..5]``::
 
     M ddW + C dW + K W = -Phi_c' (K_i i - K_z z),    z = Phi_c W
     L_eff di/dt + R i - K_i dz/dt = v
@@ -35,6 +40,7 @@ Magnet tilt (seed Fig. 4), modelled as simply as the five-mode basis allows:
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 
 import numpy as np
@@ -43,10 +49,11 @@ from scipy.optimize import brentq
 from . import kernels as K
 from .modal import PlateModes
 from .params import (AmplifierParams, DisturbanceParams, GapLimitsParams, MagnetParams,
-                     PlateParams, PlateSensorParams, UnitsParams)
+                     PlantModelParams, PlateParams, PlateSensorParams, PlateSimConfig,
+                     UnitsParams)
 
-__all__ = ['ModelError', 'OperatingPoint', 'LinearModel', 'PlateModel', 'Touchdown',
-           'PlateSim', 'OUTER_UNITS', 'N_UNITS']
+__all__ = ['ModelError', 'OperatingPoint', 'LinearModel', 'ModalPlant', 'PlateModel',
+           'Touchdown', 'PlateSim', 'plant_model', 'OUTER_UNITS', 'N_UNITS']
 
 N_UNITS = 5
 #: indices (0-based) of the tilted outer units
@@ -87,12 +94,14 @@ class LinearModel:
     """
     x' = A x + B v + E d,  y = C x (gaps),  y_m = C_measured x (gaps and currents).
 
-    :ivar a: (15, 15).
-    :ivar b: (15, 5), input dynamic coil voltages (V).
-    :ivar c: (5, 15), gap displacements at the sensors (m).
-    :ivar c_measured: (10, 15), gaps then dynamic currents (A).
-    :ivar e_units: (15, 5), vertical forces at the units (N, downward).
-    :ivar e_point: (15,), the disturbance point force (N, downward).
+    ``n = 2 M + 5`` states for M modes (15 for the five-mode model).
+
+    :ivar a: (n, n).
+    :ivar b: (n, 5), input dynamic coil voltages (V).
+    :ivar c: (5, n), gap displacements at the sensors (m).
+    :ivar c_measured: (10, n), gaps then dynamic currents (A).
+    :ivar e_units: (n, 5), vertical forces at the units (N, downward).
+    :ivar e_point: (n,), the disturbance point force (N, downward).
     """
 
     a: np.ndarray
@@ -103,7 +112,68 @@ class LinearModel:
     e_point: np.ndarray
 
 
-class PlateModel:
+class ModalPlant:
+    """
+    What the simulator needs of a plate model with M modal coordinates.
+
+    :ivar mass: modal masses, shape (M,) (kg).
+    :ivar stiffness: modal stiffness, diagonal, shape (M, M) (N/m).
+    :ivar damping: modal damping, diagonal, shape (M, M) (N s/m).
+    :ivar phi: mode shapes at the units, shape (5, M).
+    :ivar phi_disturbance: mode shapes at the disturbance point, shape (M,).
+    :ivar static_load: constant modal load that holds the equilibrium with the static unit
+        forces, ``K W_s + Phi_c' F0``, shape (M,) (N).
+    :ivar seed_projection: the deflection's components along the seed's five shapes
+        (heave, pitch, roll, twist, first bending) per coordinate, shape (5, M).
+    :ivar op: the operating point (:class:`OperatingPoint`).
+    """
+
+    plate: PlateParams
+    units: UnitsParams
+    magnet: MagnetParams
+    mass: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    phi: np.ndarray
+    phi_disturbance: np.ndarray
+    static_load: np.ndarray
+    seed_projection: np.ndarray
+    op: OperatingPoint
+
+    @property
+    def count(self) -> int:
+        """Return the number of modal coordinates M."""
+        return int(self.mass.size)
+
+    def linear(self) -> LinearModel:
+        """Return the linear model at the operating point (eqs. 15-19), 2 M + 5 states."""
+        op = self.op
+        m, u = self.count, N_UNITS
+        minv = 1.0 / self.mass
+        phic = op.cos_tilt[:, None] * self.phi
+        a = np.zeros((2 * m + u, 2 * m + u))
+        a[:m, m:2 * m] = np.eye(m)
+        a[m:2 * m, :m] = -minv[:, None] * (self.stiffness
+                                           - phic.T @ (op.k_z[:, None] * phic))
+        a[m:2 * m, m:2 * m] = -minv[:, None] * self.damping
+        a[m:2 * m, 2 * m:] = -minv[:, None] * (phic.T * op.k_i)
+        a[2 * m:, m:2 * m] = (op.k_i[:, None] * phic) / op.effective_inductance
+        a[2 * m:, 2 * m:] = -np.eye(u) * self.magnet.resistance / op.effective_inductance
+        b = np.zeros((2 * m + u, u))
+        b[2 * m:, :] = np.eye(u) / op.effective_inductance
+        c = np.zeros((u, 2 * m + u))
+        c[:, :m] = phic
+        cm = np.zeros((2 * u, 2 * m + u))
+        cm[:u, :m] = phic
+        cm[u:, 2 * m:] = np.eye(u)
+        e_units = np.zeros((2 * m + u, u))
+        e_units[m:2 * m, :] = minv[:, None] * self.phi.T
+        e_point = np.zeros(2 * m + u)
+        e_point[m:2 * m] = minv * self.phi_disturbance
+        return LinearModel(a, b, c, cm, e_units, e_point)
+
+
+class PlateModel(ModalPlant):
     """
     Modal plate with five magnet units: equilibrium and linear model.
 
@@ -134,7 +204,11 @@ class PlateModel:
         k_diag = np.diag(self.modes.stiffness)
         elastic = self.modes.is_elastic()
         omega = np.sqrt(np.where(elastic, k_diag, 0.0) / self.modes.mass)
+        self.mass = self.modes.mass
+        self.stiffness = self.modes.stiffness
         self.damping = np.diag(2.0 * plate.modal_damping * omega * self.modes.mass)
+        self.static_load = self.gravity_load
+        self.seed_projection = np.eye(self.modes.count)
         self.op = self.operating_point(magnet.tilt)
 
     # ---------------------------------------------------------------- equilibrium
@@ -218,34 +292,26 @@ class PlateModel:
             effective_inductance=l0 + mg.leakage_inductance,
             bias_voltage=mg.resistance * current)
 
-    # ---------------------------------------------------------------- linear model
 
-    def linear(self) -> LinearModel:
-        """Return the 15-state linear model at the operating point (eqs. 15-19)."""
-        op = self.op
-        m = N_UNITS
-        minv = 1.0 / self.modes.mass
-        phic = op.cos_tilt[:, None] * self.phi
-        a = np.zeros((3 * m, 3 * m))
-        a[:m, m:2 * m] = np.eye(m)
-        a[m:2 * m, :m] = -minv[:, None] * (self.modes.stiffness
-                                           - phic.T @ (op.k_z[:, None] * phic))
-        a[m:2 * m, m:2 * m] = -minv[:, None] * self.damping
-        a[m:2 * m, 2 * m:] = -minv[:, None] * (phic.T * op.k_i)
-        a[2 * m:, m:2 * m] = (op.k_i[:, None] * phic) / op.effective_inductance
-        a[2 * m:, 2 * m:] = -np.eye(m) * self.magnet.resistance / op.effective_inductance
-        b = np.zeros((3 * m, m))
-        b[2 * m:, :] = np.eye(m) / op.effective_inductance
-        c = np.zeros((m, 3 * m))
-        c[:, :m] = phic
-        cm = np.zeros((2 * m, 3 * m))
-        cm[:m, :m] = phic
-        cm[m:, 2 * m:] = np.eye(m)
-        e_units = np.zeros((3 * m, m))
-        e_units[m:2 * m, :] = minv[:, None] * self.phi.T
-        e_point = np.zeros(3 * m)
-        e_point[m:2 * m] = minv * self.phi_disturbance
-        return LinearModel(a, b, c, cm, e_units, e_point)
+def plant_model(cfg: PlateSimConfig) -> ModalPlant:
+    """
+    Return the plate model ``plate_sim`` simulates (``cfg.model.kind``).
+
+    'five-mode': :class:`PlateModel`; 'shell' and 'kirchhoff':
+    :class:`.shell.ShellPlateModel` (cached: the bent equilibrium takes a second).
+
+    :raises ModelError: no equilibrium at the tilt.
+    """
+    if cfg.model.kind == 'five-mode':
+        return PlateModel(cfg.plate, cfg.units, cfg.magnet, cfg.disturbance)
+    return _shell_model(cfg.plate, cfg.units, cfg.magnet, cfg.disturbance, cfg.model)
+
+
+@functools.lru_cache(maxsize=32)
+def _shell_model(plate: PlateParams, units: UnitsParams, magnet: MagnetParams,
+                 disturbance: DisturbanceParams, model: PlantModelParams) -> ModalPlant:
+    from .shell import ShellPlateModel
+    return ShellPlateModel(plate, units, magnet, disturbance, model)
 
 
 @dataclass(frozen=True)
@@ -260,13 +326,14 @@ class Touchdown:
 
 class PlateSim:
     """
-    Nonlinear plate plant: five modes, five magnets F = k (I/Z)^2, five coils.
+    Nonlinear plate plant: M modal coordinates, five magnets F = k (I/Z)^2, five coils.
 
     State (absolute): modal coordinates W (m), their rates (m/s), coil currents I (A).
     Per substep (fixed-step RK4): the true gaps from the modal coordinates, the magnet
     forces at those gaps, coil circuits ``L(Z) dI/dt = V - R I + (2 k I / Z^2) dZ/dt``
-    with ``L(Z) = 2 k / Z + L_leak``, gravity, internal damping and the disturbance force
-    (held over the sample). The coil voltage is clamped to +-max_voltage.
+    with ``L(Z) = 2 k / Z + L_leak``, the plate's (diagonal) modal stiffness and damping,
+    the static load and the disturbance force (held over the sample). The coil voltage is
+    clamped to +-max_voltage. ``model`` is any :class:`ModalPlant` (:func:`plant_model`).
 
     A gap at or below ``min_gap`` or at or above ``max_gap`` after a substep is a
     :class:`Touchdown`; the state is frozen there and later steps do nothing.
@@ -274,14 +341,19 @@ class PlateSim:
     The arithmetic of a sample is in :mod:`.kernels` (compiled: :func:`.kernels.rates`,
     :func:`.kernels.step`, :func:`.kernels.measure`); this class holds the constants,
     the state, the random draws and the touchdown record.
+
+    :raises ModelError: a model whose stiffness or damping is not diagonal.
     """
 
-    def __init__(self, model: PlateModel, amplifier: AmplifierParams,
+    def __init__(self, model: ModalPlant, amplifier: AmplifierParams,
                  limits: GapLimitsParams, sensor: PlateSensorParams,
                  disturbance: DisturbanceParams, sample_period: float) -> None:
         """Build the plant at its (bent) equilibrium; ``sample_period`` in s."""
         if not sample_period > 0.0:
             raise ModelError(f'sample_period={sample_period!r} must be > 0')
+        for name, mat in (('stiffness', model.stiffness), ('damping', model.damping)):
+            if np.any(mat - np.diag(np.diag(mat))):
+                raise ModelError(f"the model's modal {name} must be diagonal")
         self.model = model
         self.amplifier = amplifier
         self.limits = limits
@@ -289,38 +361,39 @@ class PlateSim:
         self.disturbance = disturbance
         self.sample_period = float(sample_period)
         op = model.op
-        m = N_UNITS
+        u = N_UNITS
+        m = model.count
         mg = model.magnet
         self._z0 = mg.nominal_gap
         self._min_gap = limits.min_gap
         self._max_gap = limits.max_gap
-        minv = 1.0 / model.modes.mass
+        minv = 1.0 / model.mass
         phic = op.cos_tilt[:, None] * model.phi
         self._bias = op.bias_voltage.copy()
         self._x_eq = np.concatenate([op.bend, np.zeros(m), op.current])
-        #: the constants in the kernels' order (:mod:`.kernels`, ``C_*`` and ``O_*``)
+        #: the constants in the kernels' order (:mod:`.kernels`, :func:`.kernels.layout`)
         self.c = K.sim_constants(
             k=op.magnet_constant, r=mg.resistance, l_leak=mg.leakage_inductance,
             z0=self._z0, min_gap=limits.min_gap, max_gap=limits.max_gap,
             max_voltage=amplifier.max_voltage, phic=phic,
-            mech=np.hstack([-minv[:, None] * model.modes.stiffness,
-                            -minv[:, None] * model.damping]),
+            stiffness=-minv * np.diag(model.stiffness), damping=-minv * np.diag(model.damping),
             force_map=-minv[:, None] * phic.T,             # vertical components
-            gap_offset=self._z0 - phic @ op.bend, gravity=minv * model.gravity_load,
-            dist_map=minv * model.phi_disturbance, bias=self._bias, x_eq=self._x_eq)
+            gap_offset=self._z0 - phic @ op.bend, static=minv * model.static_load,
+            dist_map=minv * model.phi_disturbance, bias=self._bias, x_eq=self._x_eq,
+            seed=model.seed_projection)
         # preallocated work arrays of the step
         self.x = self._x_eq.copy()
         self.voltage = self._bias.copy()
-        #: the kernels' work array (:data:`.kernels.WORK_SHAPE`)
-        self.work = np.zeros(K.WORK_SHAPE)
+        #: the kernels' work array (``kernels.WORK_ROWS`` x ``kernels.work_width(M)``)
+        self.work = np.zeros((K.WORK_ROWS, K.work_width(m)))
         aux = self.work[K.W_AUX]
         self._acc = aux[K.A_ACC:K.A_ACC + m]
-        self._gap = aux[K.A_GAP:K.A_GAP + m]
-        self._frc = aux[K.A_FORCE:K.A_FORCE + m]
-        self._truth = np.empty(3 * m)
-        self._volt = np.empty(m)
-        self._meas = np.empty(2 * m)
-        self._no_noise = np.zeros(2 * m)
+        self._gap = aux[m:m + u]
+        self._frc = aux[m + u:m + 2 * u]
+        self._truth = np.empty(3 * u)
+        self._volt = np.empty(u)
+        self._meas = np.empty(2 * u)
+        self._no_noise = np.zeros(2 * u)
         #: RK4 step (s): the sample period over sensor.substeps
         self.substep_period = self.sample_period / sensor.substeps
         K.warm_up()
@@ -344,7 +417,7 @@ class PlateSim:
 
     @property
     def equilibrium(self) -> np.ndarray:
-        """Absolute equilibrium state [W_s, 0, I0], shape (15,)."""
+        """Absolute equilibrium state [W_s, 0, I0], shape (2 M + 5,)."""
         return self._x_eq.copy()
 
     @property
@@ -356,10 +429,11 @@ class PlateSim:
 
     def truth(self) -> np.ndarray:
         """
-        Ground truth [z (5, m), i (5, A), W - W_s (5, m)] now, shape (15,).
+        Ground truth [z (5, m), i (5, A), q (5, m)] now, shape (15,).
 
-        The three properties below in one call (:func:`.kernels.truth`); the returned
-        array is reused by the next call, copy it to keep it.
+        Gaps, currents and the deflection's components along the seed's five shapes about
+        the equilibrium (:func:`.kernels.truth`; for the five-mode model ``W - W_s``); the
+        returned array is reused by the next call, copy it to keep it.
         """
         K.truth(self.c, self.x, self._truth)
         return self._truth
@@ -376,8 +450,15 @@ class PlateSim:
 
     @property
     def modal_displacement(self) -> np.ndarray:
-        """W - W_s (m), shape (M,)."""
-        return self.truth()[2 * N_UNITS:].copy()
+        """W - W_s (m), shape (M,): every modal coordinate about the equilibrium."""
+        m = self.model.count
+        return self.x[:m] - self._x_eq[:m]
+
+    @property
+    def modal_velocity(self) -> np.ndarray:
+        """dW/dt (m/s), shape (M,)."""
+        m = self.model.count
+        return self.x[m:2 * m].copy()
 
     @property
     def dynamic_voltage(self) -> np.ndarray:
@@ -389,14 +470,14 @@ class PlateSim:
     def rates(self, state: np.ndarray, dynamic_voltage: np.ndarray,
               force: float = 0.0) -> np.ndarray:
         """
-        Return dx/dt, shape (15,), at an absolute ``state`` (no voltage clamp).
+        Return dx/dt, shape (2 M + 5,), at an absolute ``state`` (no voltage clamp).
 
         For tests and linearisation checks: ``dynamic_voltage`` (V, (5,)) is added to
         the bias voltages; ``force`` (N, downward) acts at the disturbance point.
         """
         self._volt[:] = self._bias + np.asarray(dynamic_voltage, dtype=float)
         K.hold_accelerations(self.c, float(force), self._acc)
-        out = np.empty(3 * N_UNITS)
+        out = np.empty(self.x.size)
         K.rates(self.c, np.ascontiguousarray(state, dtype=float), self._volt, self._acc,
                 out, self._frc)
         return out
@@ -478,7 +559,7 @@ class PlateSim:
     def _touchdown(self, t: float) -> Touchdown:
         """Record the touchdown after a substep ending at ``t``; never keep a NaN."""
         if not np.all(np.isfinite(self.x)):
-            self.x[:] = self.work[K.W_XPREV]
+            self.x[:] = self.work[K.W_XPREV, :self.x.size]
             self._gap[:] = self.gaps
         gap = self._gap
         lo, hi = int(np.argmin(gap)), int(np.argmax(gap))

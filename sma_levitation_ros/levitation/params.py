@@ -11,6 +11,7 @@ computed by :mod:`.modal` and :mod:`.model`, never stored here.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -18,7 +19,8 @@ from ..params import group, param, ParamError, Params
 from ..sma.params import SimNodeParams
 
 __all__ = [
-    'PlateParams', 'UnitsParams', 'MagnetParams', 'AmplifierParams', 'GapLimitsParams',
+    'PlateGeometryParams', 'PlateParams', 'PlantModelParams', 'UnitsParams', 'MagnetParams',
+    'AmplifierParams', 'GapLimitsParams',
     'PlateSensorParams', 'DisturbanceParams', 'LqrWeights', 'ObserverParams',
     'PlateLoopParams', 'ScoreParams', 'PlateSimConfig', 'PlateModalLqrConfig',
     'PlateOneDofConfig', 'MAX_TILT',
@@ -29,8 +31,8 @@ MAX_TILT = math.radians(10.0)
 
 
 @dataclass(frozen=True)
-class PlateParams(Params):
-    """The steel plate: geometry, material, internal damping, gravity."""
+class PlateGeometryParams(Params):
+    """The steel plate: geometry, material, gravity (no dynamics)."""
 
     length_x: float = param(0.8, unit='m', lo=0.05, hi=10.0,
                             description='plate length a along x (seed: 800 mm)')
@@ -44,11 +46,45 @@ class PlateParams(Params):
                                  description='Poisson ratio nu (seed Table 1)')
     density: float = param(7850.0, unit='kg/m^3', lo=100.0, hi=30000.0,
                            description='density rho (seed Table 1)')
+    gravity: float = param(9.81, unit='m/s^2', lo=9.7, hi=9.9,
+                           description='gravitational acceleration g')
+
+
+@dataclass(frozen=True)
+class PlateParams(PlateGeometryParams):
+    """The steel plate: geometry, material, gravity and internal damping."""
+
     modal_damping: float = param(0.005, unit='', lo=0.0, hi=1.0, description=(
         'internal damping as a ratio of the free elastic modes (assumed 0.5 %); '
         'rigid modes are undamped'))
-    gravity: float = param(9.81, unit='m/s^2', lo=9.7, hi=9.9,
-                           description='gravitational acceleration g')
+
+    @classmethod
+    def of(cls, geometry: PlateGeometryParams, modal_damping: float = 0.005
+           ) -> 'PlateParams':
+        """Return the plate ``geometry`` with a modal damping ratio."""
+        return cls(**{f.name: getattr(geometry, f.name)
+                      for f in dataclasses.fields(PlateGeometryParams)},
+                   modal_damping=modal_damping)
+
+
+@dataclass(frozen=True)
+class PlantModelParams(Params):
+    """Which plate model plate_sim simulates (the controllers keep the five-mode model)."""
+
+    kind: str = param('shell', unit='', choices=('shell', 'kirchhoff', 'five-mode'),
+                      description=(
+                          "'shell': the bent plate as a von Karman plate (bending couples "
+                          'to stretching, so a bend stiffens it) with modes_x x modes_y '
+                          "beam functions; 'kirchhoff': the same basis as a linear plate "
+                          "(no membrane field); 'five-mode': the seed's five modes (the "
+                          "controllers' design model)"))
+    modes_x: int = param(16, unit='', lo=2, hi=24, description=(
+        'beam functions along x (1, 2 rigid, then free-free bending), shell and kirchhoff'))
+    modes_y: int = param(16, unit='', lo=3, hi=24, description=(
+        'beam functions along y (1, 2 rigid, then free-free bending), shell and kirchhoff'))
+    max_frequency: float = param(30.0, unit='Hz', lo=1.0, hi=500.0, description=(
+        'bent free-plate modes up to this frequency are simulated (shell and kirchhoff; '
+        'with the shipped weights modes above about 40 Hz destabilise both controllers)'))
 
 
 @dataclass(frozen=True)
@@ -190,7 +226,10 @@ class PlateLoopParams(Params):
         'wait for the sample of every sensor before computing (deterministic with a '
         'lockstep simulator)'))
     input_timeout: float = param(0.01, unit='s', lo=1e-4, hi=10.0, description=(
-        'an input older than this is stale: zero dynamic voltage and an ERROR diagnostic'))
+        'real time: while the gap input is older than this the node stops commanding '
+        "(the amplifiers' command timeout takes over, plate_sim: its fallback) and "
+        'raises an ERROR diagnostic; lockstep: a jump of the sample stamps by more than '
+        'this restarts the estimator'))
 
 
 @dataclass(frozen=True)
@@ -215,6 +254,7 @@ class PlateSimConfig(Params):
     """plate_sim: the true plant, its sensors, amplifiers and disturbance."""
 
     plate: PlateParams = group(PlateParams, 'steel plate')
+    model: PlantModelParams = group(PlantModelParams, 'plate model of the simulation')
     units: UnitsParams = group(UnitsParams, 'magnet and sensor positions')
     magnet: MagnetParams = group(MagnetParams, 'electromagnet units')
     amplifier: AmplifierParams = group(AmplifierParams, 'coil amplifiers')
@@ -248,10 +288,17 @@ class PlateSimConfig(Params):
 
 
 @dataclass(frozen=True)
-class PlateModalLqrConfig(Params):
-    """plate_modal_lqr: 15-state modal discrete LQR with a Kalman observer."""
+class PlateOneDofConfig(Params):
+    """
+    plate_one_dof: baseline, each unit on its own sensor with its lumped model.
 
-    plate: PlateParams = group(PlateParams, 'steel plate (controller model)')
+    The plate, units and magnet groups only fix each unit's static share of the plate
+    weight (its lumped mass) and operating point; the elasticity is ignored, so the
+    plate group has no damping.
+    """
+
+    plate: PlateGeometryParams = group(PlateGeometryParams,
+                                       'steel plate (static shares of the weight)')
     units: UnitsParams = group(UnitsParams, 'magnet and sensor positions (controller model)')
     magnet: MagnetParams = group(MagnetParams, 'electromagnet units (controller model)')
     lqr: LqrWeights = group(LqrWeights, 'LQR weights')
@@ -268,16 +315,13 @@ class PlateModalLqrConfig(Params):
 
 
 @dataclass(frozen=True)
-class PlateOneDofConfig(PlateModalLqrConfig):
-    """
-    plate_one_dof: baseline, each unit on its own sensor with its lumped model.
+class PlateModalLqrConfig(PlateOneDofConfig):
+    """plate_modal_lqr: 15-state modal discrete LQR with a Kalman observer."""
 
-    The plate, units and magnet groups only fix each unit's static share of the plate
-    weight (its lumped mass) and operating point; the elasticity is ignored.
-    """
+    plate: PlateParams = group(PlateParams, 'steel plate (controller model)')
 
 
-def _check_points(plate: PlateParams, units: UnitsParams) -> None:
+def _check_points(plate: PlateGeometryParams, units: UnitsParams) -> None:
     for n, (x, y) in enumerate(units.points, start=1):
         if not (0.0 <= x <= plate.length_x and 0.0 <= y <= plate.length_y):
             raise ParamError(f'units.x{n}, units.y{n} = ({x:g}, {y:g}) m is not on the '

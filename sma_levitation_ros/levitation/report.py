@@ -27,12 +27,18 @@ def write_run(out: Path, result: dict[str, Any], scores: dict[str, Any],
     report = dict(meta)
     report.update({
         'std_m': list(np.asarray(scores['std'], dtype=float)),
-        'spectrum_peak_m': scores['peak'],
-        'spectrum_peak_frequency_Hz': scores['peak_frequency'],
+        'band_max_m': scores['peak'],
+        'band_max_frequency_Hz': scores['peak_frequency'],
         'spectrum_band_Hz': list(scores['band']),
+        'resonance_peak_m': scores['resonance'],
+        'resonance_peak_frequency_Hz': scores['resonance_frequency'],
+        'resonance_peak_kind': scores['resonance_kind'],
         'elastic_mode_amplitude_m': scores['elastic_amplitude'],
-        'closed_loop_elastic_frequency_Hz': scores['elastic_frequency'],
-        'closed_loop_elastic_damping': scores['elastic_damping'],
+        'linear_model_elastic_frequency_Hz': scores['elastic_frequency'],
+        'linear_model_elastic_damping': scores['elastic_damping'],
+        'linear_model_note': ('elastic frequency and damping of the linearised closed loop '
+                              '(plant model and controller), computed, not measured in '
+                              'this run'),
         'min_gap_m': scores['min_gap'],
         'min_clearance_m': scores['min_clearance'],
         'touchdowns': scores['touchdowns'],

@@ -4,8 +4,9 @@
 plate_sim: the simulated levitated plate, in real time or in lockstep.
 
 Publishes the measured gaps and dynamic coil currents (``gap_sensors``) and the ground
-truth (``modal_state``: modal coordinates W_n and rates, and in ``effort`` the true
-dynamic coil current of unit n, so a recording holds what the core engine tabulates);
+truth (``modal_state``: the plant model's modal coordinates ``mode_1..mode_M`` and
+rates, and in ``effort`` the true dynamic coil current of unit n, so a recording holds
+what the core engine tabulates);
 takes the five dynamic coil voltages
 (``coil_voltage``, clamped to the amplifier limit here as on the rig, whoever publishes
 it; a malformed command is refused, counted and logged, and the last one holds). Real
@@ -39,14 +40,20 @@ from .common import (ERROR, ParamBinding, qos_control, qos_override, qos_publish
 from .messages import InputError
 from .simulator import SimulatorNode
 from ..levitation.controllers import DiscreteLqg, one_dof
-from ..levitation.model import ModelError, N_UNITS, PlateModel, PlateSim
+from ..levitation.model import ModelError, N_UNITS, plant_model, PlateSim
 from ..levitation.params import PlateOneDofConfig, PlateSimConfig
 
-__all__ = ['GAP_NAMES', 'MODE_NAMES', 'COIL_LABEL', 'PlateSimNode', 'read_coil_voltage',
-           'coil_voltage_msg', 'main']
+__all__ = ['GAP_NAMES', 'COIL_LABEL', 'PlateSimNode', 'read_coil_voltage',
+           'coil_voltage_msg', 'mode_names', 'main']
 
 GAP_NAMES = tuple(f'gap_{n}' for n in range(1, N_UNITS + 1))
-MODE_NAMES = tuple(f'mode_{n}' for n in range(1, N_UNITS + 1))
+
+
+def mode_names(count: int) -> tuple[str, ...]:
+    """Names ``mode_1``..``mode_<count>`` of modal_state (one per plant coordinate)."""
+    return tuple(f'mode_{n}' for n in range(1, count + 1))
+
+
 #: label of the one dimension of a coil_voltage layout
 COIL_LABEL = 'coil'
 
@@ -111,7 +118,7 @@ class PlateSimNode(SimulatorNode):
         self.params = ParamBinding(self, PlateSimConfig)
         cfg = self.params.value
         try:
-            model = PlateModel(cfg.plate, cfg.units, cfg.magnet, cfg.disturbance)
+            model = plant_model(cfg)
             self.plant = PlateSim(model, cfg.amplifier, cfg.limits, cfg.sensor,
                                   cfg.disturbance, 1.0 / cfg.sample_rate)
         except ModelError as exc:
@@ -129,7 +136,7 @@ class PlateSimNode(SimulatorNode):
                                  qos_control(cfg.node.lockstep), qos_overriding_options=opts)
         self._w_gaps = _JointArray(GAP_NAMES, velocity=False, effort=True)
         # effort: the true dynamic coil currents of units 1..5 (not modal forces)
-        self._w_modal = _JointArray(MODE_NAMES, velocity=True, effort=True)
+        self._w_modal = _JointArray(mode_names(model.count), velocity=True, effort=True)
         self._clock_msg = Clock()
         self.command = np.zeros(N_UNITS)
         self.clamped = 0
@@ -137,7 +144,7 @@ class PlateSimNode(SimulatorNode):
         if cfg.fallback == 'one-dof':
             self.fallback = one_dof(PlateOneDofConfig(
                 plate=cfg.plate, units=cfg.units, magnet=cfg.magnet,
-                sample_rate=cfg.sample_rate, max_voltage=cfg.amplifier.max_voltage), model)
+                sample_rate=cfg.sample_rate, max_voltage=cfg.amplifier.max_voltage))
         self.in_fallback = False
         self.fallback_samples = 0
         self.max_abs_gap = 0.0              # largest true |z| published (m)
@@ -213,10 +220,10 @@ class PlateSimNode(SimulatorNode):
         self._y[:] = y
         self._y_k = self.k
         m = N_UNITS
-        truth = p.truth()               # [z, i, W - W_s]
+        truth = p.truth()               # [z, i, seed-shape coordinates]
         z = truth[:m]                   # (no temporary array per sample)
         self.max_abs_gap = max(self.max_abs_gap, float(z.max()), -float(z.min()))
-        self.pub_modal.publish(self._w_modal.fill(t, truth[2 * m:], p.x[m:2 * m],
+        self.pub_modal.publish(self._w_modal.fill(t, p.modal_displacement, p.modal_velocity,
                                                   truth[m:2 * m]))
         self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
 

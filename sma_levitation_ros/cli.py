@@ -204,7 +204,8 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
     tilt = None if args.tilt_deg is None else math.radians(args.tilt_deg)
     if args.realtime and args.engine != 'ros':
         raise UsageError('--realtime needs --engine ros')
-    meta = {'engine': args.engine, 'controller': args.controller, 'overrides': args.set,
+    meta = {'engine': args.engine, 'controller': args.controller, 'plant': cfg.sim.model.kind,
+            'overrides': args.set,
             'params_file': str(args.params) if args.params else 'config/plate.yaml'}
     try:
         if args.engine == 'ros':
@@ -263,9 +264,10 @@ def _cmd_figures_plate(args: argparse.Namespace) -> int:
     for deg in ('0', '7'):
         key = next(k for k in result if k.endswith(f'spectrum_tilt{deg}'))
         r = result[key]
-        if r.get('peak_reduction_dB') is not None:
-            print(f'tilt {deg} deg  band peak {r["peak_reduction_dB"]:5.1f} dB lower with the '
-                  f'modal LQR (linear loop {r["linear_peak_reduction_dB"]:5.1f} dB)')
+        if r.get('resonance_reduction_dB') is not None:
+            b = r['curves']['one-dof']
+            print(f'tilt {deg} deg  1-DOF resonance at {b["resonance_frequency_Hz"]:4.1f} Hz '
+                  f'{r["resonance_reduction_dB"]:5.1f} dB above the modal LQR there')
     print(f'{len(FIGURES)} figures and figures.json in {args.out}')
     return 0
 

@@ -26,7 +26,17 @@ def test_plate_run_writes_timeseries_report_and_figure(tmp_path, controller):
     report = json.loads((out / 'report.json').read_text())
     assert report['touchdowns'] == 0 and report['touchdown'] is None
     assert len(report['std_m']) == 5 and 0.0 < report['std_m'][0] < 1e-4
-    assert 0.0 < report['closed_loop_elastic_damping'] < 1.0
+    assert 0.0 < report['linear_model_elastic_damping'] < 1.0
+    assert 'not measured' in report['linear_model_note']
+    assert report['plant'] == 'shell'
+    if report['resonance_peak_kind'] == 'interior maximum':
+        lo, hi = report['spectrum_band_Hz']
+        assert lo < report['resonance_peak_frequency_Hz'] < hi
+    else:
+        assert report['resonance_peak_kind'] == 'at the linear elastic frequency'
+        assert report['resonance_peak_frequency_Hz'] == report[
+            'linear_model_elastic_frequency_Hz']
+    assert report['resonance_peak_m'] > 0.0 and report['band_max_m'] > 0.0
     assert report['min_clearance_m'] > 0.0
     assert (out / 'run.png').read_bytes()[:4] == b'\x89PNG'
 

@@ -7,11 +7,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 from sma_levitation_ros.levitation.config import (config_yaml, load_plate_config, PlateConfig,
                                                   SECTIONS)
 from sma_levitation_ros.levitation.params import PlateSimConfig
-from sma_levitation_ros.params import from_flat, load_params_file, ParamError, specs
+from sma_levitation_ros.params import (from_flat, load_params_file, ParamError,
+                                       replace_flat, specs)
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config' / 'plate.yaml'
 
@@ -61,3 +63,27 @@ def test_tilt_range_is_the_seeds_ten_degrees():
     spec = {s.name: s for s in specs(PlateSimConfig)}['magnet.tilt']
     assert spec.hi == pytest.approx(math.radians(10.0)) and spec.unit == 'rad'
     from_flat(PlateSimConfig, {'magnet.tilt': math.radians(10.0)})
+
+
+def test_every_plant_model_parameter_acts():
+    from sma_levitation_ros.levitation.model import plant_model
+    base = plant_model(PlateSimConfig())
+    for key, value in (('model.modes_x', 12), ('model.modes_y', 12),
+                       ('model.max_frequency', 10.0), ('model.kind', 'kirchhoff'),
+                       ('model.kind', 'five-mode')):
+        other = plant_model(from_flat(PlateSimConfig, {key: value}))
+        same = (other.count == base.count
+                and np.array_equal(np.diag(other.stiffness), np.diag(base.stiffness))
+                and np.array_equal(other.phi, base.phi))
+        assert not same, key
+
+
+def test_only_the_modal_lqr_reads_the_plate_damping():
+    # the 1-DOF design is lumped: the plate group of its section has no damping to set
+    names = {s.name for s in specs(SECTIONS['plate_one_dof'])}
+    assert 'plate.modal_damping' not in names and 'plate.thickness' in names
+    assert 'plate.modal_damping' in {s.name for s in specs(SECTIONS['plate_modal_lqr'])}
+    from sma_levitation_ros.levitation.controllers import modal_lqr
+    cfg = PlateConfig()
+    damped = modal_lqr(replace_flat(cfg.modal_lqr, {'plate.modal_damping': 0.2}))
+    assert not np.allclose(damped.gain, modal_lqr(cfg.modal_lqr).gain)

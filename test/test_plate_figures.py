@@ -3,9 +3,10 @@
 """
 `sma-levitation figures plate`: every figure written, and the physics in figures.json.
 
-A reduced run (4 s per closed loop, a 2 x 1 weight grid): short, so only what 2 s of
-scored data settles firmly is asserted on the runs (std ordering at 7 deg, statuses);
-the spectral claims are checked on the linear loops, which do not depend on duration.
+A reduced run (4 s per closed loop, the seed's Fig. 9 tilts, a 2 x 1 weight grid and a
+four-tilt grid for the modal-frequency and tilt-effect figures): short, so only what
+2 s of scored data settles firmly is asserted on the runs (std ordering, statuses); the
+spectral claims are checked on the linear loops, which do not depend on duration.
 """
 
 from __future__ import annotations
@@ -19,19 +20,24 @@ import numpy as np
 import pytest
 
 from sma_levitation_ros.cli import main
-from sma_levitation_ros.levitation import figures as pf
+from sma_levitation_ros.levitation import figures as pf, report
 from sma_levitation_ros.levitation.config import PlateConfig
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 DURATION = 4.0
+GRID = (0.0, 0.5, 4.0, 7.0)
 
 
 @pytest.fixture(scope='module')
 def figures(tmp_path_factory):
     out = tmp_path_factory.mktemp('plate_figures') / 'out'
     mp = pytest.MonkeyPatch()
-    mp.setattr(pf, 'SWEEP_Q', (1e5, 1e7))         # the CLI uses the module's grid
+    mp.setattr(pf, 'SWEEP_Q', (1e5, 1e7))         # the CLI uses the module's grids
     mp.setattr(pf, 'SWEEP_Q_S', (1e3,))
+    mp.setattr(pf, 'STD_TILTS_DEG', (0.0, 5.0, 7.0, 10.0))
+    mp.setattr(pf, 'GRID_TILTS_DEG', GRID)
+    # each run's run.png is test_plate_cli's; here it would only cost time
+    mp.setattr(report, 'plot_run', lambda *args, **kw: None)
     try:
         assert main(['figures', 'plate', '--duration', str(DURATION), '--out', str(out)]) == 0
     finally:
@@ -48,12 +54,15 @@ def test_every_figure_and_run_is_written(figures):
         assert result[name]['path'] == str(out / f'{name}.png')
         assert data[:8] == PNG_MAGIC and len(data) > 10_000, name
     assert result['settings']['duration_s'] == DURATION
-    for rows in result['fig09_std_vs_tilt']['curves'].values():
-        for row in rows:
-            if row['status'] == 'ok':
-                assert Path(row['run']).parent == out / 'runs'
-                report = json.loads((Path(row['run']) / 'report.json').read_text())
-                assert report['std_m'][0] * 1e6 == pytest.approx(row['std_um'])
+    assert result['settings']['plants'] == ['shell', 'five-mode']
+    for plant, curves in result['fig09_std_vs_tilt']['plants'].items():
+        for rows in curves.values():
+            for row in rows:
+                if row['status'] == 'ok':
+                    assert Path(row['run']).parent == out / 'runs' / plant
+                    report = json.loads((Path(row['run']) / 'report.json').read_text())
+                    assert report['std_m'][0] * 1e6 == pytest.approx(row['std_um'])
+                    assert report['plant'] == plant
 
 
 def test_std_against_tilt(figures):
@@ -61,34 +70,54 @@ def test_std_against_tilt(figures):
     assert fig9['tilts_deg'] == [0.0, 5.0, 7.0, 10.0]
     natural = fig9['natural_deflection_angle_deg']
     assert 7.0 < natural < 10.0
+    assert fig9['curves'] == fig9['plants']['shell']        # the configured plant first
     std = {}
-    for ctrl, rows in fig9['curves'].items():
-        assert [r['tilt_deg'] for r in rows] == fig9['tilts_deg']
-        for r in rows:
-            if r['tilt_deg'] > natural:            # past it nothing can levitate
-                assert r['status'] == 'no equilibrium' and 'std_um' not in r
-                assert 'natural deflection angle' in r['reason']
-            else:
-                assert r['status'] == 'ok'
-                assert math.isfinite(r['std_um']) and 0.0 < r['std_um'] < 100.0
-                std[ctrl, r['tilt_deg']] = r['std_um']
-    assert std['modal-lqr', 7.0] < std['one-dof', 7.0]
+    for plant, curves in fig9['plants'].items():
+        for ctrl, rows in curves.items():
+            assert [r['tilt_deg'] for r in rows] == fig9['tilts_deg']
+            for r in rows:
+                if r['tilt_deg'] > natural:            # past it nothing can levitate
+                    assert r['status'] == 'no equilibrium' and 'std_um' not in r
+                    assert 'natural deflection angle' in r['reason']
+                elif r['status'] == 'ok':
+                    assert math.isfinite(r['std_um']) and 0.0 < r['std_um'] < 100.0
+                    std[plant, ctrl, r['tilt_deg']] = r['std_um']
+                else:                                  # a touchdown carries no std
+                    assert r['status'] == 'touchdown' and 'std_um' not in r
+                    assert r['touchdown']['time'] < DURATION
+    # the five-mode plant: the modal LQR the better at every tilt, both rise with tilt
+    for deg in (0.0, 5.0, 7.0):
+        assert std['five-mode', 'modal-lqr', deg] < std['five-mode', 'one-dof', deg]
+    assert std['five-mode', 'one-dof', 7.0] > std['five-mode', 'one-dof', 0.0]
+    # the shell plate: the modal LQR worst flat, lower bent; the 1-DOF loop the better
+    assert std['shell', 'modal-lqr', 7.0] < 0.8 * std['shell', 'modal-lqr', 0.0]
+    assert std['shell', 'one-dof', 0.0] < std['shell', 'modal-lqr', 0.0]
 
 
-def test_bent_plate_resonates_with_the_1dof_loop_only(figures):
+def test_spectra_and_summary(figures):
     result = figures[1]
-    bent = result['fig08_spectrum_tilt7']
-    base, modal = bent['curves']['one-dof'], bent['curves']['modal-lqr']
-    lo, hi = bent['band_Hz']
-    assert base['linear_peak_is_resonance'] and lo < base['linear_peak_frequency_Hz'] < hi
+    summary = result['summary']
+    assert set(summary) == {'shell', 'five-mode'}
+    # seed plant, bent: the 1-DOF resonance inside the band, >= 6 dB over the modal LQR
+    bent = summary['five-mode']['tilt7']
+    base = bent['one-dof']
+    assert base['linear_model_elastic_damping'] < 0.3 < bent['modal-lqr'][
+        'linear_model_elastic_damping']
     assert bent['linear_peak_reduction_dB'] >= 6.0
-    assert base['closed_loop_elastic_damping'] < 0.3 < modal['closed_loop_elastic_damping']
-    assert len(base['frequency_Hz']) == len(base['amplitude_um'])
-    assert len(bent['linear_frequency_Hz']) == len(base['linear_amplitude_um'])
-    # flat, the 1-DOF loop's band maximum is at the band edge: no resonance to lower
-    flat = result['fig06_spectrum_tilt0']['curves']['one-dof']
-    assert not flat['linear_peak_is_resonance']
-    assert flat['closed_loop_elastic_damping'] > 0.5
+    # flat, the 1-DOF loop has no resonance in the band on the seed plant (linear)
+    flat = result['elastic_mode']['by_tilt'][0]
+    assert flat['tilt_deg'] == 0.0 and not flat['one-dof']['linear_peak_is_resonance']
+    # the figure of the configured plant says the same numbers as the summary
+    fig8 = result['fig08_spectrum_tilt7']
+    assert fig8['plant'] == 'shell'
+    assert fig8['resonance_reduction_dB'] == pytest.approx(
+        summary['shell']['tilt7']['resonance_reduction_dB'])
+    for row in (fig8['curves']['one-dof'], fig8['curves']['modal-lqr']):
+        lo, hi = fig8['band_Hz']
+        if row['resonance_kind'] == 'interior maximum':
+            assert lo < row['resonance_frequency_Hz'] < hi
+        assert len(row['frequency_Hz']) == len(row['amplitude_um'])
+        assert len(fig8['linear_frequency_Hz']) == len(row['linear_amplitude_um'])
 
 
 def test_elastic_mode_and_the_1dof_design_masses(figures):
@@ -121,40 +150,50 @@ def test_elastic_mode_and_the_1dof_design_masses(figures):
             assert not c['one-dof']['linear_peak_is_resonance']
 
 
-def test_tilt_acts_only_through_the_magnets_operating_point(figures):
-    tm = figures[1]['tilt_mechanism']
-    natural = tm['natural_deflection_angle_deg']
-    rows = tm['by_tilt']
-    tilts = [r['tilt_deg'] for r in rows]
-    assert len(rows) == pf.TILT_GRID_POINTS and tilts == sorted(tilts)
-    assert tilts[0] == 0.0 and tilts[-1] == pytest.approx(natural * pf.TILT_GRID_END)
+def test_modal_frequencies_against_tilt(figures):
+    mf = figures[1]['modal_frequencies']
+    assert mf['tilts_deg'] == list(GRID)
+    lin = {r['tilt_deg']: r for r in mf['kirchhoff']}
+    shell = {r['tilt_deg']: r for r in mf['shell']}
+    assert all(r['status'] == 'ok' for r in mf['kirchhoff'] + mf['shell'])
+    # a linear plate's frequencies do not depend on its bend; its x-bending is 2.2 Hz
+    for deg in GRID:
+        assert lin[deg]['frequencies_Hz'] == pytest.approx(lin[0.0]['frequencies_Hz'],
+                                                           rel=1e-9)
+        assert lin[deg]['x_bending_Hz'] == pytest.approx(2.22, abs=0.01)
+    # the shell's x-bending: unstable alone flat, 4x stiffer than flat when bent 7 deg
+    assert shell[0.0]['x_bending_Hz'] < 0.0
+    assert shell[7.0]['x_bending_Hz'] > 4.0 * lin[7.0]['x_bending_Hz']
+    assert shell[0.5]['buckled'] and not shell[0.0]['buckled'] and not shell[7.0]['buckled']
+    assert mf['five-mode'] == pytest.approx([1.97, 4.14], abs=0.01)
+
+
+def test_tilt_effects(figures):
+    te = figures[1]['tilt_effects']
+    rows = te['by_tilt']
+    assert [r['tilt_deg'] for r in rows] == list(GRID)
     cfg = PlateConfig().sim
     weight = cfg.plate.density * 0.8 * 0.6 * 0.27e-3 * cfg.plate.gravity
-    flat = rows[0]
     for r in rows:
-        f = np.array(r['static_force_N'])
-        # vertical balance: the tilted outer units' axial forces and the centre's
         cos_t = math.cos(math.radians(r['tilt_deg']))
-        assert f[:4].sum() * cos_t + f[4] == pytest.approx(weight, rel=1e-9)
-        # F = k (I/Z)^2 at a fixed gap: k_i = 2 F / I grows as sqrt(F)
-        ki = np.array(r['force_gain_N_per_A'])
-        assert ki == pytest.approx(np.array(flat['force_gain_N_per_A'])
-                                   * np.sqrt(f / np.array(flat['static_force_N'])), rel=1e-9)
-        # a linear plate's stiffness does not depend on its static bend
-        assert r['bending_plate_stiffness_N_per_m'] == pytest.approx(
-            flat['bending_plate_stiffness_N_per_m'], rel=1e-12)
-        assert r['bending_magnet_stiffness_N_per_m'] > r['bending_plate_stiffness_N_per_m']
-    centre = [r['static_force_N'][4] for r in rows]
-    assert centre == sorted(centre, reverse=True) and centre[-1] < 0.05 * centre[0]
+        for kind in ('five-mode', 'kirchhoff', 'shell'):
+            f = np.array(r['force_N'][kind])
+            # vertical balance: the tilted outer units' axial forces and the centre's
+            assert f[:4].sum() * cos_t + f[4] == pytest.approx(weight, rel=1e-9)
+        assert r['held_stiffness_N_per_m'] > 0.0
+    # the bend unloads the centre unit on every plant
+    for kind in ('five-mode', 'shell'):
+        centre = [r['force_N'][kind][4] for r in rows if r['tilt_deg'] >= 0.5]
+        assert centre == sorted(centre, reverse=True), kind
+    # the five-mode plant's linear std rises with tilt for both loops
     for ctrl in ('one-dof', 'modal-lqr'):
-        std = [r['linear_std_um'][ctrl] for r in rows]
-        assert None not in std
-        assert std == sorted(std) and std[-1] > 3.0 * std[0], ctrl
-        # the simulated Fig. 9 points (2 s scored here) follow the linear loop
-        for p in tm['simulated_std_um'][ctrl]:
-            lin = np.interp(p['tilt_deg'], tilts, std)
-            assert p['std_um'] == pytest.approx(lin, rel=0.35), (ctrl, p)
-        assert [p['tilt_deg'] for p in tm['simulated_std_um'][ctrl]] == [0.0, 5.0, 7.0]
+        std = [r['linear_std_um']['five-mode'][ctrl] for r in rows]
+        assert std == sorted(std), ctrl
+        # simulated Fig. 9 points (2 s scored) on the linear curve of their plant
+        for p in te['simulated_std_um']['five-mode'][ctrl]:
+            if p['tilt_deg'] in GRID:
+                lin = rows[GRID.index(p['tilt_deg'])]['linear_std_um']['five-mode'][ctrl]
+                assert p['std_um'] == pytest.approx(lin, rel=0.35), (ctrl, p)
 
 
 def test_bad_durations_are_refused(tmp_path, capsys):

@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 from rostools import RosHarness
 from sensor_msgs.msg import JointState
 from sma_levitation_ros.levitation.controllers import modal_lqr, one_dof
-from sma_levitation_ros.levitation.model import PlateModel, PlateSim
+from sma_levitation_ros.levitation.model import plant_model, PlateSim
 from sma_levitation_ros.levitation.params import (PlateModalLqrConfig, PlateOneDofConfig,
                                                   PlateSimConfig)
 from sma_levitation_ros.nodes.common import StartupError
@@ -47,8 +47,7 @@ def gaps(t: float, y, names=GAP_NAMES) -> JointState:
 
 def core_sim() -> PlateSim:
     s = PlateSimConfig()
-    model = PlateModel(s.plate, s.units, s.magnet, s.disturbance)
-    return PlateSim(model, s.amplifier, s.limits, s.sensor, s.disturbance,
+    return PlateSim(plant_model(s), s.amplifier, s.limits, s.sensor, s.disturbance,
                     1.0 / s.sample_rate)
 
 

@@ -13,7 +13,7 @@ from ..params import format_params_yaml, load_sections, ParamError, Params
 from ..resources import config_file
 
 __all__ = ['SECTIONS', 'PlateConfig', 'load_plate_config', 'default_config_file',
-           'config_yaml']
+           'config_yaml', 'header']
 
 #: node (section) name -> parameter group
 SECTIONS: dict[str, type[Params]] = {
@@ -71,47 +71,112 @@ def load_plate_config(path: str | Path | None = None,
                        one_dof=cast(PlateOneDofConfig, s['plate_one_dof']))
 
 
-#: top of config/plate.yaml: how to use it and why the assumed values are what they are
+#: top of config/plate.yaml: how to use it and why the assumed values are what they are;
+#: the figures in braces are computed from the defaults by :func:`header`
 HEADER = """\
-# Parameters of the levitated flexible steel plate (REFERENCE.md §2), one section per node.
+# Parameters of the levitated flexible steel plate, one section per node.
 #
 # Regenerate with `python -m sma_levitation_ros.levitation.config > config/plate.yaml`.
 # Sections are keyed /**/NODE so they apply in any namespace. SI units and radians.
 # Each entry states unit and range; values outside the range are refused with a reason,
 # unknown keys are reported by name. The controllers (plate_modal_lqr, plate_one_dof)
-# carry their own copy of the plant model (plate, units, magnet): by default equal to
-# plate_sim's. A bare key (`--set magnet.tilt=0.1222`) changes the plant and every copy.
+# carry their own copy of the five-mode design model (plate, units, magnet): by default
+# equal to plate_sim's. A bare key (`--set magnet.tilt=0.1222`) changes the plant and
+# every copy. plate_sim.model selects the simulated plate: 'shell' (default; a von
+# Karman plate whose bend stiffens it, docs/plate_shell.md), 'kirchhoff' (the same modes,
+# a linear plate) or 'five-mode' (the controllers' model).
 #
-# Derived from these values (levitation.modal / levitation.model), not stored:
-# - plate mass 1.017 kg, D = E h^3 / 12(1 - nu^2) = 0.371 N m; free modes 0, 0, 0,
-#   1.97 Hz (twist X2 Y2), 4.14 Hz (first bending X1 Y3).
-# - flat plate: corner F0 = 1.585 N, centre 3.640 N (I0 = 0.758 A); k = 1.59e-4 N m^2/A^2,
-#   L0 = 63 mH, L_eff = 93 mH; open-loop unstable poles 44.5 .. 56.2 1/s.
-# - magnet.tilt bends the plate so its slope at the outer units matches the faces; the
-#   centre unit's share falls (1.52 N at 5 deg, 0.66 N at 7 deg) and reaches zero at the
-#   natural deflection angle 8.53 deg (seed: 8.5 deg); past it there is no equilibrium.
+# Derived from these values (levitation.modal, .model, .shell), not stored:
+# - plate mass {mass:.3f} kg, D = E h^3 / 12(1 - nu^2) = {rigidity:.3f} N m; five-mode free
+#   modes 0, 0, 0, {f_twist:.2f} Hz (twist X2 Y2), {f_bend:.2f} Hz (first bending X1 Y3).
+# - five-mode, flat: corner F0 = {corner:.3f} N, centre {centre:.3f} N (I0 = {i_centre:.3f} A);
+#   k = {k:.2e} N m^2/A^2, L0 = {l0:.0f} mH, L_eff = {leff:.0f} mH; open-loop unstable
+#   poles {pole_lo:.1f} .. {pole_hi:.1f} 1/s.
+# - magnet.tilt bends the five-mode plate so its slope at the outer units matches the
+#   faces; the centre unit's share falls ({centre5:.2f} N at 5 deg, {centre7:.2f} N at 7 deg) and
+#   reaches zero at the natural deflection angle {natural:.2f} deg; past it there is no
+#   equilibrium.
+# - shell plate ({modes_x} x {modes_y} functions), held at the five-mode plate's unit
+#   heights: flat corner F0 = {s_corner0:.3f} N, centre {s_centre0:.3f} N; at 7 deg
+#   {s_corner7:.3f} / {s_centre7:.3f} N, {count7} modes up to {fmax:g} Hz; the first x-bending
+#   mode (X3 Y1) {x_flat:.2f} Hz in the flat linear plate, {x7:.2f} Hz in the shell plate
+#   bent 7 deg.
 #
 # Choices for the assumed values:
 # - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
-#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
-#   the hold exactly. The core engine runs a 20 s loop in about 0.06 s (10 kHz: 0.4 s;
-#   compiled kernels, levitation/kernels.py), so the rate is not chosen for speed.
-# - lqr.q = 5e6, q_s = 1e3 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the
-#   bandwidth), the same for both controllers. `sma-levitation figures plate` sweeps
-#   q = 1e5..1e7, q_s = 1e2..1e4 (elastic_mode in figures.json). Linear loops with this
-#   disturbance and noise, largest sensor-1 amplitude in 2.9..5.4 Hz, 1-DOF above modal
-#   LQR (flat / 7 deg, q_s = 1e3): q = 1e5: 6.2 / 2.3 dB; 1e6: 6.3 / 4.2; 5e6: 5.5 / 8.4;
-#   1e7: 3.6 / 11.2. No weight of the grid gives >= 6 dB at both tilts, and none gives
-#   the 1-DOF loop a resonance on the flat plate (its elastic mode stays at 9.7..24.6 Hz,
-#   zeta >= 0.58): flat, each unit's static share of the weight (0.162 / 0.371 kg) is
-#   within 10 % of the mass it drives (0.173 / 0.411 kg), so the lumped models are nearly
-#   right; bent 7 deg, the centre unit is designed for 0.067 kg and drives 0.411 kg, and
-#   the 1-DOF elastic mode falls to 5.7 Hz, zeta 0.25. 5e6 keeps that effect >= 8 dB.
-# - disturbance: 0.2 N white force at the plate centre, held per sample (1.6 % of the
-#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre). A
-#   coloured force would not make a flat-plate resonance: the pole is the loop's, and
-#   for one force input the 1-DOF / modal LQR ratio at each frequency is the same.
+#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = {tau:.1f} ms gets
+#   {tau_samples:.0f}; lqrd accounts for the hold exactly. The core engine is compiled
+#   (levitation/kernels.py); the rate is not chosen for speed (./dev bench --only core).
+# - model.max_frequency {fmax:g} Hz: the loops' band. The bent plate's modes above it are
+#   not simulated; with them, at {damping:g} modal damping, both controllers (designed on
+#   five modes) destabilise a mode between 45 and 130 Hz (README "Plate (measured)").
+# - lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside the bandwidth),
+#   the same for both controllers. `sma-levitation figures plate` sweeps q = 1e5..1e7,
+#   q_s = 1e2..1e4 on the five-mode model (elastic_mode in figures.json): no weight of the
+#   grid gives the 1-DOF loop a resonance on the flat plate. Flat, each unit's static
+#   share of the weight ({m_corner:.3f} / {m_centre:.3f} kg, corner / centre) is close to the
+#   mass it drives ({d_corner:.3f} / {d_centre:.3f} kg), so the lumped models are nearly right;
+#   bent 7 deg, the centre unit is designed for {m_centre7:.3f} kg and drives
+#   {d_centre7:.3f} kg, and the 1-DOF loop resonates.
+# - disturbance: {force:g} N white force at the plate centre, held per sample
+#   ({share:.1f} % of the weight per sample). A coloured force would not make a
+#   flat-plate resonance: the pole is the loop's, and for one force input the 1-DOF /
+#   modal LQR ratio at each frequency is the same.
 """
+
+
+def header(cfg: PlateConfig | None = None) -> str:
+    """Return :data:`HEADER` with its figures computed from ``cfg`` (default: defaults)."""
+    import math
+
+    import numpy as np
+
+    from .controllers import unit_masses
+    from .model import PlateModel, plant_model
+    from .params import PlantModelParams
+    from .shell import ShellPlateModel
+    from ..params import replace_flat
+
+    cfg = PlateConfig() if cfg is None else cfg
+    s = cfg.sim
+
+    def tilted(deg: float) -> PlateModel:
+        return PlateModel(s.plate, s.units, replace_flat(s.magnet,
+                                                         {'tilt': math.radians(deg)}))
+
+    flat, bent5, bent7 = tilted(0.0), tilted(5.0), tilted(7.0)
+    ev = np.linalg.eigvals(flat.linear().a)
+    unstable = np.sort(ev.real[ev.real > 1e-9])
+    shell = {deg: plant_model(replace_flat(s, {'model.kind': 'shell', 'magnet.tilt':
+                                               math.radians(deg)})) for deg in (0.0, 7.0)}
+    linear = ShellPlateModel(s.plate, s.units, s.magnet, s.disturbance, PlantModelParams(
+        kind='kirchhoff', modes_x=s.model.modes_x, modes_y=s.model.modes_y))
+
+    def x_bending(model: ShellPlateModel) -> float:
+        pos = [(i + 1, j + 1) for i, j in model.shell.index].index((3, 1))
+        return float(model.frequencies[int(np.argmax(np.abs(model.basis[pos, 3:]))) + 3])
+
+    s0, s7 = shell[0.0], shell[7.0]
+    assert isinstance(s7, ShellPlateModel)
+    design0, dynamic0 = unit_masses(flat)
+    design7, dynamic7 = unit_masses(bent7)
+    op = flat.op
+    return HEADER.format(
+        mass=flat.modes.plate_mass, rigidity=flat.modes.flexural_rigidity,
+        f_twist=flat.modes.modal_frequencies[3], f_bend=flat.modes.modal_frequencies[4],
+        corner=op.force[0], centre=op.force[4], i_centre=op.current[4],
+        k=op.magnet_constant, l0=op.inductance * 1e3, leff=op.effective_inductance * 1e3,
+        pole_lo=unstable[0], pole_hi=unstable[-1], centre5=bent5.op.force[4],
+        centre7=bent7.op.force[4], natural=math.degrees(flat.natural_deflection_angle()),
+        modes_x=s.model.modes_x, modes_y=s.model.modes_y, s_corner0=s0.op.force[0],
+        s_centre0=s0.op.force[4], s_corner7=s7.op.force[0], s_centre7=s7.op.force[4],
+        count7=s7.count, fmax=s.model.max_frequency, x_flat=x_bending(linear),
+        x7=x_bending(s7), tau=op.effective_inductance / s.magnet.resistance * 1e3,
+        tau_samples=op.effective_inductance / s.magnet.resistance * s.sample_rate,
+        damping=s.plate.modal_damping, m_corner=design0[0], m_centre=design0[4],
+        d_corner=dynamic0[0], d_centre=dynamic0[4], m_centre7=design7[4],
+        d_centre7=dynamic7[4], force=s.disturbance.force_std,
+        share=100.0 * s.disturbance.force_std / (flat.modes.plate_mass * s.plate.gravity))
 
 
 def config_yaml(cfg: PlateConfig | None = None) -> str:
@@ -123,7 +188,7 @@ def config_yaml(cfg: PlateConfig | None = None) -> str:
     """
     cfg = PlateConfig() if cfg is None else cfg
     sections = dict(zip(SECTIONS, (cfg.sim, cfg.modal_lqr, cfg.one_dof)))
-    return HEADER + '\n' + format_params_yaml(sections)
+    return header(cfg) + '\n' + format_params_yaml(sections)
 
 
 if __name__ == '__main__':

@@ -32,6 +32,7 @@ modes up to a frequency, the five magnets at the bent equilibrium.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import functools
 import math
@@ -295,6 +296,7 @@ class Held:
         (N/m): negative means the plate would buckle away from this shape.
     :ivar iterations: minimiser iterations.
     :ivar stiffness: tangent stiffness at ``q`` (N/m), shape (N, N).
+    :ivar buckled: the symmetric shape was unstable held and the plate took another.
     """
 
     q: np.ndarray
@@ -303,6 +305,7 @@ class Held:
     held_stiffness: float
     iterations: int
     stiffness: np.ndarray
+    buckled: bool = False
 
 
 def held_equilibrium(plate: ShellPlate, points: np.ndarray, heights: np.ndarray, *,
@@ -336,7 +339,7 @@ def held_equilibrium(plate: ShellPlate, points: np.ndarray, heights: np.ndarray,
         grid = plate.X[0] @ v.reshape(plate.nx, plate.ny) @ plate.Y[0].T
         v *= 1e-3 / float(np.max(np.abs(grid)))
         q, more = _minimise(plate, None, points, heights, q + v, tolerance)
-        held = _held(plate, points, q, iterations + more)
+        held = dataclasses.replace(_held(plate, points, q, iterations + more), buckled=True)
     return held
 
 

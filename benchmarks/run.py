@@ -12,8 +12,9 @@ DIR/benchmarks.json (default out/benchmarks). Sections:
 - ``sma``: sma_arm_sim, sma_ekf, sma_sliding_mode, sma_stress_pid (and sma_setpoint at
   100 Hz) at 1 kHz real time; ``plate``: plate_sim and plate_modal_lqr at 1 and 2 kHz.
 - ``lockstep``: both loops in lockstep over DDS (simulated seconds per wall second).
-- ``core``: the core engines (SMA with EKF at 1 kHz, plate at 10 kHz) and the same SMA
-  loop written as python-control NonlinearIOSystems (``input_output_response``).
+- ``core``: the core engines (SMA with EKF at 1 kHz, plate at 10 kHz on the shell and the
+  five-mode plant) and the same SMA loop written as python-control NonlinearIOSystems
+  (``input_output_response``).
 
 Real-time figures come from the simulators' own counters (their last /diagnostics):
 commands per published sample, the share of samples answered within one period, the
@@ -282,18 +283,20 @@ def core_sma(duration: float) -> dict[str, Any]:
             'final_deg': math.degrees(out['theta'][-1])}
 
 
-def core_plate(duration: float, rate: float = 10000.0) -> dict[str, Any]:
-    """Core engine: plate simulator and modal LQR at ``rate`` (Hz)."""
-    from sma_levitation_ros.levitation.closed_loop import simulate
+def core_plate(duration: float, rate: float = 10000.0, plant: str = 'shell'
+               ) -> dict[str, Any]:
+    """Core engine: plate simulator (``plant``: plate_sim's model.kind) and modal LQR."""
+    from sma_levitation_ros.levitation.closed_loop import build, simulate
     from sma_levitation_ros.levitation.config import load_plate_config
 
-    cfg = load_plate_config(None, [f'sample_rate={rate:g}'])
-    simulate(cfg, 'modal-lqr', duration=0.01)                     # kernels loaded
+    cfg = load_plate_config(None, [f'sample_rate={rate:g}', f'model.kind={plant}'])
+    simulate(cfg, 'modal-lqr', duration=0.01)                     # model and kernels loaded
     t0 = time.perf_counter()
     out = simulate(cfg, 'modal-lqr', duration=duration)
     wall = time.perf_counter() - t0
     return {'sim_s_per_wall_s': duration / wall, 'us_per_sample': wall / len(out['t']) * 1e6,
-            'rate_Hz': rate}
+            'rate_Hz': rate, 'plant': plant, 'modal_coordinates': build(cfg, 'modal-lqr')[0]
+            .model.count}
 
 
 def python_control_sma(duration: float) -> dict[str, Any]:
@@ -337,6 +340,7 @@ def run(duration: float, only: Sequence[str]) -> dict[str, Any]:
         step('core_sma_1kHz', core_sma, 5.0)
         step('core_plate_10kHz', core_plate, 2.0)
         step('core_plate_1kHz', core_plate, 20.0, 1000.0)
+        step('core_plate_10kHz_five_mode', core_plate, 2.0, 10000.0, 'five-mode')
         step('python_control_sma', python_control_sma, 2.0)
     return res
 

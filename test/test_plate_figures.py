@@ -36,6 +36,8 @@ def figures(tmp_path_factory):
     mp.setattr(pf, 'SWEEP_Q_S', (1e3,))
     mp.setattr(pf, 'STD_TILTS_DEG', (0.0, 5.0, 7.0, 10.0))
     mp.setattr(pf, 'GRID_TILTS_DEG', GRID)
+    mp.setattr(pf, 'CUTOFFS_HZ', (20.0, 100.0))
+    mp.setattr(pf, 'CUTOFF_TILTS_DEG', (7.0,))
     # each run's run.png is test_plate_cli's; here it would only cost time
     mp.setattr(report, 'plot_run', lambda *args, **kw: None)
     try:
@@ -206,3 +208,16 @@ def test_bad_durations_are_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count('\n') == 1 and 'shorter than the settle time' in err
     assert not out.exists()
+
+
+def test_more_plate_modes_destabilise_both_controllers(figures):
+    sweep = {r['max_frequency_Hz']: r for r in figures[1]['tilt_effects']['max_frequency_sweep']}
+    assert set(sweep) == {20.0, 100.0}
+    few, many = sweep[20.0], sweep[100.0]
+    assert few['modes'] < many['modes']
+    # the bent plate's modes up to 20 Hz: both loops hold it; up to 100 Hz: neither does,
+    # a mode above the loops' band grows (spillover of modes the designs do not know)
+    for ctrl in ('one-dof', 'modal-lqr'):
+        assert few[ctrl]['std_um'] > 0.0
+        assert many[ctrl]['unstable_growth_per_s'] > 0.0
+        assert many[ctrl]['unstable_frequency_Hz'] > 40.0

@@ -22,7 +22,7 @@ five-mode plant, writes each run's ``timeseries.csv``, ``report.json`` and ``run
 - ``tilt_effects``: which effect of the tilt wins: the static forces (the bend unloads
   the centre unit), the stiffening of the x-bending mode and the plate's stiffness when
   held (near flat it buckles), and the linear loops' std at sensor 1 on the three
-  plants;
+  plants (and in figures.json the shell plant's loops against ``model.max_frequency``);
 - ``elastic_mode``: on the five-mode model, the linear closed loops' first elastic mode
   (damping and frequency) against tilt and against the LQR weights, and the mass each
   1-DOF loop is designed for against the mass its unit drives.
@@ -66,6 +66,9 @@ SWEEP_Q = (1e5, 1e6, 5e6, 1e7)
 SWEEP_Q_S = (1e2, 1e3, 1e4)
 #: elastic frequencies drawn per tilt in the modal-frequency figure
 FREQUENCIES_DRAWN = 12
+#: simulated-mode limits (Hz) and tilts of the shell plant's sensitivity table
+CUTOFFS_HZ = (20.0, 25.0, 30.0, 40.0, 60.0, 100.0)
+CUTOFF_TILTS_DEG = (0.0, 5.0, 7.0)
 SPECTRUM_MAX_HZ = 20.0
 LINEAR_STEP_HZ = 0.05
 FIGURES = ('fig05_time_tilt0', 'fig06_spectrum_tilt0', 'fig07_time_tilt7',
@@ -480,7 +483,40 @@ def _tilt_effects(runs: _Runs, tilts: tuple[float, ...], sim_tilts: tuple[float,
     _save(fig, path, 'What the tilt does: unloading, stiffening, stability '
           f'(natural deflection angle {natural:.2f}°, dotted)')
     return {'natural_deflection_angle_deg': natural, 'by_tilt': rows,
-            'simulated_std_um': simulated}
+            'simulated_std_um': simulated,
+            'max_frequency_sweep': _cutoffs(cfg0, CUTOFFS_HZ, CUTOFF_TILTS_DEG)}
+
+
+def _cutoffs(cfg: PlateConfig, cutoffs: tuple[float, ...], tilts: tuple[float, ...]
+             ) -> list[dict[str, Any]]:
+    """
+    Sweep the shell plant's simulated-mode limit: each loop's std, or its instability.
+
+    Per limit and tilt, both loops' stationary std at sensor 1 (µm) or, for an unstable
+    loop, its fastest-growing pole (growth rate 1/s, frequency Hz).
+    """
+    rows = []
+    for fmax, deg in itertools.product(cutoffs, tilts):
+        c = cl.with_tilt(with_plant(cfg, 'shell'), math.radians(deg))
+        c = PlateConfig(sim=replace_flat(c.sim, {'model.max_frequency': fmax}),
+                        modal_lqr=c.modal_lqr, one_dof=c.one_dof)
+        row: dict[str, Any] = {'max_frequency_Hz': fmax, 'tilt_deg': deg}
+        try:
+            row['modes'] = plant_model(c.sim).count
+        except ModelError as exc:
+            rows.append({**row, 'reason': str(exc)})
+            continue
+        for ctrl in cl.CONTROLLERS:
+            loop = cl.linear_closed_loop(c, ctrl)
+            modes = cl.closed_loop_modes(c, ctrl, loop)
+            if modes['stable']:
+                row[ctrl] = {'std_um': float(cl.linear_gap_std(c, ctrl, loop)[0] * 1e6)}
+            else:
+                p = modes['poles'][int(np.argmax(modes['poles'].real))]
+                row[ctrl] = {'unstable_growth_per_s': float(p.real),
+                             'unstable_frequency_Hz': float(abs(p.imag) / (2 * math.pi))}
+        rows.append(row)
+    return rows
 
 
 def _with_weights(cfg: PlateConfig, q: float, q_s: float) -> PlateConfig:

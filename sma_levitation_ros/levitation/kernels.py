@@ -43,7 +43,8 @@ WORK_ROWS = 7
 #: columns of row W_AUX: held accelerations (M), then gaps (m, 5), magnet forces (N, 5)
 A_ACC = 0
 
-_JIT = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
+_JIT = {'cache': True, 'nogil': True, 'error_model': 'numpy',
+        'fastmath': {'reassoc', 'contract'}}   # vectorised sums; NaN and inf kept exact
 
 
 @njit(**_JIT)
@@ -52,10 +53,10 @@ def layout(m):
     Offsets of the plant blocks in ``c`` for ``m`` modal coordinates.
 
     ``(phic, k, c, force, offset, static, dist, bias, xeq, seed, total)``:
-    diag(cos theta) Phi (5, m), -K/M (m), -C/M (m) (diagonal mechanics), -M^-1 Phi_c'
-    (m, 5), Z0 - Phi_c W_s (5), M^-1 static load (m), M^-1 phi at the disturbance point
-    (m), R I0 (5), equilibrium [W_s, 0, I0] (2m + 5), seed-shape projection (5, m); the
-    last is the length of ``c``.
+    (diag(cos theta) Phi)' (m, 5: per mode its five gap weights), -K/M (m), -C/M (m)
+    (diagonal mechanics), -M^-1 Phi_c' (m, 5), Z0 - Phi_c W_s (5), M^-1 static load (m),
+    M^-1 phi at the disturbance point (m), R I0 (5), equilibrium [W_s, 0, I0] (2m + 5),
+    seed-shape projection (5, m); the last is the length of ``c``.
     """
     o_phic = O_BLOCKS
     o_k = o_phic + N * m
@@ -91,7 +92,7 @@ def sim_constants(k: float, r: float, l_leak: float, z0: float, min_gap: float,
     c = np.zeros(offsets[-1])
     c[[C_K, C_TWO_K, C_R, C_L_LEAK, C_Z0, C_MIN_GAP, C_MAX_GAP, C_MAX_V, C_M]] = (
         k, 2.0 * k, r, l_leak, z0, min_gap, max_gap, max_voltage, float(m))
-    for off, block in zip(offsets[:-1], (phic, stiffness, damping, force_map, gap_offset,
+    for off, block in zip(offsets[:-1], (phic.T, stiffness, damping, force_map, gap_offset,
                                          static, dist_map, bias, x_eq, seed)):
         flat = np.ascontiguousarray(block, dtype=float).ravel()
         c[off:off + flat.size] = flat
@@ -110,11 +111,20 @@ def gaps(c, x, out):
 
 @njit(**_JIT)
 def _gaps(c, x, out, m, o_phic, o_offset):
-    for i in range(N):
-        s = 0.0
-        for j in range(m):
-            s += c[o_phic + m * i + j] * x[j]
-        out[i] = s + c[o_offset + i]
+    z0 = z1 = z2 = z3 = z4 = 0.0
+    for j in range(m):
+        col = o_phic + N * j
+        w = x[j]
+        z0 += c[col] * w
+        z1 += c[col + 1] * w
+        z2 += c[col + 2] * w
+        z3 += c[col + 3] * w
+        z4 += c[col + 4] * w
+    out[0] = z0 + c[o_offset]
+    out[1] = z1 + c[o_offset + 1]
+    out[2] = z2 + c[o_offset + 2]
+    out[3] = z3 + c[o_offset + 3]
+    out[4] = z4 + c[o_offset + 4]
 
 
 @njit(**_JIT)
@@ -190,15 +200,23 @@ def _rates(c, x, volt, acc, out, frc, m, o_phic, o_k, o_c, o_force, o_offset):
     """:func:`rates` with the layout offsets given (the RK4 loop computes them once)."""
     k, two_k, r, l_leak = c[C_K], c[C_TWO_K], c[C_R], c[C_L_LEAK]
     min_gap = c[C_MIN_GAP]
+    # gaps and their rates: ten independent sums over the modes
+    _gaps(c, x, frc, m, o_phic, o_offset)
+    d0 = d1 = d2 = d3 = d4 = 0.0
+    for j in range(m):
+        col = o_phic + N * j
+        v = x[m + j]
+        d0 += c[col] * v
+        d1 += c[col + 1] * v
+        d2 += c[col + 2] * v
+        d3 += c[col + 3] * v
+        d4 += c[col + 4] * v
+    cur_out = 2 * m          # the gap rates wait in the current rates' slots
+    out[cur_out], out[cur_out + 1], out[cur_out + 2] = d0, d1, d2
+    out[cur_out + 3], out[cur_out + 4] = d3, d4
     for i in range(N):
-        z = 0.0
-        dz = 0.0
-        row = o_phic + m * i
-        for j in range(m):
-            p = c[row + j]
-            z += p * x[j]
-            dz += p * x[m + j]
-        z += c[o_offset + i]
+        z = frc[i]
+        dz = out[cur_out + i]
         inv = 1.0 / max(z, min_gap)
         cur = x[2 * m + i]
         i_z = cur * inv

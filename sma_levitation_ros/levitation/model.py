@@ -53,7 +53,8 @@ from .params import (AmplifierParams, DisturbanceParams, GapLimitsParams, Magnet
                      UnitsParams)
 
 __all__ = ['ModelError', 'OperatingPoint', 'LinearModel', 'ModalPlant', 'PlateModel',
-           'Touchdown', 'PlateSim', 'plant_model', 'OUTER_UNITS', 'N_UNITS']
+           'Touchdown', 'PlateSim', 'plant_model', 'magnet_operating_point', 'OUTER_UNITS',
+           'N_UNITS']
 
 N_UNITS = 5
 #: indices (0-based) of the tilted outer units
@@ -278,19 +279,32 @@ class PlateModel(ModalPlant):
                 f'no equilibrium at tilt {math.degrees(tilt):.2f} deg: unit {n + 1} would '
                 f'need F0 = {force[n]:.3g} N (natural deflection angle '
                 f'{math.degrees(self.natural_deflection_angle()):.2f} deg)')
-        z0 = mg.nominal_gap
         # the magnet constant is set by the corner units of the flat plate
         flat, _, _ = self.static_forces(0.0)
-        k = float(flat[OUTER_UNITS[0]]) * z0 ** 2 / mg.corner_current ** 2
-        current = z0 * np.sqrt(force / k)
-        l0 = 2.0 * k / z0
-        return OperatingPoint(
-            tilt=float(tilt), cos_tilt=cos_t, bend=bend, deflection=self.phi @ bend,
-            force=force, horizontal_force=force * np.sqrt(1.0 - cos_t ** 2),
-            current=current, magnet_constant=k, k_i=2.0 * force / current,
-            k_z=2.0 * force / z0, inductance=l0,
-            effective_inductance=l0 + mg.leakage_inductance,
-            bias_voltage=mg.resistance * current)
+        k = float(flat[OUTER_UNITS[0]]) * mg.nominal_gap ** 2 / mg.corner_current ** 2
+        return magnet_operating_point(mg, tilt, cos_t, force, bend, self.phi @ bend, k)
+
+
+def magnet_operating_point(magnet: MagnetParams, tilt: float, cos_t: np.ndarray,
+                           force: np.ndarray, bend: np.ndarray, deflection: np.ndarray,
+                           k: float) -> OperatingPoint:
+    """
+    Return the magnets' operating point at static forces ``force`` (N along the axes).
+
+    ``F = k (I/Z)^2`` at the nominal gap gives the currents, ``k_i = 2 F / I``,
+    ``k_z = 2 F / Z0``, ``L0 = 2 k / Z0``; ``bend`` (M,) and ``deflection`` (5,) are the
+    model's static coordinates and unit deflections (m).
+    """
+    z0 = magnet.nominal_gap
+    current = z0 * np.sqrt(force / k)
+    l0 = 2.0 * k / z0
+    return OperatingPoint(
+        tilt=float(tilt), cos_tilt=cos_t, bend=bend, deflection=deflection,
+        force=force, horizontal_force=force * np.sqrt(1.0 - cos_t ** 2),
+        current=current, magnet_constant=k, k_i=2.0 * force / current,
+        k_z=2.0 * force / z0, inductance=l0,
+        effective_inductance=l0 + magnet.leakage_inductance,
+        bias_voltage=magnet.resistance * current)
 
 
 def plant_model(cfg: PlateSimConfig) -> ModalPlant:

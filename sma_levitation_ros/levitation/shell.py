@@ -44,7 +44,8 @@ from scipy.optimize import minimize
 
 from .modal import (axis_integrals, beam_function, clamped_function, kirchhoff_stiffness,
                     ModalError, SEED_MODES)
-from .model import ModalPlant, ModelError, N_UNITS, OperatingPoint, OUTER_UNITS, PlateModel
+from .model import (magnet_operating_point, ModalPlant, ModelError, N_UNITS, OUTER_UNITS,
+                    PlateModel)
 from .params import DisturbanceParams, MagnetParams, PlantModelParams, PlateParams, UnitsParams
 
 __all__ = ['Family', 'FreeBeams', 'ClampedBeams', 'ShellPlate', 'ShellState', 'Held',
@@ -544,8 +545,9 @@ class ShellPlateModel(ModalPlant):
         self.seed_projection = basis[[pos[ij] for ij in SEED_MODES]]
         self.static_load = self.phi.T @ self.held.reactions
         self.slope_y = full.shapes(self.points[:, 0], self.points[:, 1], (0, 1)) @ self.held.q
-        self.op = _operating_point(magnet, cos_t, force, heights, m,
-                                   self.design.op.magnet_constant)
+        self.op = magnet_operating_point(magnet, magnet.tilt, cos_t, force, np.zeros(m),
+                                         np.asarray(heights, dtype=float).copy(),
+                                         self.design.op.magnet_constant)
 
     @property
     def frequencies(self) -> np.ndarray:
@@ -556,18 +558,3 @@ class ShellPlateModel(ModalPlant):
     def deflection(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         """Return the static deflection w0 (m, downward, from the units' plane) at points."""
         return self.shell.shapes(x, y) @ self.held.q
-
-
-def _operating_point(magnet: MagnetParams, cos_t: np.ndarray, force: np.ndarray,
-                     heights: np.ndarray, count: int, k: float) -> OperatingPoint:
-    """Magnet constants at the forces ``force`` (N along the axes) with constant ``k``."""
-    z0 = magnet.nominal_gap
-    current = z0 * np.sqrt(force / k)
-    l0 = 2.0 * k / z0
-    return OperatingPoint(
-        tilt=float(magnet.tilt), cos_tilt=cos_t, bend=np.zeros(count),
-        deflection=np.asarray(heights, dtype=float).copy(), force=force,
-        horizontal_force=force * np.sqrt(1.0 - cos_t ** 2), current=current,
-        magnet_constant=k, k_i=2.0 * force / current, k_z=2.0 * force / z0,
-        inductance=l0, effective_inductance=l0 + magnet.leakage_inductance,
-        bias_voltage=magnet.resistance * current)

@@ -74,6 +74,11 @@ class FreeBeams:
 
     indices: tuple[int, ...]
 
+    @staticmethod
+    def function(index: int, xi: np.ndarray, deriv: int) -> np.ndarray:
+        """Return derivative ``deriv`` of the function ``index`` at ``xi``."""
+        return beam_function(index, xi, deriv)
+
     @property
     def count(self) -> int:
         """Return the number of functions."""
@@ -81,23 +86,17 @@ class FreeBeams:
 
     def values(self, xi: np.ndarray, deriv: int) -> np.ndarray:
         """Return the functions' derivative ``deriv`` at ``xi``, shape (len(xi), count)."""
-        return np.stack([beam_function(i, xi, deriv) for i in self.indices], axis=-1)
+        return np.stack([self.function(i, xi, deriv) for i in self.indices], axis=-1)
 
 
 @dataclass(frozen=True)
-class ClampedBeams:
+class ClampedBeams(FreeBeams):
     """Clamped-clamped beam functions of :func:`.modal.clamped_function` (these indices)."""
 
-    indices: tuple[int, ...]
-
-    @property
-    def count(self) -> int:
-        """Return the number of functions."""
-        return len(self.indices)
-
-    def values(self, xi: np.ndarray, deriv: int) -> np.ndarray:
-        """Return the functions' derivative ``deriv`` at ``xi``, shape (len(xi), count)."""
-        return np.stack([clamped_function(i, xi, deriv) for i in self.indices], axis=-1)
+    @staticmethod
+    def function(index: int, xi: np.ndarray, deriv: int) -> np.ndarray:
+        """Return derivative ``deriv`` of the function ``index`` at ``xi``."""
+        return clamped_function(index, xi, deriv)
 
 
 @dataclass(frozen=True)

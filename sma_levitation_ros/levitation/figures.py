@@ -224,7 +224,7 @@ def _compare(runs: _Runs, plant: str, deg: float) -> dict[str, Any]:
             'linear_peak_is_resonance': lin_local,
             'linear_model_elastic_frequency_Hz': sc['elastic_frequency'],
             'linear_model_elastic_damping': sc['elastic_damping'],
-            'std_um': float(sc['std'][0] * 1e6),
+            'std_um': float(sc['std'][0] * 1e6), 'std_all_um': (sc['std'] * 1e6).tolist(),
         }
     c = out['curves']
     if len(spectra) == 2:
@@ -661,7 +661,7 @@ def _summary(runs: _Runs, plants: tuple[str, ...]) -> dict[str, Any]:
                 'linear_peak_reduction_dB', 'modal_lqr_at_resonance_um', 'std_ratio')}
             for ctrl, r in c['curves'].items():
                 row[ctrl] = {k: r.get(k) for k in (
-                    'status', 'std_um', 'resonance_um', 'resonance_frequency_Hz',
+                    'status', 'std_um', 'std_all_um', 'resonance_um', 'resonance_frequency_Hz',
                     'resonance_kind', 'band_max_um', 'band_max_frequency_Hz',
                     'linear_model_elastic_frequency_Hz', 'linear_model_elastic_damping')}
             out[plant][_tilt_key(deg)] = row

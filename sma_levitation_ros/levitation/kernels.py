@@ -28,9 +28,9 @@ import math
 from numba import njit
 import numpy as np
 
-N = 5           #: units (and the seed's modes)
-NY = 2 * N      #: measurements [z, i]
-NT = 3 * N      #: ground truth [z, i, seed-shape coordinates]
+N_UNITS = 5     #: units (and the seed's modes)
+NY = 2 * N_UNITS  #: measurements [z, i]
+NT = 3 * N_UNITS  #: ground truth [z, i, seed-shape coordinates]
 
 # plant scalars (C_M: the number M of modal coordinates, as a float)
 (C_K, C_TWO_K, C_R, C_L_LEAK, C_Z0, C_MIN_GAP, C_MAX_GAP, C_MAX_V, C_M) = range(9)
@@ -59,22 +59,22 @@ def layout(m):
     seed-shape projection (5, m); the last is the length of ``c``.
     """
     o_phic = O_BLOCKS
-    o_k = o_phic + N * m
+    o_k = o_phic + N_UNITS * m
     o_c = o_k + m
     o_force = o_c + m
-    o_offset = o_force + N * m
-    o_static = o_offset + N
+    o_offset = o_force + N_UNITS * m
+    o_static = o_offset + N_UNITS
     o_dist = o_static + m
     o_bias = o_dist + m
-    o_xeq = o_bias + N
-    o_seed = o_xeq + 2 * m + N
+    o_xeq = o_bias + N_UNITS
+    o_seed = o_xeq + 2 * m + N_UNITS
     return (o_phic, o_k, o_c, o_force, o_offset, o_static, o_dist, o_bias, o_xeq, o_seed,
-            o_seed + N * m)
+            o_seed + N_UNITS * m)
 
 
 def work_width(m: int) -> int:
     """Columns of the work array for ``m`` coordinates (states, or the aux row's needs)."""
-    return max(2 * m + N, m + 2 * N)
+    return max(2 * m + N_UNITS, m + 2 * N_UNITS)
 
 
 def sim_constants(k: float, r: float, l_leak: float, z0: float, min_gap: float,
@@ -113,7 +113,7 @@ def gaps(c, x, out):
 def _gaps(c, x, out, m, o_phic, o_offset):
     z0 = z1 = z2 = z3 = z4 = 0.0
     for j in range(m):
-        col = o_phic + N * j
+        col = o_phic + N_UNITS * j
         w = x[j]
         z0 += c[col] * w
         z1 += c[col + 1] * w
@@ -140,13 +140,13 @@ def truth(c, x, out):
     lo = layout(m)
     o_xeq, o_seed = lo[8], lo[9]
     z0 = c[C_Z0]
-    for i in range(N):
+    for i in range(N_UNITS):
         out[i] -= z0
-        out[N + i] = x[2 * m + i] - c[o_xeq + 2 * m + i]
+        out[N_UNITS + i] = x[2 * m + i] - c[o_xeq + 2 * m + i]
         s = 0.0
         for j in range(m):
             s += c[o_seed + m * i + j] * (x[j] - c[o_xeq + j])
-        out[2 * N + i] = s
+        out[2 * N_UNITS + i] = s
 
 
 @njit(**_JIT)
@@ -172,7 +172,7 @@ def clamp_voltage(c, command, out):
     """
     lim = c[C_MAX_V]
     o_bias = layout(int(c[C_M]))[7]
-    for i in range(N):
+    for i in range(N_UNITS):
         v = command[i]
         if not math.isfinite(v):
             v = 0.0
@@ -204,7 +204,7 @@ def _rates(c, x, volt, acc, out, frc, m, o_phic, o_k, o_c, o_force, o_offset):
     _gaps(c, x, frc, m, o_phic, o_offset)
     d0 = d1 = d2 = d3 = d4 = 0.0
     for j in range(m):
-        col = o_phic + N * j
+        col = o_phic + N_UNITS * j
         v = x[m + j]
         d0 += c[col] * v
         d1 += c[col + 1] * v
@@ -214,7 +214,7 @@ def _rates(c, x, volt, acc, out, frc, m, o_phic, o_k, o_c, o_force, o_offset):
     cur_out = 2 * m          # the gap rates wait in the current rates' slots
     out[cur_out], out[cur_out + 1], out[cur_out + 2] = d0, d1, d2
     out[cur_out + 3], out[cur_out + 4] = d3, d4
-    for i in range(N):
+    for i in range(N_UNITS):
         z = frc[i]
         dz = out[cur_out + i]
         inv = 1.0 / max(z, min_gap)
@@ -227,7 +227,7 @@ def _rates(c, x, volt, acc, out, frc, m, o_phic, o_k, o_c, o_force, o_offset):
     for j in range(m):
         a = c[o_k + j] * x[j] + c[o_c + j] * x[m + j]
         a += acc[j]
-        col = o_force + N * j
+        col = o_force + N_UNITS * j
         f = c[col] * f0
         f += c[col + 1] * f1
         f += c[col + 2] * f2
@@ -259,13 +259,13 @@ def step(c, x, volt, work, command, force, h, substeps):
     """
     clamp_voltage(c, command, volt)
     m = int(c[C_M])
-    nx = 2 * m + N
+    nx = 2 * m + N_UNITS
     lo = layout(m)
     o_phic, o_k, o_c, o_force, o_offset = lo[0], lo[1], lo[2], lo[3], lo[4]
     aux = work[W_AUX]
     acc = aux[A_ACC:A_ACC + m]
-    gap = aux[m:m + N]
-    frc = aux[m + N:m + 2 * N]
+    gap = aux[m:m + N_UNITS]
+    frc = aux[m + N_UNITS:m + 2 * N_UNITS]
     hold_accelerations(c, force, acc)
     k1, k2, k3, k4 = work[W_K1], work[W_K2], work[W_K3], work[W_K4]
     xt, xprev = work[W_XT], work[W_XPREV]
@@ -288,7 +288,7 @@ def step(c, x, volt, work, command, force, h, substeps):
             x[j] += (k1[j] + (k2[j] + k3[j]) * 2.0 + k4[j]) * sixth
         _gaps(c, x, gap, m, o_phic, o_offset)
         ok = _all_finite(x)
-        for i in range(N):
+        for i in range(N_UNITS):
             # a NaN fails both comparisons
             if not (gap[i] > min_gap and gap[i] < max_gap):
                 ok = False
@@ -308,9 +308,9 @@ def measure(c, x, noise, out):
     m = int(c[C_M])
     o_xeq = layout(m)[8]
     z0 = c[C_Z0]
-    for i in range(N):
+    for i in range(N_UNITS):
         out[i] = out[i] - z0 + noise[i]
-        out[N + i] = x[2 * m + i] - c[o_xeq + 2 * m + i] + noise[N + i]
+        out[N_UNITS + i] = x[2 * m + i] - c[o_xeq + 2 * m + i] + noise[N_UNITS + i]
 
 
 # ------------------------------------------------------------------------ controller
@@ -406,10 +406,10 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
         row = data[k]
         row[0] = time
         truth(c, x, tr)
-        for i in range(2 * N):
+        for i in range(2 * N_UNITS):
             row[1 + i] = tr[i]
-        for i in range(N):
-            row[1 + 3 * N + i] = tr[2 * N + i]
+        for i in range(N_UNITS):
+            row[1 + 3 * N_UNITS + i] = tr[2 * N_UNITS + i]
         if use_noise:
             measure(c, x, noise[noise_pos], meas)
             noise_pos += 1
@@ -423,8 +423,8 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
             force = dist[dist_pos]
             dist_pos += 1
         s = step(c, x, volt, work, v, force, h, substeps)
-        for i in range(N):
-            row[1 + 2 * N + i] = volt[i] - c[o_bias + i]
+        for i in range(N_UNITS):
+            row[1 + 2 * N_UNITS + i] = volt[i] - c[o_bias + i]
         if s >= 0:
             return k, s, time, noise_pos, dist_pos, count, sat, force
         time += ts
@@ -454,13 +454,13 @@ def warm_up() -> None:
     global _warm
     if _warm:
         return
-    m = N
-    nx = 2 * m + N
-    c = sim_constants(1.0, 1.0, 0.0, 0.5, 1e-3, 1.0, 1.0, np.zeros((N, m)), np.zeros(m),
-                      np.zeros(m), np.zeros((m, N)), np.full(N, 0.5), np.zeros(m),
-                      np.zeros(m), np.zeros(N), np.zeros(nx), np.zeros((N, m)))
+    m = N_UNITS
+    nx = 2 * m + N_UNITS
+    c = sim_constants(1.0, 1.0, 0.0, 0.5, 1e-3, 1.0, 1.0, np.zeros((N_UNITS, m)), np.zeros(m),
+                      np.zeros(m), np.zeros((m, N_UNITS)), np.full(N_UNITS, 0.5), np.zeros(m),
+                      np.zeros(m), np.zeros(N_UNITS), np.zeros(nx), np.zeros((N_UNITS, m)))
     x = np.zeros(nx)
-    volt = np.zeros(N)
+    volt = np.zeros(N_UNITS)
     work = np.zeros((WORK_ROWS, work_width(m)))
     out = np.zeros(nx)
     layout(m)
@@ -468,19 +468,20 @@ def warm_up() -> None:
     truth(c, x, out)
     hold_accelerations(c, 0.0, out)
     clamp_voltage(c, volt, volt)
-    rates(c, x, volt, out, np.zeros(nx), np.zeros(N))
+    rates(c, x, volt, out, np.zeros(nx), np.zeros(N_UNITS))
     lo = layout(m)
     _gaps(c, x, volt, m, lo[0], lo[4])
-    _rates(c, x, volt, out, np.zeros(nx), np.zeros(N), m, lo[0], lo[1], lo[2], lo[3], lo[4])
+    _rates(c, x, volt, out, np.zeros(nx), np.zeros(N_UNITS), m, lo[0], lo[1], lo[2], lo[3], lo[4])
     _all_finite(x)
-    step(c, x, volt, work, np.zeros(N), 0.0, 1e-4, 1)
+    step(c, x, volt, work, np.zeros(N_UNITS), 0.0, 1e-4, 1)
     meas = np.zeros(NY)
     measure(c, x, np.zeros(NY), meas)
-    lc = lqg_constants(np.eye(3 * N), np.zeros((3 * N, NY)), np.zeros((N, 3 * N)),
-                       np.eye(3 * N), np.zeros((3 * N, N)), -np.ones(N), np.ones(N))
-    x_pred, x_est, v = np.zeros(3 * N), np.zeros(3 * N), np.zeros(N)
+    nc = 3 * N_UNITS            # a controller of the five-mode model's size
+    lc = lqg_constants(np.eye(nc), np.zeros((nc, NY)), np.zeros((N_UNITS, nc)), np.eye(nc),
+                       np.zeros((nc, N_UNITS)), -np.ones(N_UNITS), np.ones(N_UNITS))
+    x_pred, x_est, v = np.zeros(nc), np.zeros(nc), np.zeros(N_UNITS)
     lqg_update(lc, x_pred, x_est, meas, v)
-    data = np.zeros((2, 1 + 4 * N))
+    data = np.zeros((2, 1 + 4 * N_UNITS))
     for noise, dist in ((np.zeros((1, NY)), np.zeros(1)), (np.zeros((0, NY)), np.zeros(0))):
         closed_loop(c, x, volt, work, 1e-4, 1, lc, x_pred, x_est, v, meas, noise, 0, dist,
                     0, 0.0, 1e-4, data, 0, 2)

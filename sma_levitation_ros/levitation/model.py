@@ -40,23 +40,21 @@ Magnet tilt (seed Fig. 4), modelled as simply as the five-mode basis allows:
 from __future__ import annotations
 
 from dataclasses import dataclass
-import functools
 import math
 
 import numpy as np
 from scipy.optimize import brentq
 
-from . import kernels as K
+from . import kernels
 from .modal import PlateModes
 from .params import (AmplifierParams, DisturbanceParams, GapLimitsParams, MagnetParams,
-                     PlantModelParams, PlateParams, PlateSensorParams, PlateSimConfig,
-                     UnitsParams)
+                     PlateParams, PlateSensorParams, PlateSimConfig, UnitsParams)
 
 __all__ = ['ModelError', 'OperatingPoint', 'LinearModel', 'ModalPlant', 'PlateModel',
            'Touchdown', 'PlateSim', 'plant_model', 'magnet_operating_point', 'OUTER_UNITS',
            'N_UNITS']
 
-N_UNITS = 5
+N_UNITS = kernels.N_UNITS
 #: indices (0-based) of the tilted outer units
 OUTER_UNITS = (0, 1, 2, 3)
 #: random numbers drawn per refill of the noise buffers (speed, not physics)
@@ -312,20 +310,14 @@ def plant_model(cfg: PlateSimConfig) -> ModalPlant:
     Return the plate model ``plate_sim`` simulates (``cfg.model.kind``).
 
     'five-mode': :class:`PlateModel`; 'shell' and 'kirchhoff':
-    :class:`.shell.ShellPlateModel` (cached: the bent equilibrium takes a second).
+    :class:`.shell.ShellPlateModel` (its bent equilibrium is cached by value).
 
     :raises ModelError: no equilibrium at the tilt.
     """
     if cfg.model.kind == 'five-mode':
         return PlateModel(cfg.plate, cfg.units, cfg.magnet, cfg.disturbance)
-    return _shell_model(cfg.plate, cfg.units, cfg.magnet, cfg.disturbance, cfg.model)
-
-
-@functools.lru_cache(maxsize=32)
-def _shell_model(plate: PlateParams, units: UnitsParams, magnet: MagnetParams,
-                 disturbance: DisturbanceParams, model: PlantModelParams) -> ModalPlant:
     from .shell import ShellPlateModel
-    return ShellPlateModel(plate, units, magnet, disturbance, model)
+    return ShellPlateModel(cfg.plate, cfg.units, cfg.magnet, cfg.disturbance, cfg.model)
 
 
 @dataclass(frozen=True)
@@ -386,7 +378,7 @@ class PlateSim:
         self._bias = op.bias_voltage.copy()
         self._x_eq = np.concatenate([op.bend, np.zeros(m), op.current])
         #: the constants in the kernels' order (:mod:`.kernels`, :func:`.kernels.layout`)
-        self.c = K.sim_constants(
+        self.c = kernels.sim_constants(
             k=op.magnet_constant, r=mg.resistance, l_leak=mg.leakage_inductance,
             z0=self._z0, min_gap=limits.min_gap, max_gap=limits.max_gap,
             max_voltage=amplifier.max_voltage, phic=phic,
@@ -399,9 +391,9 @@ class PlateSim:
         self.x = self._x_eq.copy()
         self.voltage = self._bias.copy()
         #: the kernels' work array (``kernels.WORK_ROWS`` x ``kernels.work_width(M)``)
-        self.work = np.zeros((K.WORK_ROWS, K.work_width(m)))
-        aux = self.work[K.W_AUX]
-        self._acc = aux[K.A_ACC:K.A_ACC + m]
+        self.work = np.zeros((kernels.WORK_ROWS, kernels.work_width(m)))
+        aux = self.work[kernels.W_AUX]
+        self._acc = aux[kernels.A_ACC:kernels.A_ACC + m]
         self._gap = aux[m:m + u]
         self._frc = aux[m + u:m + 2 * u]
         self._truth = np.empty(3 * u)
@@ -410,7 +402,7 @@ class PlateSim:
         self._no_noise = np.zeros(2 * u)
         #: RK4 step (s): the sample period over sensor.substeps
         self.substep_period = self.sample_period / sensor.substeps
-        K.warm_up()
+        kernels.warm_up()
         self.reset()
 
     # ---------------------------------------------------------------- state
@@ -438,7 +430,7 @@ class PlateSim:
     def gaps(self) -> np.ndarray:
         """Return the true gaps Z_n (m), shape (5,)."""
         out = np.empty(N_UNITS)
-        K.gaps(self.c, self.x, out)
+        kernels.gaps(self.c, self.x, out)
         return out
 
     def truth(self) -> np.ndarray:
@@ -449,7 +441,7 @@ class PlateSim:
         the equilibrium (:func:`.kernels.truth`; for the five-mode model ``W - W_s``); the
         returned array is reused by the next call, copy it to keep it.
         """
-        K.truth(self.c, self.x, self._truth)
+        kernels.truth(self.c, self.x, self._truth)
         return self._truth
 
     @property
@@ -490,10 +482,10 @@ class PlateSim:
         the bias voltages; ``force`` (N, downward) acts at the disturbance point.
         """
         self._volt[:] = self._bias + np.asarray(dynamic_voltage, dtype=float)
-        K.hold_accelerations(self.c, float(force), self._acc)
+        kernels.hold_accelerations(self.c, float(force), self._acc)
         out = np.empty(self.x.size)
-        K.rates(self.c, np.ascontiguousarray(state, dtype=float), self._volt, self._acc,
-                out, self._frc)
+        kernels.rates(self.c, np.ascontiguousarray(state, dtype=float), self._volt, self._acc,
+                      out, self._frc)
         return out
 
     def clamp_voltage(self, dynamic_voltage: np.ndarray) -> np.ndarray:
@@ -503,7 +495,7 @@ class PlateSim:
         A non-finite command gives the bias voltage (v = 0) on that channel.
         """
         out = np.empty(N_UNITS)
-        K.clamp_voltage(self.c, np.ascontiguousarray(dynamic_voltage, dtype=float), out)
+        kernels.clamp_voltage(self.c, np.ascontiguousarray(dynamic_voltage, dtype=float), out)
         return out
 
     def draws(self) -> tuple[np.ndarray, int, np.ndarray, int]:
@@ -549,9 +541,9 @@ class PlateSim:
         if self.touchdown is not None:
             return None
         self.force = self._next_force()
-        s = K.step(self.c, self.x, self.voltage, self.work,
-                   np.ascontiguousarray(dynamic_voltage, dtype=float), self.force,
-                   self.substep_period, self.sensor.substeps)
+        s = kernels.step(self.c, self.x, self.voltage, self.work,
+                         np.ascontiguousarray(dynamic_voltage, dtype=float), self.force,
+                         self.substep_period, self.sensor.substeps)
         if s >= 0:
             return self._touchdown(self.time + (s + 1) * self.substep_period)
         self.time += self.sample_period
@@ -573,7 +565,7 @@ class PlateSim:
     def _touchdown(self, t: float) -> Touchdown:
         """Record the touchdown after a substep ending at ``t``; never keep a NaN."""
         if not np.all(np.isfinite(self.x)):
-            self.x[:] = self.work[K.W_XPREV, :self.x.size]
+            self.x[:] = self.work[kernels.W_XPREV, :self.x.size]
             self._gap[:] = self.gaps
         gap = self._gap
         lo, hi = int(np.argmin(gap)), int(np.argmax(gap))
@@ -594,8 +586,8 @@ class PlateSim:
         """
         noise, pos, _, _ = self.draws()
         if noise.shape[0]:
-            K.measure(self.c, self.x, noise[pos], self._meas)
+            kernels.measure(self.c, self.x, noise[pos], self._meas)
             self._noise_pos = pos + 1
         else:
-            K.measure(self.c, self.x, self._no_noise, self._meas)
+            kernels.measure(self.c, self.x, self._no_noise, self._meas)
         return self._meas

@@ -441,6 +441,19 @@ def _plates(plate: PlateParams, modes_x: int, modes_y: int, membrane: bool
     return full, odd
 
 
+@functools.lru_cache(maxsize=64)
+def _held_cached(plate: PlateParams, modes_x: int, modes_y: int, membrane: bool,
+                 points: tuple[tuple[float, ...], ...], heights: tuple[float, ...],
+                 start: tuple[float, ...], symmetric: bool) -> Held:
+    """:func:`held_equilibrium` of the cached basis, cached by value (a second each)."""
+    full, odd = _plates(plate, modes_x, modes_y, membrane)
+    held = held_equilibrium(full, np.array(points), np.array(heights), start=np.array(start),
+                            symmetric=odd if symmetric else None)
+    for array in (held.q, held.reactions, held.stiffness):
+        array.flags.writeable = False       # shared by every model built from it
+    return held
+
+
 def _doubly_symmetric(points: np.ndarray, values: np.ndarray, a: float, b: float) -> bool:
     """Tell whether the points (with their values) map onto themselves in both mirrors."""
     tol = 1e-9 * max(a, b)
@@ -499,8 +512,9 @@ class ShellPlateModel(ModalPlant):
         pos = {ij: p for p, ij in enumerate((i + 1, j + 1) for i, j in full.index)}
         for k, ij in enumerate(SEED_MODES):
             seed_bend[pos[ij]] = self.design.op.bend[k]
-        self.held = held_equilibrium(full, self.points, heights, start=seed_bend,
-                                     symmetric=odd if symmetric else None)
+        self.held = _held_cached(plate, model.modes_x, model.modes_y, model.kind == 'shell',
+                                 tuple(map(tuple, self.points)), tuple(heights),
+                                 tuple(seed_bend), symmetric)
         if not self.held.held_stiffness > 0.0:
             raise ModelError(
                 f'at tilt {math.degrees(magnet.tilt):.2f} deg the plate held at the units '

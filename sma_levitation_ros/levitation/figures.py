@@ -271,7 +271,7 @@ def _spectrum_figure(runs: _Runs, plant: str, deg: float, path: Path, number: in
     ax.set_xlabel('frequency (Hz)')
     ax.set_ylabel('amplitude at sensor 1 (µm)')
     ax.legend(fontsize='small', loc='upper right')
-    _save(fig, path, f'Fig. {number}: amplitude spectrum at sensor 1, tilt {deg:g}° '
+    _save(fig, path, f'Fig. {number}: amplitude spectrum at sensor 1, tilt {deg:g}°\n'
           f'({PLANT_LABELS[plant]}; Welch, {sp.segment:g} s Hann segments)')
     return out
 
@@ -390,7 +390,7 @@ def _modal_figure(cfg: PlateConfig, tilts: tuple[float, ...], path: Path) -> dic
     ax.set_ylabel('free bent-plate frequency (Hz; negative: unstable alone)')
     ax.set_ylim(-10.0, 30.0)
     ax.legend(fontsize='x-small', loc='upper left', ncol=2)
-    _save(fig, path, 'Modal frequencies of the bent free plate against tilt '
+    _save(fig, path, 'Modal frequencies of the bent free plate against tilt\n'
           '(red: the symmetric shape buckles when held; the plate takes another)')
     return out
 

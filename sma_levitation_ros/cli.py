@@ -232,7 +232,8 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
     tilt = None if args.tilt_deg is None else math.radians(args.tilt_deg)
     if args.realtime and args.engine != 'ros':
         raise UsageError('--realtime needs --engine ros')
-    meta = {'engine': args.engine, 'controller': args.controller, 'overrides': args.set,
+    meta = {'engine': args.engine, 'controller': args.controller, 'plant': cfg.sim.model.kind,
+            'overrides': args.set,
             'params_file': str(args.params) if args.params else 'config/plate.yaml'}
     try:
         if args.engine == 'ros':
@@ -255,8 +256,9 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
     scores = score(result, cfg)
     report = write_run(args.out, result, scores, meta)
     print(f'{args.controller:9s} tilt {report["tilt_deg"]:4.1f} deg  std z1 '
-          f'{report["std_m"][0] * 1e6:6.2f} um  peak {report["spectrum_peak_m"] * 1e6:6.3f} um '
-          f'at {report["spectrum_peak_frequency_Hz"]:4.2f} Hz  touchdowns {report["touchdowns"]}')
+          f'{report["std_m"][0] * 1e6:6.2f} um  resonance {report["resonance_peak_m"] * 1e6:6.3f} '
+          f'um at {report["resonance_peak_frequency_Hz"]:4.2f} Hz  '
+          f'touchdowns {report["touchdowns"]}')
     return 0
 
 
@@ -290,9 +292,10 @@ def _cmd_figures_plate(args: argparse.Namespace) -> int:
     for deg in ('0', '7'):
         key = next(k for k in result if k.endswith(f'spectrum_tilt{deg}'))
         r = result[key]
-        if r.get('peak_reduction_dB') is not None:
-            print(f'tilt {deg} deg  band peak {r["peak_reduction_dB"]:5.1f} dB lower with the '
-                  f'modal LQR (linear loop {r["linear_peak_reduction_dB"]:5.1f} dB)')
+        if r.get('resonance_reduction_dB') is not None:
+            b = r['curves']['one-dof']
+            print(f'tilt {deg} deg  1-DOF resonance at {b["resonance_frequency_Hz"]:4.1f} Hz '
+                  f'{r["resonance_reduction_dB"]:5.1f} dB above the modal LQR there')
     print(f'{len(FIGURES)} figures and figures.json in {args.out}')
     return 0
 

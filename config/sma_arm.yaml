@@ -213,7 +213,7 @@
       gate_max_consecutive: 5
     governor:
       # fastest heating, in the estimator's heat balance, once T may have reached the heating curve (its estimate plus margin_std combined standard deviations) [degC/s]; range [1, 10000]
-      rate: 40.0
+      rate: 38.0
       # before the first transformation: uncertainty of where the heating curve lies, beyond the estimate's own (ambient, transformation temperatures, stress influence) [degC]; range [0, 100]
       kinetics_std: 12.0
       # the same after the first transformation has located the curve [degC]; range [0, 100]

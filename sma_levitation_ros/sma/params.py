@@ -286,7 +286,7 @@ class EkfParams(Params):
 class HeatingGovernorParams(Params):
     """Upper limit of the wire voltage from the estimate and its covariance."""
 
-    rate: float = param(40.0, unit='degC/s', lo=1.0, hi=1e4, description=(
+    rate: float = param(38.0, unit='degC/s', lo=1.0, hi=1e4, description=(
         "fastest heating, in the estimator's heat balance, once T may have reached the "
         'heating curve (its estimate plus margin_std combined standard deviations)'))
     kinetics_std: float = param(12.0, unit='degC', lo=0.0, hi=100.0, description=(

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sma_levitation_ros.control.metrics import (
-    json_safe, MetricsError, rms, rms_error, step_metrics,
+    json_safe, lag_compensated_rms_error, MetricsError, rms, rms_error, step_metrics,
 )
 
 DT = 1e-3
@@ -143,6 +143,41 @@ def test_rms_error():
         rms_error(t, y, 1.0, t_from=10.0)
     with pytest.raises(ValueError, match='length'):
         rms_error(t, y, [1.0, 2.0])
+
+
+@pytest.mark.parametrize('lag, gain', [(0.137, 1.0), (0.0, 1.0), (0.0424, 0.8)])
+def test_lag_compensated_error_of_a_delayed_attenuated_sine(lag, gain):
+    omega = 2.0
+    t = np.arange(0.0, 20.0, DT)
+    ref = np.sin(omega * t)
+    y = gain * np.sin(omega * (t - lag))
+    err, found = lag_compensated_rms_error(t, y, ref, t_from=2.0, max_lag=0.6)
+    assert found == pytest.approx(lag, abs=DT)
+    # what is left is the amplitude error (1 - gain) sin: RMS (1 - gain) / sqrt(2)
+    assert err == pytest.approx((1.0 - gain) / math.sqrt(2.0), abs=2e-3)
+    assert err <= rms_error(t, y, ref, t_from=2.0)
+
+
+def test_lag_compensated_error_searches_only_up_to_max_lag():
+    t = np.arange(0.0, 1.0 + 4.0 * math.pi, DT)      # two periods from t_from = 1 s
+    ref = np.sin(t)
+    y = np.sin(t - 0.5)
+    err, found = lag_compensated_rms_error(t, y, ref, t_from=1.0, max_lag=0.2)
+    assert found == pytest.approx(0.2)
+    # sin(t - 0.5) - sin(t - 0.2) = -2 sin(0.15) cos(t - 0.35): RMS sqrt(2) sin(0.15)
+    assert err == pytest.approx(math.sqrt(2.0) * math.sin(0.15), rel=2e-3)
+
+
+@pytest.mark.parametrize('kwargs, needle', [
+    ({'max_lag': 0.0}, 'max_lag'), ({'max_lag': 1.0, 'resolution': -1.0}, 'resolution'),
+    ({'max_lag': 1.0, 't_from': 99.0}, 'no sample'),
+])
+def test_lag_compensated_error_validation(kwargs, needle):
+    t = np.arange(0.0, 2.0, DT)
+    with pytest.raises(MetricsError, match=needle):
+        lag_compensated_rms_error(t, np.sin(t), np.sin(t), **kwargs)
+    with pytest.raises(MetricsError, match='increasing'):
+        lag_compensated_rms_error(t[::-1], t, t, max_lag=1.0)
 
 
 def test_json_safe():

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['MetricsError', 'step_metrics', 'rms', 'rms_error', 'json_safe']
+__all__ = ['MetricsError', 'step_metrics', 'rms', 'rms_error', 'lag_compensated_rms_error',
+           'json_safe']
 
 
 class MetricsError(ValueError):
@@ -174,6 +175,56 @@ def rms_error(t: Any, y: Any, ref: Any, *, t_from: float = 0.0) -> float:
     if not np.any(mask):
         raise MetricsError(f'no sample at t >= {t_from:g} s')
     return rms(y[mask] - r[mask])
+
+
+def lag_compensated_rms_error(t: Any, y: Any, ref: Any, *, t_from: float = 0.0,
+                              max_lag: float, resolution: float = 1e-3
+                              ) -> tuple[float, float]:
+    """
+    Smallest RMS of ``y(t) - ref(t - lag)`` over lags in ``[0, max_lag]``, and that lag.
+
+    The reference is delayed by linear interpolation between its samples (held at its
+    first value before ``t[0]``); the error is evaluated over ``t >= t_from``. The lag
+    is searched on a grid of 10 ``resolution`` steps, then refined to ``resolution``
+    around the best coarse lag (the RMS is smooth in the lag for a tracked sine).
+
+    :param t: sample times (s), shape (N,), increasing.
+    :param y: response, shape (N,).
+    :param ref: reference, shape (N,).
+    :param t_from: start of the evaluated stretch (s).
+    :param max_lag: largest lag searched (s, > 0).
+    :param resolution: lag resolution (s, > 0).
+
+    :return: ``(rms, lag)``: the RMS error (unit of ``y``) and the lag (s) that gives it.
+
+    :raises MetricsError: mismatched shapes, non-finite data, times not increasing, no
+        sample at ``t >= t_from`` or bad options.
+    """
+    t = _as_1d('t', t)
+    y = _as_1d('y', y)
+    r = _as_1d('ref', ref)
+    if not t.shape == y.shape == r.shape:
+        raise MetricsError(
+            f't, y and ref differ in length ({t.size}, {y.size}, {r.size})')
+    if np.any(np.diff(t) <= 0.0):
+        raise MetricsError('t must be increasing')
+    t_from = _check_scalar('t_from', t_from)
+    max_lag = _check_scalar('max_lag', max_lag, positive=True)
+    resolution = _check_scalar('resolution', resolution, positive=True)
+    mask = t >= t_from
+    if not np.any(mask):
+        raise MetricsError(f'no sample at t >= {t_from:g} s')
+    tm, ym = t[mask], y[mask]
+
+    def error(lag: float) -> float:
+        return float(np.sqrt(np.mean((ym - np.interp(tm - lag, t, r)) ** 2)))
+
+    coarse = 10.0 * resolution
+    lags = np.arange(0.0, max_lag + 0.5 * coarse, coarse).clip(max=max_lag)
+    best = min(lags, key=error)
+    fine = np.unique((best + resolution * np.arange(-10, 11)).clip(0.0, max_lag))
+    lag = float(min(fine, key=error))
+    return error(lag), lag
 
 
 def json_safe(obj: Any) -> Any:

@@ -73,9 +73,9 @@ def test_sweeps_report_step_metrics(figures):
         curves = result[name]['curves']
         assert len(curves) == n, name
         for scores in curves.values():
-            assert {'settling_time_s', 'overshoot_pct', 'steady_state_error_deg',
+            assert {'settling_time_s', 'overshoot_percent', 'steady_state_error_deg',
                     'peak_temperature_degC'} <= set(scores)
-    rms = result['fig11_sine_slow']['curves']['sine:30,15,0.6']['rms_error_deg']
+    rms = result['fig11_sine_slow']['curves']['sine:30,15,0.6']['rms_tracking_error_deg']
     assert 0.0 <= rms < 45.0
 
 

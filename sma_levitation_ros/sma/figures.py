@@ -5,7 +5,7 @@ Plots of SMA arm runs and the paper's figures regenerated in simulation.
 
 :func:`plot_timeseries` draws one closed-loop log (angle, stress, temperature, voltage).
 :func:`make_paper_figures` re-runs the experiments behind Figs. 2 and 4-16 of the seed
-paper (REFERENCE.md §1, "What the paper shows") and writes one PNG per figure plus
+paper (docs/sma_model.md, "What the paper shows") and writes one PNG per figure plus
 ``figures.json`` with each figure's key numbers (step metrics, RMS tracking errors,
 peak wire temperatures).
 
@@ -28,8 +28,9 @@ import numpy as np
 from .closed_loop import simulate
 from .config import SmaConfig
 from .plant import SmaArmPlant
+from .report import step_segments, tracking_errors, tracking_from
 from ..control import setpoints
-from ..control.metrics import json_safe, rms_error, step_metrics
+from ..control.metrics import json_safe, rms_error
 from ..params import replace_flat
 from ..plotting import figure as _figure, save as _save
 
@@ -54,7 +55,6 @@ SWEEP_GAIN = 10e-3              # N m: K of Figs. 13, 15, 16
 SWEEP_GAIN_PHI = 0.05           # rad/s: Phi of Fig. 14
 INERTIA_FACTORS = (1.0, 2.0, 0.5)   # controller I_e / true I_e (Fig. 15)
 DAMPING_FACTORS = (1.0, 0.5, 1.2)   # controller c / true c (Fig. 16)
-TRACK_FROM = 2.0                # s: RMS tracking errors skip the initial transient
 DOWN_RAMP_DELAY = 3.0           # s: hold 50 deg before the down ramp starts
 
 Data = dict[str, np.ndarray]
@@ -168,55 +168,31 @@ class _Runner:
         return self._cache[key]
 
     def score(self, case: _Case) -> tuple[Data, dict[str, Any]]:
-        """Run ``case``; step metrics for a constant reference, else tracking errors."""
+        """
+        Run ``case`` and score it as :func:`..report.score_run` does.
+
+        A step: its step metrics (:func:`..report.step_segments`); any other reference:
+        its tracking errors (:func:`..report.tracking_errors`), the peak temperature and,
+        for repeating steps, every step's metrics keyed ``'<t>s:<from>-><to>'`` (deg).
+        """
         data = self.data(case)
         ref = case.reference
+        duration = float(data['t'][-1])
+        steps = step_segments(data, ref, duration)
         if ref.kind == 'step':
-            return data, _step_scores(data, math.degrees(ref.targets()[0]), 0.0)
-        return data, _tracking_scores(data, ref, case.duration * self.scale)
+            return data, _step_numbers(steps[0])
+        out: dict[str, Any] = {**tracking_errors(data, ref),
+                               'peak_temperature_degC': float(np.max(data['T']))}
+        if ref.kind == 'steps':
+            out['steps'] = {f'{s["t_start"]:g}s:{s["from_deg"]:g}->{s["target_deg"]:g}':
+                            _step_numbers(s) for s in steps}
+        return data, out
 
 
-def _step_scores(data: Data, target_deg: float, y0_deg: float, *, t_step: float = 0.0,
-                 t_end: float | None = None) -> dict[str, float]:
-    """Step metrics of the angle (deg) in ``[t_step, t_end]``, and the peak temperature."""
-    t = data['t']
-    t_end = float(t[-1]) if t_end is None else t_end
-    m = step_metrics(t, _deg(data['theta']), target_deg, y0_deg, t_step=t_step,
-                     t_end=t_end, band=0.02, tail=min(1.0, 0.5 * (t_end - t_step)))
-    window = (t >= t_step) & (t <= t_end)
-    return {
-        'settling_time_s': m['settling_time'],
-        'overshoot_pct': m['overshoot'],
-        'steady_state_error_deg': m['steady_state_error'],
-        'rise_time_s': m['rise_time'],
-        'peak_temperature_degC': float(np.max(data['T'][window])),
-    }
-
-
-def _tracking_scores(data: Data, reference: setpoints.Reference,
-                     duration: float) -> dict[str, Any]:
-    """RMS and largest angle error after the first seconds; step metrics per switch."""
-    t = data['t']
-    t_from = min(TRACK_FROM, 0.5 * float(t[-1]))
-    err = _deg(data['theta'] - data['theta_ref'])[t >= t_from]
-    out: dict[str, Any] = {
-        'rms_error_deg': rms_error(t, _deg(data['theta']), _deg(data['theta_ref']),
-                                   t_from=t_from),
-        'max_abs_error_deg': float(np.max(np.abs(err))),
-        'peak_temperature_degC': float(np.max(data['T'])),
-        'rms_from_s': t_from,
-    }
-    if reference.kind == 'steps':
-        steps = {}
-        previous = 0.0                   # the arm starts on the stop
-        for t0, t1, target in reference.segments(duration):
-            target_deg = math.degrees(target)
-            if t1 - t0 >= 0.5 and target_deg != previous:
-                steps[f'{t0:g}s:{previous:g}->{target_deg:g}'] = _step_scores(
-                    data, target_deg, previous, t_step=t0, t_end=t1)
-            previous = target_deg
-        out['steps'] = steps
-    return out
+def _step_numbers(segment: dict[str, float]) -> dict[str, float]:
+    """Return a step's metrics without its segment bounds."""
+    return {k: v for k, v in segment.items()
+            if k not in ('t_start', 't_end', 'from_deg', 'target_deg')}
 
 
 def _with(cfg: SmaConfig, changes: dict[str, float]) -> SmaConfig:
@@ -359,7 +335,7 @@ def _fig07_stress_tracking(run: _Runner, path: Path) -> dict[str, Any]:
     case = _step_case('smc', 'sliding mode', run.cfg)
     data, scores = run.score(case)
     t = data['t']
-    t_from = min(TRACK_FROM, 0.5 * float(t[-1]))
+    t_from = tracking_from(t[-1])
     fig, axes = _figure(2, height=3.0)
     ax = axes[0, 0]
     ax.plot(t, _mpa(data['sigma_ref']), 'k--', lw=1.0, label='σ_d (sliding mode)')
@@ -497,8 +473,8 @@ _BUILDERS: dict[str, Callable[[_Runner, Path], dict[str, Any]]] = {
 FIGURES = tuple(_BUILDERS)
 
 
-def make_paper_figures(cfg: SmaConfig, out_dir: Path, *,
-                       duration_scale: float = 1.0) -> dict[str, dict]:
+def make_paper_figures(cfg: SmaConfig, out_dir: Path, *, duration_scale: float = 1.0,
+                       only: Sequence[str] | None = None) -> dict[str, dict]:
     """
     Regenerate the paper's Figs. 2 and 4-16 in simulation.
 
@@ -511,22 +487,30 @@ def make_paper_figures(cfg: SmaConfig, out_dir: Path, *,
     :param out_dir: output folder (created).
     :param duration_scale: factor on every closed-loop run's duration (> 0; e.g. 0.3 for
         a quick test). The open-loop runs of Fig. 4 always last 12 s.
+    :param only: names of :data:`FIGURES` to make (default: all).
 
     :return: ``{name: {'path': str, ...key numbers}}``. Angles in deg, stresses in MPa,
         temperatures in degC, times in s; step metrics (2 % band) are
-        ``settling_time_s``, ``overshoot_pct``, ``steady_state_error_deg``,
-        ``rise_time_s`` and ``peak_temperature_degC``; tracking figures give
-        ``rms_error_deg`` and ``max_abs_error_deg`` (from ``rms_from_s``) and
-        ``peak_temperature_degC``. Multi-curve figures nest them under ``curves``
-        (Fig. 6 under ``smc`` and ``pid``).
+        ``settling_time_s``, ``overshoot_percent``, ``steady_state_error_deg``,
+        ``rise_time_s`` and ``peak_temperature_degC``; tracking figures give those of
+        :func:`..report.tracking_errors` and ``peak_temperature_degC``. Both are the
+        definitions of the run's report.json. Multi-curve figures nest them under
+        ``curves`` (Fig. 6 under ``smc`` and ``pid``).
 
-    :raises ValueError: ``duration_scale`` is not finite and positive.
+    :raises ValueError: ``duration_scale`` is not finite and positive, or an unknown
+        name in ``only``.
     """
+    names = FIGURES if only is None else tuple(only)
+    unknown = sorted(set(names) - set(FIGURES))
+    if unknown:
+        raise ValueError(f'unknown figure {unknown[0]!r}; known: {", ".join(FIGURES)}')
     run = _Runner(cfg, duration_scale)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     result: dict[str, dict] = {}
     for name, build in _BUILDERS.items():
+        if name not in names:
+            continue
         path = out_dir / f'{name}.png'
         numbers = build(run, path)
         result[name] = {'path': str(path), **numbers}

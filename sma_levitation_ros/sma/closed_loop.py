@@ -25,9 +25,11 @@ from ..control.setpoints import Reference
 __all__ = ['CONTROLLERS', 'COLUMNS', 'simulate', 'StressLoop', 'PositionLoop']
 
 CONTROLLERS = ('smc', 'pid')
-#: recorded columns (SI: s, rad, rad/s, Pa, degC, V); true values unsuffixed
+#: recorded columns (SI: s, rad, rad/s, Pa, degC, V); true values unsuffixed. V is the
+#: voltage the amplifier applied over the interval after the sample (0 V while cut off),
+#: V_cmd the controller's command for it, clamped to [0, max_voltage]
 COLUMNS = ('t', 'theta', 'theta_measured', 'theta_ref', 'omega', 'sigma', 'sigma_hat',
-           'sigma_ref', 'T', 'T_hat', 'xi', 'V', 'theta_hat', 'omega_hat')
+           'sigma_ref', 'T', 'T_hat', 'xi', 'V', 'theta_hat', 'omega_hat', 'V_cmd')
 
 
 class StressLoop:
@@ -87,8 +89,9 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
         ref = reference.sample(t)
         voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt))
         th, om, sg, tp = plant.x
-        append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], plant.xi,
-                voltage, est[0], est[1]))
+        xi = plant.xi
         plant.step(voltage, dt)
+        append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], xi,
+                plant.voltage, est[0], est[1], voltage))
     table = np.array(rows, dtype=np.float64).reshape(n, len(COLUMNS))
     return {c: table[:, i].copy() for i, c in enumerate(COLUMNS)}

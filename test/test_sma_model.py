@@ -445,7 +445,7 @@ def test_rk4_accuracy_through_transformation():
     errs = {n: math.degrees(float(np.max(np.abs(_transformation_run(n) - ref))))
             for n in (1, 2, 4, 8)}
     print('max theta error (deg) vs substeps=64:', errs)
-    assert errs[SensorParams().substeps] < 0.05
+    assert errs[SensorParams().substeps] < 1e-6        # the README's claim
     assert errs[1] > errs[2] > errs[4] > errs[8]
 
 
@@ -541,27 +541,70 @@ def test_jacobian_xi_matches_finite_differences(name, x, volts, mem, in_band):
         np.testing.assert_array_equal(jac[4], np.zeros(5))
 
 
+def _xi_rate(model: SmaModel, mem: PhaseMemory, sigma: float, temp: float,
+             dsigma: float, dtemp: float) -> float:
+    """Return xi' along the motion: the branch's curve differenced along (sigma', T')."""
+    h = 1e-6                                               # s
+    ahead = model.xi(sigma + dsigma * h, temp + dtemp * h, mem.copy())[0]
+    behind = model.xi(sigma - dsigma * h, temp - dtemp * h, mem.copy())[0]
+    return (ahead - behind) / (2.0 * h)
+
+
 @pytest.mark.parametrize('name,x,volts,mem,in_band', _jacobian_cases(),
                          ids=[c[0] for c in _jacobian_cases()])
-def test_estimator_form_reduces_to_the_plant_on_the_curve(name, x, volts, mem, in_band):
+def test_plant_rates_satisfy_eqs_1_3_and_6(name, x, volts, mem, in_band):
     """
-    With xi = xi(sigma, T) on the branch, derivatives_xi is derivatives plus xi'.
+    The plant's rates solve the model's equations, written out here from the parameters.
 
-    xi' is computed here by the chain rule along the motion: a central difference of
-    the branch's curve along (sigma', T'), (xi(sigma + sigma' h, T + T' h) -
-    xi(sigma - sigma' h, T - T' h)) / 2h.
+    Eq. 1 (arm), eq. 6 (heat) and eq. 3 in its implicit form sigma' = D eps' + Theta T'
+    + Omega xi', with xi' from a difference of the kinetics along the motion: the code
+    solves eq. 3 for sigma' in closed form, this checks that the solution satisfies it.
+    """
+    model = SmaModel(PARAMS)
+    xi = model.xi(x[2], x[3], mem)[0]
+    rates = model.derivatives(*x, volts, mem.copy())
+    dxi = _xi_rate(model, mem, x[2], x[3], rates[2], rates[3])
+    if in_band:
+        assert abs(dxi) > 1e-3                            # the wire is transforming
+    else:
+        assert dxi == 0.0
+    _assert_eqs_1_3_6(x, volts, xi, rates, dxi)
+
+
+def _assert_eqs_1_3_6(x, volts: float, xi: float, rates, dxi: float) -> None:
+    """Assert (theta', omega', sigma', T') solve eqs. 1, 3 and 6 at x with xi and xi'."""
+    a, w = PARAMS.arm, PARAMS.wire
+    k = wire_constants()
+    theta, omega, sigma, temp = x
+    dtheta, domega, dsigma, dtemp = rates[:4]
+    torque = k['k_sigma'] * sigma - load_torque(theta) - a.damping * omega
+    assert dtheta == omega
+    assert domega == pytest.approx(torque / a.inertia, rel=1e-12)
+    h = w.h0 + w.h2 * temp ** 2
+    assert dtemp == pytest.approx(
+        (volts ** 2 / k['R'] - h * k['Ac'] * (temp - w.ambient_temperature)) / k['mcp'],
+        rel=1e-12)
+    modulus = w.modulus_austenite + xi * (w.modulus_martensite - w.modulus_austenite)
+    eps_rate = -k['strain_per_rad'] * omega
+    rhs = (modulus * eps_rate + w.thermal_coefficient * dtemp
+           - w.max_recoverable_strain * modulus * dxi)
+    assert dsigma == pytest.approx(rhs, rel=1e-5, abs=1e-3)   # Pa/s; xi' by differences
+
+
+@pytest.mark.parametrize('name,x,volts,mem,in_band', _jacobian_cases(),
+                         ids=[c[0] for c in _jacobian_cases()])
+def test_estimator_form_on_the_curve_adds_the_kinetics_rate(name, x, volts, mem, in_band):
+    """
+    With xi = xi(sigma, T) on the branch, derivatives_xi gives the plant's eqs. and xi'.
+
+    xi' is computed here by the chain rule along the motion (:func:`_xi_rate`).
     """
     model = SmaModel(PARAMS)
     xi = model.xi(x[2], x[3], mem)[0]
     rates = model.derivatives_xi(*x, xi, volts, mem.copy())
-    plant_rates = model.derivatives(*x, volts, mem.copy())
     assert len(rates) == 5
-    np.testing.assert_allclose(rates[:4], plant_rates, rtol=1e-12, atol=0.0)
-    dsigma, dtemp = plant_rates[2], plant_rates[3]
-    h = 1e-6                                               # s
-    ahead = model.xi(x[2] + dsigma * h, x[3] + dtemp * h, mem.copy())[0]
-    behind = model.xi(x[2] - dsigma * h, x[3] - dtemp * h, mem.copy())[0]
-    chain = (ahead - behind) / (2.0 * h)
+    _assert_eqs_1_3_6(x, volts, xi, rates, rates[4])
+    chain = _xi_rate(model, mem, x[2], x[3], rates[2], rates[3])
     if in_band:
         assert abs(chain) > 1e-3                           # the wire is transforming
     else:

@@ -1,6 +1,6 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
-"""Tests of the SMA figures: every paper figure is written, with plausible key numbers."""
+"""Tests of the SMA figures: every paper figure is written, with the README's numbers."""
 
 from __future__ import annotations
 
@@ -32,8 +32,9 @@ def assert_png(path: Path) -> None:
 
 @pytest.fixture(scope='module')
 def figures(tmp_path_factory):
+    """Every figure at full length: the README's numbers (the plots cost more than the runs)."""
     out = tmp_path_factory.mktemp('figures')
-    return out, make_paper_figures(SmaConfig(), out, duration_scale=0.3)
+    return out, make_paper_figures(SmaConfig(), out)
 
 
 def test_every_figure_is_written(figures):
@@ -52,31 +53,102 @@ def test_figures_json_matches_result(figures):
     assert parsed == result
 
 
-def test_static_stress_has_interior_maximum(figures):
-    fig02 = figures[1]['fig02_static_stress']
-    assert 15.0 < fig02['max_angle_deg'] < 40.0
-    assert fig02['max_stress_MPa'] > fig02['stress_at_0deg_MPa']
+# The README's "What it shows (measured)" table, figure by figure, to its printed
+# precision: a change of the model, the controllers or the metrics that moves one of
+# these numbers must change the README with it.
+
+def test_fig02_static_stress(figures):
+    fig = figures[1]['fig02_static_stress']
+    assert fig['max_stress_MPa'] == pytest.approx(185.9, abs=0.05)
+    assert fig['max_angle_deg'] == pytest.approx(27.1, abs=0.05)
+    assert fig['stress_at_0deg_MPa'] == pytest.approx(169.5, abs=0.05)
+    assert fig['stress_at_60deg_MPa'] == pytest.approx(165.9, abs=0.05)
 
 
-def test_open_loop_voltages_differ(figures):
+def test_fig04_open_loop(figures):
     curves = figures[1]['fig04_open_loop']['curves']
-    assert curves['7.2 V']['final_angle_deg'] > curves['7.0 V']['final_angle_deg'] + 10.0
+    assert curves['7.0 V']['final_angle_deg'] == pytest.approx(12.0, abs=0.05)
+    assert curves['7.2 V']['final_angle_deg'] == pytest.approx(98.6, abs=0.05)
 
 
-def test_sweeps_report_step_metrics(figures):
-    result = figures[1]
-    assert set(result['fig06_regulation']) == {'path', 'smc', 'pid'}
-    assert set(result['fig06_regulation']['smc']) == {'20deg', '30deg', '40deg', '50deg',
-                                                      '60deg'}
-    for name, n in (('fig13_lambda', 3), ('fig14_gain', 4), ('fig15_inertia', 3),
-                    ('fig16_damping', 3)):
-        curves = result[name]['curves']
-        assert len(curves) == n, name
-        for scores in curves.values():
-            assert {'settling_time_s', 'overshoot_percent', 'steady_state_error_deg',
-                    'peak_temperature_degC'} <= set(scores)
-    rms = result['fig11_sine_slow']['curves']['sine:30,15,0.6']['rms_tracking_error_deg']
-    assert 0.0 <= rms < 45.0
+def test_figs05_06_regulation(figures):
+    fig = figures[1]['fig06_regulation']
+    smc = [fig['smc'][f'{deg}deg'] for deg in (20, 30, 40, 50, 60)]
+    assert [c['settling_time_s'] for c in smc] == pytest.approx(
+        [1.00, 1.22, 1.25, 1.28, 1.32], abs=0.005)
+    assert max(c['overshoot_percent'] for c in smc) <= 0.6
+    assert max(abs(c['steady_state_error_deg']) for c in smc) <= 0.002
+    assert max(c['peak_temperature_degC'] for c in smc) <= 96.3
+    pid = fig['pid']
+    assert pid['40deg']['settling_time_s'] == pytest.approx(5.4, abs=0.05)
+    assert pid['40deg']['overshoot_percent'] == 0.0
+    assert pid['20deg']['settling_time_s'] == pytest.approx(6.4, abs=0.05)
+    assert pid['50deg']['overshoot_percent'] == pytest.approx(21.0, abs=0.5)
+    assert pid['60deg']['overshoot_percent'] == pytest.approx(61.0, abs=0.5)
+    assert max(c['peak_temperature_degC'] for c in pid.values()) == pytest.approx(107.0,
+                                                                                  abs=0.5)
+
+
+def test_fig09_repeating_steps(figures):
+    curves = figures[1]['fig09_repeating_steps']['curves']
+    steps = curves['steps:0,45@5']['steps']
+    assert len(steps) == 3                                   # 0 -> 45 -> 0 -> 45
+    assert max(s['settling_time_s'] for s in steps.values()) < 1.8
+    assert len(curves['steps:45,60@5']['steps']) == 4
+
+
+def test_fig10_ramps(figures):
+    curves = figures[1]['fig10_ramp']['curves']
+    assert curves['ramp:0,50@10']['rms_tracking_error_deg'] == pytest.approx(0.07, abs=0.005)
+    assert curves['ramp:50,10@10+3s']['rms_tracking_error_deg'] == pytest.approx(1.0,
+                                                                                 abs=0.05)
+
+
+def test_figs11_12_sines(figures):
+    slow = figures[1]['fig11_sine_slow']['curves']['sine:30,15,0.6']
+    fast = figures[1]['fig12_sine_fast']['curves']['sine:30,15,2']
+    assert slow['rms_tracking_error_deg'] == pytest.approx(0.17, abs=0.005)
+    assert fast['rms_tracking_error_deg'] == pytest.approx(3.6, abs=0.05)
+
+
+def test_fig13_lambda_trend(figures):
+    """Larger lambda: faster (settling and rise); overshoot below 1 % with no trend."""
+    curves = figures[1]['fig13_lambda']['curves']
+    lam = [curves[f'lambda={x:g}'] for x in (1, 2, 3)]
+    settling = [c['settling_time_s'] for c in lam]
+    assert settling == pytest.approx([3.41, 2.05, 1.58], abs=0.005)
+    rise = [c['rise_time_s'] for c in lam]
+    assert rise[0] > rise[1] > rise[2]
+    assert [c['overshoot_percent'] for c in lam] == pytest.approx([0.8, 0.2, 0.6], abs=0.05)
+
+
+def test_fig14_gain_trend(figures):
+    """Larger K: faster rise, more overshoot; K = 0.4 mN m loses the arm."""
+    curves = figures[1]['fig14_gain']['curves']
+    k = [curves[f'K={x:g}mNm'] for x in (1, 5, 10)]
+    assert [c['rise_time_s'] for c in k] == pytest.approx([1.63, 0.79, 0.73], abs=0.005)
+    overshoot = [c['overshoot_percent'] for c in k]
+    assert overshoot == pytest.approx([0.25, 1.15, 4.57], abs=0.05)
+    lost = curves['K=0.4mNm']
+    assert lost['settling_time_s'] is None                   # never settles (JSON null)
+    assert lost['steady_state_error_deg'] > 30.0             # ran away past the set-point
+
+
+def test_figs15_16_model_errors(figures):
+    curves = [*figures[1]['fig15_inertia']['curves'].values(),
+              *figures[1]['fig16_damping']['curves'].values()]
+    assert len(curves) == 6
+    settling = [c['settling_time_s'] for c in curves]
+    assert min(settling) == pytest.approx(1.48, abs=0.005)
+    assert max(settling) == pytest.approx(1.75, abs=0.005)
+    assert max(c['overshoot_percent'] for c in curves) <= 0.6
+
+
+def test_only_makes_the_named_figures(tmp_path):
+    result = make_paper_figures(SmaConfig(), tmp_path, only=['fig02_static_stress'])
+    assert set(result) == {'fig02_static_stress'}
+    with pytest.raises(ValueError, match="unknown figure 'fig99'"):
+        make_paper_figures(SmaConfig(), tmp_path, only=['fig99'])
 
 
 def test_bad_duration_scale(tmp_path):

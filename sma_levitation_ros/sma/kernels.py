@@ -340,9 +340,13 @@ def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
     Propagate state ``x`` (5) and covariance ``p`` (5x5) in place over dt.
 
     Transition ``I + A dt + (A dt)^2 / 2`` from the Jacobian at the start. ``work`` is
-    scratch of shape (4, 5, 5). If the result is not finite, state and memory are
-    kept, ``p`` grows by Q dt and False is returned.
+    scratch of shape (5, 5, 5): the Jacobian, the transition, a product, the noise
+    density and A dt (a smaller one raises ValueError: numba does not bounds-check).
+    If the result is not finite, state and memory are kept, ``p`` grows by Q dt and
+    False is returned.
     """
+    if work.shape[0] < 5 or work.shape[1] != 5 or work.shape[2] != 5:
+        raise ValueError('ekf_predict: work must have shape (5, 5, 5)')
     a, f, tmp, qd, ad = work[0], work[1], work[2], work[3], work[4]
     jacobian_xi(c, m, x[0], x[1], x[2], x[3], x[4], voltage, a)
     process_noise(c, q, q_fraction, x[4], qd)

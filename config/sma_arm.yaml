@@ -1,4 +1,4 @@
-# Parameters of the SMA-actuated arm (REFERENCE.md §1), one section per node.
+# Parameters of the SMA-actuated arm (docs/sma_model.md), one section per node.
 #
 # The same file feeds the core runner (`sma-levitation run sma --engine core`) and the
 # nodes (`ros2 run sma_levitation_ros <node> --ros-args --params-file config/sma_arm.yaml`).
@@ -11,17 +11,17 @@
 # to study robustness, e.g. `--set sma_sliding_mode.arm.inertia=1.706e-3` (2 I_e), or a
 # bare key (`--set arm.inertia=...`) to change the plant and every copy together.
 #
-# Calibration of the assumed values (the papers' tables were lost), measured with
-#   sma-levitation figures sma --out out/figures
-# - Wire: 150 um Flexinol (50.8 ohm/m), l0 = 0.5 m, so R = 25.4 ohm and the cooling time
-#   constant m c_p/(h A_c) = 1.69 s. Steady temperature 87.8 degC at 7.0 V, 91.7 degC at
-#   7.2 V: inside the stress-shifted A_s..A_f band (84.7..94.7 degC at 170 MPa). Fig. 4:
-#   7.0 V lifts the arm to 12 deg; 7.2 V passes the stress maximum and runs away to the
-#   strain limit (99 deg) - the instability that makes the paper control stress.
-# - Transmission: n = 1, r_p = 20 mm (the reference's n = 2, r_p = 25 mm would need 10 %
-#   strain at 60 deg, more than eps_L = 6.7 %). 60 deg needs 4.2 % strain (63 % of eps_L).
-#   Static stress sigma_s = 170 MPa at 0 deg, maximum 186 MPa at 27 deg (Fig. 2).
-# - Arm: I_e, c, M g L_c, k_t, tau_s0 as proposed in REFERENCE.md.
+# Calibration of the assumed values (the papers' tables were lost); the figures below
+# are computed from the sma_arm_sim section (docs/sma_model.md derives them):
+# - Wire: 150 um NiTi, 50.8 ohm/m, l0 = 0.5 m: R = 25.4 ohm, cooling time
+#   constant m c_p/(h A_c) = 1.69 s at ambient. Steady temperature 87.8 degC at 7.0 V,
+#   91.7 degC at 7.2 V; the stress-shifted A_s..A_f band at the resting stress
+#   (169.5 MPa) is 84.5..94.5 degC. What 7.0 and 7.2 V do (Fig. 4): README,
+#   `sma-levitation figures sma`.
+# - Transmission: n = 1, r_p = 20 mm: 60 deg needs 4.2 % strain
+#   (63 % of eps_L = 6.7 %; the seed's n = 2, r_p = 25 mm would need 10.5 %).
+#   Static stress sigma_s = 169.5 MPa at 0 deg, maximum 185.9 MPa at 27.1 deg (Fig. 2).
+# - Arm: I_e, c, M g L_c, k_t, tau_s0 as in docs/sma_model.md.
 
 /**/sma_arm_sim:
   ros__parameters:

@@ -67,9 +67,32 @@ def load_sma_config(path: str | Path | None = None,
                      setpoint=cast(SmaSetpointConfig, s['sma_setpoint']))
 
 
-#: top of config/sma_arm.yaml: how to use it and why the assumed values are what they are
-HEADER = """\
-# Parameters of the SMA-actuated arm (REFERENCE.md §1), one section per node.
+def header(cfg: SmaConfig) -> str:
+    """
+    Top of config/sma_arm.yaml: how to use it, and the calibration figures of ``cfg``.
+
+    Every figure is computed from the plant's parameters (``sma_arm_sim``); the
+    derivations are in docs/sma_model.md.
+    """
+    import math
+
+    from .model import SmaModel
+    p = cfg.sim.model
+    model = SmaModel(p)
+    tr, w, arm = p.transmission, p.wire, p.arm
+    sigma0 = model.static_stress(0.0)
+    a_s, a_f = model.transformation_band(sigma0)
+    # interior maximum of sigma_s where d/dtheta (M g L_c cos theta + k_t theta) = 0
+    if 0.0 < arm.spring_stiffness < arm.gravity_torque:
+        peak = math.asin(arm.spring_stiffness / arm.gravity_torque)
+        statics = (f'maximum {model.static_stress(peak) * 1e-6:.1f} MPa at '
+                   f'{math.degrees(peak):.1f} deg (Fig. 2)')
+    else:
+        statics = 'no interior maximum'
+    strain_60 = model.strain_per_rad * math.radians(60.0)
+    seed_60 = 2.0 * 0.025 / w.length * math.radians(60.0)
+    return f"""\
+# Parameters of the SMA-actuated arm (docs/sma_model.md), one section per node.
 #
 # The same file feeds the core runner (`sma-levitation run sma --engine core`) and the
 # nodes (`ros2 run sma_levitation_ros <node> --ros-args --params-file config/sma_arm.yaml`).
@@ -82,17 +105,24 @@ HEADER = """\
 # to study robustness, e.g. `--set sma_sliding_mode.arm.inertia=1.706e-3` (2 I_e), or a
 # bare key (`--set arm.inertia=...`) to change the plant and every copy together.
 #
-# Calibration of the assumed values (the papers' tables were lost), measured with
-#   sma-levitation figures sma --out out/figures
-# - Wire: 150 um Flexinol (50.8 ohm/m), l0 = 0.5 m, so R = 25.4 ohm and the cooling time
-#   constant m c_p/(h A_c) = 1.69 s. Steady temperature 87.8 degC at 7.0 V, 91.7 degC at
-#   7.2 V: inside the stress-shifted A_s..A_f band (84.7..94.7 degC at 170 MPa). Fig. 4:
-#   7.0 V lifts the arm to 12 deg; 7.2 V passes the stress maximum and runs away to the
-#   strain limit (99 deg) - the instability that makes the paper control stress.
-# - Transmission: n = 1, r_p = 20 mm (the reference's n = 2, r_p = 25 mm would need 10 %
-#   strain at 60 deg, more than eps_L = 6.7 %). 60 deg needs 4.2 % strain (63 % of eps_L).
-#   Static stress sigma_s = 170 MPa at 0 deg, maximum 186 MPa at 27 deg (Fig. 2).
-# - Arm: I_e, c, M g L_c, k_t, tau_s0 as proposed in REFERENCE.md.
+# Calibration of the assumed values (the papers' tables were lost); the figures below
+# are computed from the sma_arm_sim section (docs/sma_model.md derives them):
+# - Wire: {tr.wire_diameter * 1e6:.0f} um NiTi, {w.resistance_per_length:g} ohm/m, \
+l0 = {w.length:g} m: R = {model.resistance:.1f} ohm, cooling time
+#   constant m c_p/(h A_c) = {model.cooling_time_constant():.2f} s at ambient. \
+Steady temperature {model.steady_temperature(7.0):.1f} degC at 7.0 V,
+#   {model.steady_temperature(7.2):.1f} degC at 7.2 V; \
+the stress-shifted A_s..A_f band at the resting stress
+#   ({sigma0 * 1e-6:.1f} MPa) is {a_s:.1f}..{a_f:.1f} degC. \
+What 7.0 and 7.2 V do (Fig. 4): README,
+#   `sma-levitation figures sma`.
+# - Transmission: n = {tr.wire_count:g}, r_p = {tr.pulley_radius * 1e3:g} mm: \
+60 deg needs {strain_60 * 100:.1f} % strain
+#   ({strain_60 / w.max_recoverable_strain * 100:.0f} % of eps_L = \
+{w.max_recoverable_strain * 100:.1f} %; the seed's n = 2, r_p = 25 mm would need \
+{seed_60 * 100:.1f} %).
+#   Static stress sigma_s = {sigma0 * 1e-6:.1f} MPa at 0 deg, {statics}.
+# - Arm: I_e, c, M g L_c, k_t, tau_s0 as in docs/sma_model.md.
 """
 
 
@@ -106,7 +136,7 @@ def config_yaml(cfg: SmaConfig | None = None) -> str:
     cfg = SmaConfig() if cfg is None else cfg
     sections = dict(zip(SECTIONS, (cfg.sim, cfg.ekf, cfg.sliding_mode, cfg.stress_pid,
                                    cfg.position_pid, cfg.setpoint)))
-    return HEADER + '\n' + format_params_yaml(sections)
+    return header(cfg) + '\n' + format_params_yaml(sections)
 
 
 if __name__ == '__main__':

@@ -341,13 +341,16 @@ def run(duration: float, only: Sequence[str]) -> dict[str, Any]:
     return res
 
 
+#: package measurement -> its floor
+RATIO_PAIRS = {'sma_1kHz': 'floor_ring4_1kHz', 'plate_1kHz': 'floor_ring2_1kHz',
+               'plate_2kHz': 'floor_ring2_2kHz', 'sma_lockstep': 'floor_ring4_lockstep',
+               'plate_lockstep': 'floor_ring2_lockstep'}
+
+
 def ratios(res: dict[str, Any]) -> dict[str, float]:
     """Package figures over their floors (same invocation)."""
-    pairs = {'sma_1kHz': 'floor_ring4_1kHz', 'plate_1kHz': 'floor_ring2_1kHz',
-             'plate_2kHz': 'floor_ring2_2kHz', 'sma_lockstep': 'floor_ring4_lockstep',
-             'plate_lockstep': 'floor_ring2_lockstep'}
     out = {}
-    for pkg, floor in pairs.items():
+    for pkg, floor in RATIO_PAIRS.items():
         a, b = res.get(pkg, {}), res.get(floor, {})
         for key in ('commands_per_tick', 'within_period', 'latency_p50_ms', 'latency_p99_ms',
                     'sim_s_per_wall_s'):
@@ -396,26 +399,46 @@ def table(res: dict[str, Any]) -> str:
     rows.append('')
     rows.append('targets:')
     for t in res.get('targets', []):
-        rows.append(f"  {t['figure']:<40} {t['value']:10.3f}  target {t['op']} {t['target']:g}"
-                    f"  {'met' if t['met'] else 'NOT met'}")
+        value = '-' if t['value'] is None else format(t['value'], '10.3f')
+        rows.append(f"  {t['figure']:<40} {value:>10}  target {t['op']} {t['target']:g}"
+                    f"  {'met' if t['met'] else 'NOT met'}"
+                    + (f" ({t['why']})" if 'why' in t else ''))
     return '\n'.join(rows)
 
 
 def check_targets(res: dict[str, Any]) -> list[dict[str, Any]]:
-    """Each target with the measured value."""
+    """
+    Each target of a measurement that was run, with the measured value.
+
+    A target whose measurement crashed, gave no finite value, or (a ratio) lacks its
+    floor is not met; ``why`` says what happened. Targets of measurements left out with
+    ``--only`` are not listed.
+    """
     out = []
     for key, fig, target, higher in TARGETS:
         if key.startswith('ratio:'):
             name = key[6:]
+            sources = name.split('.', 1)[0], RATIO_PAIRS[name.split('.', 1)[0]]
             value = res.get('ratios', {}).get(name)
         else:
             name = f'{key}.{fig}'
+            sources = (key,)
             value = res.get(key, {}).get(fig)
-        if not isinstance(value, (int, float)):
-            continue
-        out.append({'figure': name, 'value': value, 'target': target,
-                    'op': '>=' if higher else '<=',
-                    'met': value >= target if higher else value <= target})
+        if not any(src in res for src in sources):
+            continue                                  # not selected
+        row = {'figure': name, 'value': value, 'target': target,
+               'op': '>=' if higher else '<='}
+        crashed = [f'{src}: {res[src]["error"]}' for src in sources
+                   if 'error' in res.get(src, {})]
+        missing = [src for src in sources if src not in res]
+        if crashed or missing:
+            row.update(met=False, value=None, why='; '.join(
+                crashed + [f'{src}: not measured' for src in missing]))
+        elif not (isinstance(value, (int, float)) and math.isfinite(value)):
+            row.update(met=False, value=None, why=f'no finite value ({value!r})')
+        else:
+            row['met'] = value >= target if higher else value <= target
+        out.append(row)
     return out
 
 
@@ -441,6 +464,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     (a.out / 'benchmarks.json').write_text(json.dumps(res, indent=2) + '\n')
     print(table(res))
     print(f'\nwritten: {a.out / "benchmarks.json"}')
+    crashed = [k for k, v in res.items() if isinstance(v, dict) and 'error' in v]
+    if crashed:
+        print(f'bench: failed: {", ".join(crashed)}', file=sys.stderr)
+        return 1
     return 0
 
 

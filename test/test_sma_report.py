@@ -4,12 +4,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from sma_levitation_ros.control.setpoints import parse_reference
+from sma_levitation_ros.params import replace_flat
 from sma_levitation_ros.sma.closed_loop import simulate
 from sma_levitation_ros.sma.config import SmaConfig
 from sma_levitation_ros.sma.params import WireParams
@@ -125,3 +127,16 @@ def test_peak_voltage_ignores_an_unknown_last_applied_voltage():
     data['V'][-1] = math.nan            # the ros engine: nothing applied after the last one
     data['V'][10] = 12.5
     assert score_run(data, parse_reference('step:40'), WIRE)['peak_voltage_V'] == 12.5
+
+
+def test_the_table_records_the_applied_voltage_and_the_command():
+    """Above the cut-off temperature the amplifier applies 0 V whatever is commanded."""
+    cfg = SmaConfig()
+    cfg = dataclasses.replace(cfg, sim=replace_flat(cfg.sim, {'sensor.max_temperature': 90.0}))
+    data = simulate(cfg, parse_reference('step:60'), 'smc', 4.0)
+    hot = data['T'] > 90.0
+    assert np.count_nonzero(hot) > 50                   # the 60 deg step runs hotter
+    assert np.all(data['V'][hot] == 0.0)                # cut off
+    assert data['V_cmd'][hot].max() > 5.0               # while the PID asks for more
+    ok = data['T'] < 85.0                               # below the hysteresis: as commanded
+    np.testing.assert_array_equal(data['V'][ok], data['V_cmd'][ok])

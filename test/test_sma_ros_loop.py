@@ -48,11 +48,16 @@ def test_lockstep_nodes_add_nothing_to_the_core_loop(ros_run):
     core = simulate(SmaConfig(), parse_reference('step:40'), 'smc', 2.5)
     assert len(ros['t']) == len(core['t']) == 2501
     rms = math.degrees(float(np.sqrt(np.mean((ros['theta'] - core['theta']) ** 2))))
-    print(f'true theta, ros vs core: {rms:.3g} deg RMS')
+    commands = np.abs(ros['V_cmd'] - core['V_cmd']).max()
+    applied = np.abs(ros['V'][:-1] - core['V'][:-1]).max()   # the last: after the run
+    print(f'true theta, ros vs core: {rms:.3g} deg RMS; commands {commands:.3g} V, '
+          f'applied {applied:.3g} V apart')
     assert rms <= 0.5
-    assert np.abs(ros['V'] - core['V']).max() < 1e-3          # the same commands
-    for col in ('theta_measured', 'sigma_hat', 'T_hat', 'sigma_ref', 'V', 'xi'):
+    assert commands < 1e-3
+    assert applied < 1e-3
+    for col in ('theta_measured', 'sigma_hat', 'T_hat', 'sigma_ref', 'V_cmd', 'xi'):
         assert np.isfinite(ros[col]).all(), col
+    assert np.isfinite(ros['V'][:-1]).all() and np.isnan(ros['V'][-1])
 
 
 def test_run_reports_no_missed_deadline_and_no_lost_message(ros_run):
@@ -108,7 +113,9 @@ def test_step_targets_hold_through_the_nodes(tmp_path, deg):
 def test_position_pid_baseline_runs_over_dds(tmp_path):
     table, stats = run_sma_ros(SmaConfig(), 'step:40', 'pid', 1.0, tmp_path / 'run')
     core = simulate(SmaConfig(), parse_reference('step:40'), 'pid', 1.0)
-    assert np.abs(table['V'] - core['V']).max() < 1e-3
+    commands = np.abs(table['V_cmd'] - core['V_cmd']).max()
+    print(f'position PID, ros vs core: commands {commands:.3g} V apart')
+    assert commands < 1e-3
     assert np.isnan(table['sigma_ref']).all()               # no stress loop in this one
     assert stats.missed_deadlines == stats.resent_samples
 
@@ -147,8 +154,11 @@ def test_realtime_table_voltage_is_what_the_amplifier_applied(tmp_path):
     _write_realtime_bag(tmp_path / 'a', applied, commands)
     table, _ = bag_to_table(tmp_path / 'a', lockstep=False)
     assert table['V'][:-1].tolist() == applied[1:] and math.isnan(table['V'][-1])
-    # without effort (an encoder alone) the table falls back to the commands by arrival
+    # V_cmd: the command in force at each sample, by arrival
+    assert math.isnan(table['V_cmd'][0]) and math.isnan(table['V_cmd'][1])
+    assert table['V_cmd'][2:].tolist() == [5.0, 6.0, 7.0]
+    # without effort (an encoder alone) what was applied is unknown
     _write_realtime_bag(tmp_path / 'b', [None] * 5, commands)
     table, _ = bag_to_table(tmp_path / 'b', lockstep=False)
-    assert math.isnan(table['V'][0]) and math.isnan(table['V'][1])
-    assert table['V'][2:].tolist() == [5.0, 6.0, 7.0]
+    assert np.isnan(table['V']).all()
+    assert table['V_cmd'][2:].tolist() == [5.0, 6.0, 7.0]

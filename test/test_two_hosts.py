@@ -336,7 +336,7 @@ def _check_step(table: dict[str, np.ndarray], stats: dict[str, Any], label: str
     assert m['overshoot'] <= 5.0
     assert abs(math.degrees(m['steady_state_error'])) <= 0.2
     assert rms <= 0.5
-    assert np.abs(table['V'] - core['V']).max() < 1e-3       # the same commands
+    assert np.abs(table['V_cmd'] - core['V_cmd']).max() < 1e-3   # the same commands
     assert stats['samples'] == N_SAMPLES
     assert stats['missed_deadlines'] == stats['resent_samples']
     assert set(stats['exit_codes'].values()) == {0}, stats['exit_codes']

@@ -120,10 +120,11 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     Rebuild the core engine's columns from a recorded SMA bag.
 
     Samples are the simulator's joint_states stamps; stamped topics join by stamp, the
-    unstamped voltage and martensite fraction by order (lockstep) or by reception time
-    (real time). In real time V is the voltage the amplifier applied over the interval
-    after each sample (the next sample's joint_states effort; NaN for the last), when
-    every sample carries it. Time is relative to the first sample. Missing values are NaN.
+    unstamped command (V_cmd) and martensite fraction by order (lockstep) or by
+    reception time (real time). V is the voltage the amplifier applied over the
+    interval after each sample: the next sample's joint_states effort (NaN for the last
+    sample, and for all if the samples carry no effort). Time is relative to the first
+    sample. Missing values are NaN.
 
     :return: (table, each node's last diagnostics values, by node name).
     """
@@ -166,14 +167,12 @@ def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None
     join('temperature_estimate', {'T_hat': lambda m: m.temperature})
     join('stress_setpoint', {'sigma_ref': lambda m: m.fluid_pressure})
     join('angle_setpoint', {'theta_ref': lambda m: m.position[0]})
-    # real time: what the amplifier applied after each sample is the next sample's effort
-    applied = (np.array([m.effort[0] if len(m.effort) else np.nan for _, m in samples[1:]])
-               if not lockstep else np.zeros(0))
-    for topic, col in (('wire_voltage', 'V'), ('true_martensite_fraction', 'xi')):
+    # what the amplifier applied after each sample is the next sample's effort
+    applied = np.array([m.effort[0] if len(m.effort) else np.nan for _, m in samples[1:]])
+    if applied.size and np.isfinite(applied).all():
+        table['V'][:-1] = applied
+    for topic, col in (('wire_voltage', 'V_cmd'), ('true_martensite_fraction', 'xi')):
         msgs = series.get(topic, [])
-        if col == 'V' and applied.size and np.isfinite(applied).all():
-            table['V'][:-1] = applied
-            continue
         if lockstep:
             values = [m.data for _, m in msgs][:n]
             table[col][:len(values)] = values

@@ -101,7 +101,8 @@ def plot_timeseries(data: dict[str, np.ndarray], path: str | os.PathLike[str],
         ('stress σ (MPa)', _mpa, (('sigma', 'σ', '-'), ('sigma_hat', 'σ̂ (EKF)', ':'),
                                   ('sigma_ref', 'σ_ref', '--'))),
         ('temperature T (°C)', np.asarray, (('T', 'T', '-'), ('T_hat', 'T̂ (EKF)', ':'))),
-        ('voltage V (V)', np.asarray, (('V', 'V', '-'),)),
+        ('voltage V (V)', np.asarray, (('V', 'V applied', '-'),
+                                       ('V_cmd', 'V commanded', ':'))),
     )
     for ax, (ylabel, conv, curves) in zip(axes[:, 0], panels):
         for key, label, style in curves:

@@ -4,7 +4,8 @@
 ``sma-levitation``: run a closed loop, regenerate the paper figures, run the demo.
 
 Usage errors (bad reference, unknown ``--set`` key, value out of range) print one line
-naming the problem and exit with status 2 before anything is written.
+naming the problem and exit with status 2 before anything is written. ``demo`` exits
+with status 1 when its score is not full.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from .params import ParamError
 __all__ = ['main']
 
 EXIT_USAGE = 2
+EXIT_MISSED = 1
 DEMO_STEPS_DEG = (20, 30, 40, 50, 60)
 DEMO_DURATION_S = 8.0
 
@@ -277,6 +279,9 @@ def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
        sma_stress_pid as processes, step to 40 deg, recorded to ros_smc_step40/bag;
     2. core engine: steps to 20..60 deg with the two-part controller and the position-PID
        baseline (the paper's Figs. 5-6), and the same 40 deg step to compare engines.
+
+    The score counts the sliding-mode runs that meet every target; the return value is
+    :data:`EXIT_MISSED` unless all of them do.
     """
     import numpy as np
     if (args.out / 'ros_smc_step40' / 'bag').exists():
@@ -312,9 +317,16 @@ def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
              'ros_run': {k: ros.get(k) for k in ('settling_time_s', 'overshoot_percent',
                                                  'steady_state_error_deg', 'ros')},
              'runs': rows}
+    missed = [r['reference'] for r in smc if not r['all_targets_met']]
+    missed += [] if ros['all_targets_met'] else ['step:40 (ros engine)']
+    score['all_targets_met'] = not missed
     (args.out / 'score.json').write_text(json.dumps(json_safe(score), indent=2) + '\n')
     print(f'score {score["score"]}  mean smc settling {score["mean_settling_time_smc_s"]:.2f} s'
           f'  ros vs core {engines_rms:.2e} deg RMS  -> {args.out}/score.json')
+    if missed:
+        print(f'sma-levitation: score {score["score"]}: missed the targets: '
+              f'{", ".join(missed)}', file=sys.stderr)
+        return EXIT_MISSED
     return 0
 
 

@@ -90,3 +90,44 @@ def test_a_ros2_run_params_file_runs_with_a_note_per_node_level_key(tmp_path, ca
     assert err.count('note: ') == 1
     assert 'sma_ekf: autostart: false applies to ros2 run only; the runner sets it' in err
     assert (out / 'report.json').exists()
+
+
+def _core_for_ros(monkeypatch):
+    """
+    Let the demo's ros-engine run use the core engine.
+
+    The demo's score and exit status are under test here, not DDS: the ros engine is
+    tested against the core engine in test_sma_ros_loop.py (lockstep, equal to 1e-6 deg).
+    """
+    from sma_levitation_ros.engine import sma_ros
+    from sma_levitation_ros.engine.common import RosRunStats
+    from sma_levitation_ros.sma.closed_loop import simulate
+
+    def run_core(cfg, spec, controller, duration, out, *, realtime=False):
+        from sma_levitation_ros.control.setpoints import parse_reference
+        return simulate(cfg, parse_reference(spec), controller, duration), RosRunStats()
+    monkeypatch.setattr(sma_ros, 'run_sma_ros', run_core)
+
+
+@pytest.mark.parametrize('overrides, status, score', [
+    ([], 0, '2/2'),
+    # lambda = 0.3 1/s: the sliding surface decays with a 3.3 s time constant, so no step
+    # settles within the demo's 8 s
+    (['--set', 'smc.surface_slope=0.3'], 1, '0/2'),
+])
+def test_demo_exit_status_says_whether_the_score_is_full(tmp_path, capsys, monkeypatch,
+                                                         overrides, status, score):
+    from sma_levitation_ros import cli
+    _core_for_ros(monkeypatch)
+    monkeypatch.setattr(cli, 'DEMO_STEPS_DEG', (40,))     # fewer runs; 40 deg: both engines
+    out = tmp_path / 'demo'
+    assert main(['demo', '--out', str(out)] + overrides) == status
+    captured = capsys.readouterr()
+    saved = json.loads((out / 'score.json').read_text())
+    assert saved['score'] == score
+    assert saved['all_targets_met'] is (status == 0)
+    if status:
+        assert captured.err.count('\n') == 1
+        assert f'score {score}: missed the targets: step:40, step:40 (ros engine)' in captured.err
+    else:
+        assert captured.err == ''

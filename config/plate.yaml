@@ -1,4 +1,5 @@
-# Parameters of the levitated flexible steel plate (REFERENCE.md §2), one section per node.
+# Parameters of the levitated flexible steel plate (docs/plate_model.md), one section per
+# node.
 #
 # Regenerate with `python -m sma_levitation_ros.levitation.config > config/plate.yaml`.
 # Sections are keyed /**/NODE so they apply in any namespace. SI units and radians.
@@ -7,35 +8,26 @@
 # carry their own copy of the plant model (plate, units, magnet): by default equal to
 # plate_sim's. A bare key (`--set magnet.tilt=0.1222`) changes the plant and every copy.
 #
-# Derived from these values (levitation.modal / levitation.model), not stored:
-# - plate mass 1.017 kg, D = E h^3 / 12(1 - nu^2) = 0.371 N m; free modes 0, 0, 0,
-#   1.97 Hz (twist X2 Y2), 4.14 Hz (first bending X1 Y3).
-# - flat plate: corner F0 = 1.585 N, centre 3.640 N (I0 = 0.758 A); k = 1.59e-4 N m^2/A^2,
-#   L0 = 63 mH, L_eff = 93 mH; open-loop unstable poles 44.5 .. 56.2 1/s.
+# Derived from the plate_sim values (levitation.modal / levitation.model), not stored:
+# - plate mass 1.017 kg, D = E h^3 / 12(1 - nu^2) = 0.371 N m;
+#   free modes 0, 0, 0, 1.97 Hz, 4.14 Hz.
+# - flat plate: corner F0 = 1.585 N, centre 3.640 N (I0 = 0.758 A);
+#   k = 1.585e-04 N m^2/A^2, L0 = 63 mH, L_eff = 93 mH (L_eff/R = 9.3 ms);
+#   open-loop unstable poles 44.5 .. 56.2 1/s.
 # - magnet.tilt bends the plate so its slope at the outer units matches the faces; the
 #   centre unit's share falls (1.52 N at 5 deg, 0.66 N at 7 deg) and reaches zero at the
 #   natural deflection angle 8.53 deg (seed: 8.5 deg); past it there is no equilibrium.
 #
 # Choices for the assumed values:
-# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
-#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
-#   the hold exactly. The core engine runs a 20 s loop in about 0.06 s (10 kHz: 0.4 s;
-#   compiled kernels, levitation/kernels.py), so the rate is not chosen for speed.
-# - lqr.q = 5e6, q_s = 1e3 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the
-#   bandwidth), the same for both controllers. `sma-levitation figures plate` sweeps
-#   q = 1e5..1e7, q_s = 1e2..1e4 (elastic_mode in figures.json). Linear loops with this
-#   disturbance and noise, largest sensor-1 amplitude in 2.9..5.4 Hz, 1-DOF above modal
-#   LQR (flat / 7 deg, q_s = 1e3): q = 1e5: 6.2 / 2.3 dB; 1e6: 6.3 / 4.2; 5e6: 5.5 / 8.4;
-#   1e7: 3.6 / 11.2. No weight of the grid gives >= 6 dB at both tilts, and none gives
-#   the 1-DOF loop a resonance on the flat plate (its elastic mode stays at 9.7..24.6 Hz,
-#   zeta >= 0.58): flat, each unit's static share of the weight (0.162 / 0.371 kg) is
-#   within 10 % of the mass it drives (0.173 / 0.411 kg), so the lumped models are nearly
-#   right; bent 7 deg, the centre unit is designed for 0.067 kg and drives 0.411 kg, and
-#   the 1-DOF elastic mode falls to 5.7 Hz, zeta 0.25. 5e6 keeps that effect >= 8 dB.
-# - disturbance: 0.2 N white force at the plate centre, held per sample (1.6 % of the
-#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre). A
-#   coloured force would not make a flat-plate resonance: the pole is the loop's, and
-#   for one force input the 1-DOF / modal LQR ratio at each frequency is the same.
+# - sample_rate 1000 Hz: Ts = 1 ms (the seed lost its DSP period; 0.1..1 ms assumed);
+#   lqrd accounts for the hold exactly.
+# - lqr: q = 5e6, q_s = 1e3 (1-DOF: 5e6, 1e3); q in 1e5..1e7 keeps
+#   the first elastic mode inside the control bandwidth. `sma-levitation figures plate`
+#   sweeps q = 1e5..1e7, q_s = 1e2..1e4 and reports both loops' elastic mode and band
+#   peak (figures.json; README, "Plate (measured)").
+# - disturbance: a white force of 0.2 N std at (0.4, 0.3) m, held per sample. A
+#   coloured force would not make a flat-plate resonance: the pole is the loop's, and for
+#   one force input the 1-DOF / modal LQR ratio at each frequency is the same.
 
 /**/plate_sim:
   ros__parameters:

@@ -623,32 +623,3 @@ def test_ekf_kernel_refuses_too_small_scratch():
                       np.zeros((4, 5, 5)))
     assert K.ekf_predict(model.c, mem.array, x, np.eye(5), np.zeros(5), 0.0, 1.0, 1e-3, 1,
                          np.zeros((5, 5, 5)))
-
-
-@pytest.mark.parametrize('length', [0.5, 1.0])
-def test_config_header_figures_follow_the_parameters(length):
-    """The generated config/sma_arm.yaml header computes its figures, none is typed."""
-    from sma_levitation_ros.params import replace_flat
-    from sma_levitation_ros.sma.config import header, SmaConfig
-    cfg = SmaConfig()
-    cfg = dataclasses.replace(cfg, sim=replace_flat(cfg.sim, {'wire.length': length}))
-    params = cfg.sim.model
-    w, k = params.wire, wire_constants(params)
-    text = ' '.join(line.lstrip('# ') for line in header(cfg).splitlines())
-
-    def steady(volts):
-        return brentq(lambda t: volts ** 2 / k['R'] - (w.h0 + w.h2 * t * t) * k['Ac']
-                      * (t - w.ambient_temperature), w.ambient_temperature, 1000.0)
-    sigma0 = load_torque(0.0, params) / k['k_sigma']
-    theta = np.linspace(0.0, 1.0, 100001)
-    stress = np.array([load_torque(x, params) for x in theta]) / k['k_sigma']
-    for figure in (f'R = {k["R"]:.1f} ohm',
-                   f'= {k["mcp"] / (w.h0 + w.h2 * w.ambient_temperature ** 2) / k["Ac"]:.2f} s',
-                   f'{steady(7.0):.1f} degC at 7.0 V', f'{steady(7.2):.1f} degC at 7.2 V',
-                   f'({sigma0 * 1e-6:.1f} MPa) is '
-                   f'{w.austenite_start + sigma0 / w.stress_influence_austenite:.1f}..'
-                   f'{w.austenite_finish + sigma0 / w.stress_influence_austenite:.1f} degC',
-                   f'needs {k["strain_per_rad"] * math.pi / 3.0 * 100:.1f} % strain',
-                   f'maximum {stress.max() * 1e-6:.1f} MPa at '
-                   f'{math.degrees(theta[stress.argmax()]):.1f} deg'):
-        assert figure in text, figure

@@ -71,9 +71,39 @@ def load_plate_config(path: str | Path | None = None,
                        one_dof=cast(PlateOneDofConfig, s['plate_one_dof']))
 
 
-#: top of config/plate.yaml: how to use it and why the assumed values are what they are
-HEADER = """\
-# Parameters of the levitated flexible steel plate (REFERENCE.md §2), one section per node.
+def header(cfg: PlateConfig) -> str:
+    """
+    Top of config/plate.yaml: how to use it, and the figures derived from ``cfg``.
+
+    The derived figures are computed from the plate_sim section (levitation.modal,
+    levitation.model); docs/plate_model.md derives them.
+    """
+    import math
+
+    import numpy as np
+
+    from .model import ModelError, PlateModel
+    sim = cfg.sim
+    model = PlateModel(sim.plate, sim.units, sim.magnet)
+    modes = model.modes
+    flat = model.operating_point(0.0)
+    poles = np.linalg.eigvals(model.linear().a).real
+    poles = poles[poles > 0.0]
+    free = ', '.join(f'{f:.2f} Hz' if f > 1e-9 else '0' for f in modes.frequencies)
+    centre = []
+    for deg in (5.0, 7.0):
+        try:
+            force = model.operating_point(math.radians(deg)).force[-1]
+            centre.append(f'{force:.2f} N at {deg:g} deg')
+        except ModelError:
+            centre.append(f'no equilibrium at {deg:g} deg')
+    l_eff = flat.effective_inductance
+
+    def sci(x: float) -> str:
+        return f'{x:.3g}'.replace('e+0', 'e').replace('e+', 'e')
+    return f"""\
+# Parameters of the levitated flexible steel plate (docs/plate_model.md), one section per
+# node.
 #
 # Regenerate with `python -m sma_levitation_ros.levitation.config > config/plate.yaml`.
 # Sections are keyed /**/NODE so they apply in any namespace. SI units and radians.
@@ -82,35 +112,33 @@ HEADER = """\
 # carry their own copy of the plant model (plate, units, magnet): by default equal to
 # plate_sim's. A bare key (`--set magnet.tilt=0.1222`) changes the plant and every copy.
 #
-# Derived from these values (levitation.modal / levitation.model), not stored:
-# - plate mass 1.017 kg, D = E h^3 / 12(1 - nu^2) = 0.371 N m; free modes 0, 0, 0,
-#   1.97 Hz (twist X2 Y2), 4.14 Hz (first bending X1 Y3).
-# - flat plate: corner F0 = 1.585 N, centre 3.640 N (I0 = 0.758 A); k = 1.59e-4 N m^2/A^2,
-#   L0 = 63 mH, L_eff = 93 mH; open-loop unstable poles 44.5 .. 56.2 1/s.
+# Derived from the plate_sim values (levitation.modal / levitation.model), not stored:
+# - plate mass {modes.plate_mass:.3f} kg, D = E h^3 / 12(1 - nu^2) = \
+{modes.flexural_rigidity:.3f} N m;
+#   free modes {free}.
+# - flat plate: corner F0 = {flat.force[0]:.3f} N, centre {flat.force[-1]:.3f} N \
+(I0 = {flat.current[-1]:.3f} A);
+#   k = {flat.magnet_constant:.3e} N m^2/A^2, L0 = {flat.inductance * 1e3:.0f} mH, \
+L_eff = {l_eff * 1e3:.0f} mH (L_eff/R = {l_eff / sim.magnet.resistance * 1e3:.1f} ms);
+#   open-loop unstable poles {poles.min():.1f} .. {poles.max():.1f} 1/s.
 # - magnet.tilt bends the plate so its slope at the outer units matches the faces; the
-#   centre unit's share falls (1.52 N at 5 deg, 0.66 N at 7 deg) and reaches zero at the
-#   natural deflection angle 8.53 deg (seed: 8.5 deg); past it there is no equilibrium.
+#   centre unit's share falls ({centre[0]}, {centre[1]}) and reaches zero at the
+#   natural deflection angle {math.degrees(model.natural_deflection_angle()):.2f} deg \
+(seed: 8.5 deg); past it there is no equilibrium.
 #
 # Choices for the assumed values:
-# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
-#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9 ms gets 9; lqrd accounts for
-#   the hold exactly. The core engine runs a 20 s loop in about 0.06 s (10 kHz: 0.4 s;
-#   compiled kernels, levitation/kernels.py), so the rate is not chosen for speed.
-# - lqr.q = 5e6, q_s = 1e3 (REFERENCE: 1e5..1e7 keeps the first elastic mode inside the
-#   bandwidth), the same for both controllers. `sma-levitation figures plate` sweeps
-#   q = 1e5..1e7, q_s = 1e2..1e4 (elastic_mode in figures.json). Linear loops with this
-#   disturbance and noise, largest sensor-1 amplitude in 2.9..5.4 Hz, 1-DOF above modal
-#   LQR (flat / 7 deg, q_s = 1e3): q = 1e5: 6.2 / 2.3 dB; 1e6: 6.3 / 4.2; 5e6: 5.5 / 8.4;
-#   1e7: 3.6 / 11.2. No weight of the grid gives >= 6 dB at both tilts, and none gives
-#   the 1-DOF loop a resonance on the flat plate (its elastic mode stays at 9.7..24.6 Hz,
-#   zeta >= 0.58): flat, each unit's static share of the weight (0.162 / 0.371 kg) is
-#   within 10 % of the mass it drives (0.173 / 0.411 kg), so the lumped models are nearly
-#   right; bent 7 deg, the centre unit is designed for 0.067 kg and drives 0.411 kg, and
-#   the 1-DOF elastic mode falls to 5.7 Hz, zeta 0.25. 5e6 keeps that effect >= 8 dB.
-# - disturbance: 0.2 N white force at the plate centre, held per sample (1.6 % of the
-#   weight per sample; gap std about 1-2 um at the corners, 30 um at the centre). A
-#   coloured force would not make a flat-plate resonance: the pole is the loop's, and
-#   for one force input the 1-DOF / modal LQR ratio at each frequency is the same.
+# - sample_rate {sim.sample_rate:g} Hz: Ts = {1e3 / sim.sample_rate:g} ms \
+(the seed lost its DSP period; 0.1..1 ms assumed);
+#   lqrd accounts for the hold exactly.
+# - lqr: q = {sci(cfg.modal_lqr.lqr.q)}, q_s = {sci(cfg.modal_lqr.lqr.q_s)} \
+(1-DOF: {sci(cfg.one_dof.lqr.q)}, {sci(cfg.one_dof.lqr.q_s)}); q in 1e5..1e7 keeps
+#   the first elastic mode inside the control bandwidth. `sma-levitation figures plate`
+#   sweeps q = 1e5..1e7, q_s = 1e2..1e4 and reports both loops' elastic mode and band
+#   peak (figures.json; README, "Plate (measured)").
+# - disturbance: a white force of {sim.disturbance.force_std:g} N std at \
+({sim.disturbance.x:g}, {sim.disturbance.y:g}) m, held per sample. A
+#   coloured force would not make a flat-plate resonance: the pole is the loop's, and for
+#   one force input the 1-DOF / modal LQR ratio at each frequency is the same.
 """
 
 
@@ -123,7 +151,7 @@ def config_yaml(cfg: PlateConfig | None = None) -> str:
     """
     cfg = PlateConfig() if cfg is None else cfg
     sections = dict(zip(SECTIONS, (cfg.sim, cfg.modal_lqr, cfg.one_dof)))
-    return HEADER + '\n' + format_params_yaml(sections)
+    return header(cfg) + '\n' + format_params_yaml(sections)
 
 
 if __name__ == '__main__':

@@ -1,7 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Physics tests of the SMA arm model and its simulated plant (REFERENCE.md §1).
+Physics tests of the SMA arm model and its simulated plant (docs/sma_model.md).
 
 Every expected value is computed here from the parameters and the physics (heat
 balance, energy conservation, linearised vibration, analytic extrema, finite
@@ -129,7 +129,7 @@ def test_cooling_time_constant():
     w = params.wire
     k = wire_constants(params)
     tau = k['mcp'] / (w.h0 * k['Ac'])
-    assert 1.0 < tau < 3.0                            # REFERENCE.md calibration range
+    assert 1.0 < tau < 3.0                            # Flexinol data: about 2 s
     plant = make_plant(params)
     t_hot = 55.0
     plant.x = (0.0, 0.0, load_torque(0.0) / k['k_sigma'], t_hot)

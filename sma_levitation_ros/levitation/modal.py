@@ -1,7 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Modal basis of the levitated plate (REFERENCE.md §2, seed eqs. 6-14).
+Modal basis of the levitated plate (docs/plate_model.md, seed eqs. 6-14).
 
 The plate deflection ``w(x, y, t) = sum_i phi_i(x, y) W_i(t)`` (positive downward, i.e.
 opening the magnet gaps) is expanded in products of beam functions ``X_j(x) Y_k(y)``:

@@ -7,7 +7,7 @@ Conventions (SI): ``w`` is the plate deflection, positive downward, i.e. opening
 gaps; ``z_n`` is the change of gap ``n`` from Z0 measured along the unit's axis; ``i_n``
 and ``v_n`` are the dynamic coil current and voltage (deviations from I0_n and R I0_n).
 
-Linear model (REFERENCE eqs. 3-5, 15-19), states ``x = [W_1..5, dW_1..5, i_1..5]``::
+Linear model (seed eqs. 3-5, 15-19), states ``x = [W_1..5, dW_1..5, i_1..5]``::
 
     M ddW + C dW + K W = -Phi_c' (K_i i - K_z z),    z = Phi_c W
     L_eff di/dt + R i - K_i dz/dt = v

@@ -1,10 +1,10 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Parameter groups of the levitated flexible plate (REFERENCE.md §2).
+Parameter groups of the levitated flexible plate (docs/plate_model.md).
 
-Values marked *assumed* in a description were lost from the seed paper and are the
-proposals of REFERENCE.md; config/plate.yaml repeats them with the reasons. Derived
+Values marked *assumed* in a description were lost from the seed paper (listed in
+docs/plate_model.md); config/plate.yaml repeats them with the reasons. Derived
 quantities (flexural rigidity, magnet constant, static forces, inductances) are
 computed by :mod:`.modal` and :mod:`.model`, never stored here.
 """

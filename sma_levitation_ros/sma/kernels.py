@@ -9,7 +9,7 @@ arrays: the model constants ``c`` (indices ``C_*``, filled by
 :class:`~.model.SmaModel`) and the hysteresis memory ``m`` (indices ``M_*``, wrapped by
 :class:`~.model.PhaseMemory`), which they update in place. :mod:`.model`,
 :mod:`.plant` and :mod:`.ekf` are the documented interface; the equations are
-REFERENCE.md §1, eqs. 1-6.
+docs/sma_model.md, eqs. 1-6.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Equations of the SMA-actuated arm (REFERENCE.md §1, eqs. 1-6).
+Equations of the SMA-actuated arm (docs/sma_model.md, eqs. 1-6).
 
 State ``x = (theta, omega, sigma, T)``: arm angle (rad, from horizontal), angular
 velocity (rad/s), wire stress (Pa), wire temperature (degC). In the plant the

@@ -1,7 +1,7 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-Parameter groups of the SMA-actuated arm (REFERENCE.md §1).
+Parameter groups of the SMA-actuated arm (docs/sma_model.md).
 
 Defaults are the shipped, calibrated set (config/sma_arm.yaml repeats them with the
 reasons). Derived wire quantities (area, mass, resistance, lateral area) are computed

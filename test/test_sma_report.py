@@ -140,3 +140,14 @@ def test_the_table_records_the_applied_voltage_and_the_command():
     assert data['V_cmd'][hot].max() > 5.0               # while the PID asks for more
     ok = data['T'] < 85.0                               # below the hysteresis: as commanded
     np.testing.assert_array_equal(data['V'][ok], data['V_cmd'][ok])
+
+
+def test_the_wire_margin_to_the_shifted_af_the_readme_gives():
+    """Figs. 5-6: sliding mode >= 4 degC below A_f(sigma); the position PID 7 above at 60."""
+    cfg = SmaConfig()
+    ref = parse_reference('step:60')
+    smc = score_run(simulate(cfg, ref, 'smc', 10.0), ref, cfg.sim.wire)
+    pid = score_run(simulate(cfg, ref, 'pid', 10.0), ref, cfg.sim.wire)
+    assert smc['peak_temperature_above_af_degC'] <= -4.0 and smc['all_targets_met']
+    assert pid['peak_temperature_above_af_degC'] == pytest.approx(7.0, abs=0.5)
+    assert not pid['targets_met']['overshoot_percent']

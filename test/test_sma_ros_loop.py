@@ -52,9 +52,10 @@ def test_lockstep_nodes_add_nothing_to_the_core_loop(ros_run):
     applied = np.abs(ros['V'][:-1] - core['V'][:-1]).max()   # the last: after the run
     print(f'true theta, ros vs core: {rms:.3g} deg RMS; commands {commands:.3g} V, '
           f'applied {applied:.3g} V apart')
-    assert rms <= 0.5
-    assert commands < 1e-3
-    assert applied < 1e-3
+    # deterministic: only rounding differs (measured 1.6e-8 deg RMS, 5e-8 V)
+    assert rms <= 1e-6
+    assert commands < 1e-6
+    assert applied < 1e-6
     for col in ('theta_measured', 'sigma_hat', 'T_hat', 'sigma_ref', 'V_cmd', 'xi'):
         assert np.isfinite(ros[col]).all(), col
     assert np.isfinite(ros['V'][:-1]).all() and np.isnan(ros['V'][-1])
@@ -115,7 +116,7 @@ def test_position_pid_baseline_runs_over_dds(tmp_path):
     core = simulate(SmaConfig(), parse_reference('step:40'), 'pid', 1.0)
     commands = np.abs(table['V_cmd'] - core['V_cmd']).max()
     print(f'position PID, ros vs core: commands {commands:.3g} V apart')
-    assert commands < 1e-3
+    assert commands < 1e-6                                   # measured 5e-14 V
     assert np.isnan(table['sigma_ref']).all()               # no stress loop in this one
     assert stats.missed_deadlines == stats.resent_samples
 

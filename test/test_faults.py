@@ -37,9 +37,12 @@ from sma_levitation_ros.resources import config_file
 from std_msgs.msg import Float64, Float64MultiArray
 
 #: real time depends on the machine's speed, so these run on request only (the default
-#: suite stays deterministic): measured on 2 cores, the SMA scenario passed 12 of 16 runs
-#: and the plate scenario 9 of 11 (failures: not settled 60 s after a restart, the plate
-#: dropped by the modal LQR over DDS before any fault, a 1 s stall of the stress PID)
+#: suite stays deterministic). Measured 2026-12-17, 12 runs of
+#: `SMA_LEVITATION_REALTIME_TESTS=1 python -m pytest test/test_faults.py -s`, each under
+#: the shared lock on 2 cores with other sessions' work alongside (load 3.5-6.7): the SMA
+#: scenario passed 9 of 12, the plate scenario 5 of 12. Failures: the plate touched down
+#: before any fault (4 runs) or after the restart (1); the probe received nothing after a
+#: kill, failing both scenarios of that run (2); 0 V 0.39 s after the EKF's kill (1).
 pytestmark = pytest.mark.skipif(
     os.environ.get('SMA_LEVITATION_REALTIME_TESTS') != '1',
     reason='real-time fault injection depends on the machine speed; run it with '

@@ -109,6 +109,10 @@ def test_figs11_12_sines(figures):
     fast = figures[1]['fig12_sine_fast']['curves']['sine:30,15,2']
     assert slow['rms_tracking_error_deg'] == pytest.approx(0.17, abs=0.005)
     assert fast['rms_tracking_error_deg'] == pytest.approx(3.6, abs=0.05)
+    assert slow['lag_compensated_rms_error_deg'] == pytest.approx(0.17, abs=0.005)
+    assert slow['lag_s'] == pytest.approx(0.003, abs=0.0005)
+    assert fast['lag_compensated_rms_error_deg'] == pytest.approx(2.9, abs=0.05)
+    assert fast['lag_s'] == pytest.approx(0.10, abs=0.005)
 
 
 def test_fig13_lambda_trend(figures):

@@ -614,12 +614,12 @@ def test_estimator_form_on_the_curve_adds_the_kinetics_rate(name, x, volts, mem,
 
 def test_ekf_kernel_refuses_too_small_scratch():
     """A (4, 5, 5) scratch is refused: numba does not bounds-check, it would overrun."""
-    from sma_levitation_ros.sma import kernels as K
+    from sma_levitation_ros.sma import kernels
     model = SmaModel(PARAMS)
     mem = PhaseMemory()
     x = np.array([0.1, 0.0, 1.7e8, 30.0, 1.0])
     with pytest.raises(ValueError, match=r'work must have shape \(5, 5, 5\)'):
-        K.ekf_predict(model.c, mem.array, x, np.eye(5), np.zeros(5), 0.0, 1.0, 1e-3, 1,
-                      np.zeros((4, 5, 5)))
-    assert K.ekf_predict(model.c, mem.array, x, np.eye(5), np.zeros(5), 0.0, 1.0, 1e-3, 1,
-                         np.zeros((5, 5, 5)))
+        kernels.ekf_predict(model.c, mem.array, x, np.eye(5), np.zeros(5), 0.0, 1.0, 1e-3,
+                            1, np.zeros((4, 5, 5)))
+    assert kernels.ekf_predict(model.c, mem.array, x, np.eye(5), np.zeros(5), 0.0, 1.0,
+                               1e-3, 1, np.zeros((5, 5, 5)))

@@ -40,10 +40,11 @@ from std_msgs.msg import Float64, Float64MultiArray
 #: suite stays deterministic). Measured 2026-12-17 with
 #: `SMA_LEVITATION_REALTIME_TESTS=1 python -m pytest test/test_faults.py -s`, each run under
 #: the shared lock on 2 cores with other sessions' work alongside (load 2-7), 12 runs at
-#: cf4d17d and 2 at c9c68e7: the SMA scenario passed 9 of 12 and 2 of 2, the plate
-#: scenario 5 of 12 and 1 of 2. Failures: the plate touched down before any fault (4 runs)
+#: cf4d17d and 3 at c9c68e7: the SMA scenario passed 9 of 12 and 3 of 3, the plate
+#: scenario 5 of 12 and 1 of 3. Failures: the plate touched down before any fault (4 runs)
 #: or after the restart (1); the probe received nothing after a kill, failing both
-#: scenarios of that run (2); 0 V 0.39 s after the EKF's kill (1); max |z| 3.07 mm (1).
+#: scenarios of that run (2); 0 V 0.39 s after the EKF's kill (1); max |z| 3.07 mm (1);
+#: fewer than 2000 plate commands at the probe 60 s after the start (1).
 pytestmark = pytest.mark.skipif(
     os.environ.get('SMA_LEVITATION_REALTIME_TESTS') != '1',
     reason='real-time fault injection depends on the machine speed; run it with '

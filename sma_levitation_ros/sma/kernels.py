@@ -9,7 +9,7 @@ arrays: the model constants ``c`` (indices ``C_*``, filled by
 :class:`~.model.SmaModel`) and the hysteresis memory ``m`` (indices ``M_*``, wrapped by
 :class:`~.model.PhaseMemory`), which they update in place. :mod:`.model`,
 :mod:`.plant` and :mod:`.ekf` are the documented interface; the equations are
-REFERENCE.md §1, eqs. 1-6.
+docs/sma_model.md, eqs. 1-6.
 """
 
 from __future__ import annotations
@@ -387,10 +387,14 @@ def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
     Propagate state ``x`` (N_EKF) and covariance ``p`` (N_EKF x N_EKF) in place over dt.
 
     Transition ``I + A dt + (A dt)^2 / 2`` from the Jacobian at the start. ``work`` is
-    scratch of shape (5, N_EKF, N_EKF). If the result is not finite, state and memory
-    are kept, ``p`` grows by Q dt and False is returned.
+    scratch of shape (5, N_EKF, N_EKF): the Jacobian, the transition, a product, the
+    noise density and A dt (a smaller one raises ValueError: numba does not bounds-check).
+    If the result is not finite, state and memory are kept, ``p`` grows by Q dt and
+    False is returned.
     """
     n = N_EKF
+    if work.shape[0] < 5 or work.shape[1] != n or work.shape[2] != n:
+        raise ValueError('ekf_predict: work must have shape (5, N_EKF, N_EKF)')
     a, f, tmp, qd, ad = work[0], work[1], work[2], work[3], work[4]
     beta, delta = x[5], x[6]
     jacobian_xi(c, m, x[0], x[1], x[2], x[3], x[4], voltage, beta, delta, a)

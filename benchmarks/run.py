@@ -231,19 +231,15 @@ def _sim_figures(res: dict[str, Any], period: float, duration: float) -> dict[st
 
 def sma_loop(duration: float, lockstep: bool) -> dict[str, Any]:
     """Run the SMA cascade (smc) on a 40 deg step."""
-    from sma_levitation_ros.engine.sma_ros import NAMESPACE, _graph_needs, _node_sections
+    from sma_levitation_ros.engine.sma_ros import NAMESPACE, _node_sections
+    from sma_levitation_ros.interfaces.loops import graph_needs, loop_nodes, started_nodes
     from sma_levitation_ros.sma.config import load_sma_config
 
     cfg = load_sma_config()
     sec = _node_sections(cfg, 'step:40', duration, lockstep)
-    names = ('sma_arm_sim', 'sma_setpoint', 'sma_ekf', 'sma_sliding_mode', 'sma_stress_pid')
-    sections = {n: sec[n] for n in names}
-    need = _graph_needs('smc', lockstep, len(names))
-    need = {k: v - 1 for k, v in need.items()}          # no recorder here
-    if lockstep:
-        need['/clock'] = len(names) - 1 + 1                # the nodes' clocks and ours
-    run = LoopRun(sections, NAMESPACE, ('sma_arm_sim',) if lockstep
-                  else ('sma_arm_sim', 'sma_setpoint'), lockstep, 'sma_arm_sim')
+    sections = {n: sec[n] for n in loop_nodes('sma', 'smc')}
+    need = graph_needs('sma', 'smc', lockstep)          # no recorder here
+    run = LoopRun(sections, NAMESPACE, started_nodes('sma', lockstep), lockstep, 'sma_arm_sim')
     return _sim_figures(run.run(duration, need), 1.0 / cfg.sim.sample_rate, duration)
 
 

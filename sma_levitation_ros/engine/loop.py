@@ -22,8 +22,8 @@ from std_srvs.srv import Trigger
 from .common import RosRunError, RosRunStats
 from .processes import NodeProcess, Placement
 
-__all__ = ['LoopSpec', 'run_loop', 'free_domain_id', 'history_args', 'call_start',
-           'check_alive', 'wait_for_graph', 'GRAPH_SETTLE_S']
+__all__ = ['LoopSpec', 'run_loop', 'node_commands', 'free_domain_id', 'history_args',
+           'call_start', 'check_alive', 'wait_for_graph', 'GRAPH_SETTLE_S']
 
 
 def history_args(topics: Sequence[str], namespace: str, depth: int) -> list[str]:
@@ -70,20 +70,25 @@ def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
     Until every topic has a publisher and ``need_sub[topic]`` subscribers.
 
     Counts include the runner's own subscriptions; ``/clock`` needs no publisher yet.
+    Names resolve as ``node`` resolves them (its namespace and remappings).
 
     :raises RosRunError: a node died, or the graph was incomplete after ``timeout`` s.
     """
-    need_pub = [t for t in need_sub if t != '/clock']
+    need = {node.resolve_topic_name(t): n for t, n in need_sub.items()}
+    clock = node.resolve_topic_name('/clock')
     deadline = time.monotonic() + timeout
     while True:
         executor.spin_once(timeout_sec=0.05)
         check_alive(procs)
-        missing = [t for t in need_pub if node.count_publishers(t) < 1]
-        missing += [t for t, n in need_sub.items() if node.count_subscribers(t) < n]
-        if not missing:
+        no_pub = [t for t in need if t != clock and node.count_publishers(t) < 1]
+        few_sub = {t: f'{have} of {n}' for t, n in need.items()
+                   if (have := node.count_subscribers(t)) < n}
+        if not no_pub and not few_sub:
             return
         if time.monotonic() > deadline:
-            raise RosRunError(f'graph incomplete after {timeout:g} s: waiting for {missing}')
+            raise RosRunError(f'graph incomplete after {timeout:g} s: no publisher of '
+                              f'{", ".join(no_pub) or "-"}; subscribers '
+                              + (', '.join(f'{t} {c}' for t, c in few_sub.items()) or '-'))
 
 
 #: wall time (s) between a complete graph and the start, for the DDS matching to finish:
@@ -174,6 +179,25 @@ class LoopSpec:
     graph_settle_s: float = GRAPH_SETTLE_S
 
 
+def node_commands(spec: LoopSpec) -> list[tuple[str, list[str]]]:
+    """
+    Return each node of ``spec`` with the ROS arguments the runner starts it with.
+
+    Namespace and params file; ``use_sim_time`` on every node but the simulator in
+    lockstep; a publisher history of the run's length (:func:`history_args`).
+    """
+    common = ['-r', f'__ns:={spec.namespace}', '--params-file', str(spec.params_file)]
+    commands = []
+    for name in spec.nodes:
+        extra = ['-p', 'use_sim_time:=true'] if spec.lockstep and name != spec.sim else []
+        # /clock exists in lockstep only (an override of an absent endpoint is refused)
+        extra += history_args([t for t in spec.publishes[name]
+                               if spec.lockstep or t != '/clock'],
+                              spec.namespace, spec.n_samples + 100)
+        commands.append((name, common + extra))
+    return commands
+
+
 def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
     """
     Start the nodes of ``spec`` as processes, record its topics, run, stop.
@@ -200,7 +224,6 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
     logs = out / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     env = ros_env(domain)
-    common = ['-r', f'__ns:={namespace}', '--params-file', str(spec.params_file)]
     procs: list[NodeProcess] = []
     prev = os.environ.get('ROS_DOMAIN_ID')
     os.environ['ROS_DOMAIN_ID'] = str(domain)
@@ -213,14 +236,9 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
     old_priority = None
     t_wall = time.monotonic()
     try:
-        for name in nodes:
-            extra = ['-p', 'use_sim_time:=true'] if lockstep and name != sim else []
-            # /clock exists in lockstep only (an override of an absent endpoint is refused)
-            extra += history_args([t for t in spec.publishes[name]
-                                   if lockstep or t != '/clock'],
-                                  namespace, n_samples + 100)
+        for name, ros_args in node_commands(spec):
             where = placement.get(name, Placement())
-            procs.append(NodeProcess(name, common + extra, {**env, **where.env}, logs,
+            procs.append(NodeProcess(name, ros_args, {**env, **where.env}, logs,
                                      prefix=where.prefix))
         if not lockstep:      # after the nodes started: they keep the normal priority
             old_priority = _lower_priority(RECORDER_NICENESS)

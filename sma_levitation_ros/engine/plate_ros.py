@@ -26,6 +26,7 @@ from rclpy.node import Node
 from .common import fill_stats, read_bag, RosRunStats, stamp_ns, unique_samples
 from .loop import free_domain_id, LoopSpec, run_loop
 from ..interfaces import NAMESPACES, published_topics, topic_classes
+from ..interfaces.loops import graph_needs, loop_nodes, LOOPS, node_settings, started_nodes
 from ..levitation.closed_loop import COLUMNS, CONTROLLERS, with_tilt
 from ..levitation.config import PlateConfig
 from ..levitation.model import N_UNITS, PlateModel
@@ -40,7 +41,7 @@ NAMESPACE = NAMESPACES['plate']
 TOPICS = topic_classes('plate')
 
 #: controller name (closed_loop.CONTROLLERS) -> node (module and params section)
-NODE_OF = {'modal-lqr': 'plate_modal_lqr', 'one-dof': 'plate_one_dof'}
+NODE_OF = {controller: nodes[-1] for controller, nodes in LOOPS['plate'].items()}
 
 #: topics each node publishes (relative to the namespace unless absolute)
 PUBLISHES = published_topics('plate')
@@ -64,14 +65,6 @@ class PlateRosRunStats(RosRunStats):
         out['touchdown'] = self.touchdown
         out['saturated_commands'] = self.saturated_commands
         return out
-
-
-def _graph_needs(lockstep: bool, n_procs: int) -> dict[str, int]:
-    """Count the subscribers each topic needs before the run starts (the recorder's too)."""
-    need = {'gap_sensors': 2, 'coil_voltage': 2, 'modal_state': 1}
-    if lockstep:           # the controller's clock and the recorder's two
-        need['/clock'] = n_procs - 1 + 2
-    return need
 
 
 def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
@@ -106,19 +99,17 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / 'params.yaml'
-    loop = {'loop.lockstep': lockstep}
     sections = {
-        'plate_sim': replace_flat(cfg.sim, {'node.lockstep': lockstep,
-                                            'node.autostart': False,
+        'plate_sim': replace_flat(cfg.sim, {**node_settings('plate', 'plate_sim', lockstep),
                                             'node.stop_time': duration}),
         ctrl_node: replace_flat(cfg.modal_lqr if controller == 'modal-lqr' else cfg.one_dof,
-                                loop),
+                                node_settings('plate', ctrl_node, lockstep)),
     }
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = PlateRosRunStats()
-    names = ('plate_sim', ctrl_node)
+    names = loop_nodes('plate', controller)
 
     def watch_touchdown(node: Node) -> Any:
         touchdown: list[bool] = []
@@ -133,7 +124,8 @@ def run_plate_ros(cfg: PlateConfig, controller: str, tilt_rad: float | None,
     # modal_state is published once per sample (gap_sensors again on a resend)
     run_loop(LoopSpec(out=out, params_file=params_file, namespace=NAMESPACE, sim='plate_sim',
                       nodes=names, publishes=PUBLISHES, topics=TOPICS,
-                      need_sub=_graph_needs(lockstep, len(names)), start=('plate_sim',),
+                      need_sub=graph_needs('plate', controller, lockstep, recorder=True),
+                      start=started_nodes('plate', lockstep),
                       sample_topic='modal_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
                       setup=watch_touchdown),

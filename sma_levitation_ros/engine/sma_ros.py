@@ -19,6 +19,7 @@ from .common import fill_stats, read_bag, RosRunError, RosRunStats, stamp_ns, un
 from .loop import free_domain_id, GRAPH_SETTLE_S, LoopSpec, run_loop
 from .processes import Placement
 from ..interfaces import NAMESPACES, published_topics, topic_classes
+from ..interfaces.loops import graph_needs, loop_nodes, node_settings, started_nodes
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
@@ -37,18 +38,14 @@ PUBLISHES = published_topics('sma')
 
 def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
                    ) -> dict[str, Any]:
-    loop = {'loop.lockstep': lockstep}
-    return {
-        'sma_arm_sim': replace_flat(cfg.sim, {'node.lockstep': lockstep,
-                                              'node.autostart': False,
-                                              'node.stop_time': duration}),
-        'sma_ekf': replace_flat(cfg.ekf, loop),
-        'sma_sliding_mode': replace_flat(cfg.sliding_mode, loop),
-        'sma_stress_pid': replace_flat(cfg.stress_pid, loop),
-        'sma_position_pid': replace_flat(cfg.position_pid, loop),
-        'sma_setpoint': replace_flat(cfg.setpoint, {'reference': spec,
-                                                    'autostart': lockstep, **loop}),
-    }
+    """Every node's section: its config, what the mode sets, stop time and reference."""
+    configs = {'sma_arm_sim': cfg.sim, 'sma_ekf': cfg.ekf, 'sma_sliding_mode': cfg.sliding_mode,
+               'sma_stress_pid': cfg.stress_pid, 'sma_position_pid': cfg.position_pid,
+               'sma_setpoint': cfg.setpoint}
+    runner = {'sma_arm_sim': {'node.stop_time': duration}, 'sma_setpoint': {'reference': spec}}
+    return {name: replace_flat(c, {**node_settings('sma', name, lockstep),
+                                   **runner.get(name, {})})
+            for name, c in configs.items()}
 
 
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
@@ -73,6 +70,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     :param graph_settle_s: wall time (s) from a complete graph to the start (longer across
         hosts; see :class:`~sma_levitation_ros.engine.loop.LoopSpec`).
 
+    :raises ValueError: unknown controller.
     :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
     lockstep = not realtime
@@ -82,17 +80,15 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     sections = _node_sections(cfg, spec, duration, lockstep)
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
-    names = ['sma_arm_sim', 'sma_setpoint']
-    names += ['sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'] if controller == 'smc' \
-        else ['sma_ekf', 'sma_position_pid']
+    names = loop_nodes('sma', controller)
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = RosRunStats()
     # real time: the trajectory's t = 0 is the simulator's start; true_state is published
     # once per sample (joint_states again on a resend)
     run_loop(LoopSpec(out=out, params_file=params_file, namespace=NAMESPACE, sim='sma_arm_sim',
                       nodes=names, publishes=PUBLISHES, topics=TOPICS,
-                      need_sub=_graph_needs(controller, lockstep, len(names)),
-                      start=('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)),
+                      need_sub=graph_needs('sma', controller, lockstep, recorder=True),
+                      start=started_nodes('sma', lockstep),
                       sample_topic='true_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
                       placement=dict(placement or {}), graph_settle_s=graph_settle_s),
@@ -101,18 +97,6 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
                                 n_samples=n_samples if lockstep else None)
     fill_stats(stats, diags.get('sma_arm_sim', {}), len(table['t']))
     return table, stats
-
-
-def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int]:
-    """Count the subscribers each topic needs before the run starts (the recorder's too)."""
-    smc = controller == 'smc'
-    need = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
-            'state_estimate': 2 if smc else 1}
-    if smc:
-        need.update({'stress_setpoint': 2, 'stress_estimate': 2})
-    if lockstep:   # every sim-time node's clock, sma_setpoint's own, and the recorder's two
-        need['/clock'] = n_procs + 2
-    return need
 
 
 def bag_to_table(bag: Path, *, lockstep: bool, n_samples: int | None = None

@@ -1,18 +1,29 @@
 # Copyright 2026 sma_levitation_ros developers
 # SPDX-License-Identifier: Apache-2.0
 """
-The loop table the runner and the launch files share, without launch.
+The loop table the runner and the launch files share, and sma_start, without launch.
 
-interfaces/loops.py says which nodes run and what each mode sets. These run everywhere
-(launch_ros is not needed).
+interfaces/loops.py says which nodes run and what each mode sets; sma_start starts a
+held loop as the runner does. These run everywhere (launch_ros is not needed).
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
 import pytest
+import rclpy
+from rclpy.node import Node
 from sma_levitation_ros import interfaces as itf
+from sma_levitation_ros.engine import loop as engine_loop, plate_ros
+from sma_levitation_ros.engine.processes import NodeProcess, ros_env, stop_all
 from sma_levitation_ros.interfaces import loops
 from sma_levitation_ros.levitation import closed_loop as plate_closed_loop
+from sma_levitation_ros.levitation.config import PlateConfig
+from sma_levitation_ros.nodes.runtime import make_executor
 from sma_levitation_ros.params import specs
 from sma_levitation_ros.sma import closed_loop as sma_closed_loop
 
@@ -96,3 +107,92 @@ def test_recorded_topics_have_a_publisher_in_the_mode():
     pid = loops.recorded_topics('sma', 'pid', False)
     assert 'stress_setpoint' not in pid and '/clock' not in pid and 'wire_voltage' in pid
     assert '/clock' in loops.recorded_topics('plate', 'one-dof', True)
+
+
+# ------------------------------------------------------------------------------ sma_start
+def _sma_start(*args, env=None, timeout=120):
+    return subprocess.run([sys.executable, '-m', 'sma_levitation_ros.nodes.sma_start', *args],
+                          capture_output=True, text=True, timeout=timeout, check=False,
+                          env=env)
+
+
+def test_sma_start_refuses_bad_arguments_in_one_line():
+    for args in (['sma', 'lqr'], ['plate'], ['plate', 'one-dof', '--timeout', '-1']):
+        proc = _sma_start(*args)
+        assert proc.returncode == 2, (args, proc.stderr)
+        assert proc.stderr.count('\n') == 1 and proc.stderr.startswith('sma_start: error:')
+    assert 'smc, pid' in _sma_start('sma', 'lqr').stderr
+
+
+def test_sma_start_gives_up_naming_what_is_missing():
+    env = ros_env(engine_loop.free_domain_id())
+    t0 = time.monotonic()
+    proc = _sma_start('plate', 'one-dof', '--timeout', '1', '--ros-args', '-r', '__ns:=/lab',
+                      env=env)
+    assert proc.returncode == 1, proc.stderr
+    assert time.monotonic() - t0 < 30
+    line, = [x for x in proc.stderr.splitlines() if 'error' in x]   # beside its INFO line
+    assert line.startswith('sma_start: error: graph incomplete after 1 s')
+    assert '/lab/gap_sensors 0 of 1' in line and '/lab/coil_voltage' in line
+
+
+def _held_loop(tmp_path, monkeypatch, controller, duration):
+    """Return the runner's spec of a plate run in lockstep, captured before anything starts."""
+    captured = {}
+
+    class Captured(Exception):
+        pass
+
+    def capture(spec, stats):
+        captured['spec'] = spec
+        raise Captured
+    monkeypatch.setattr(plate_ros, 'run_loop', capture)
+    with pytest.raises(Captured):
+        plate_ros.run_plate_ros(PlateConfig(), controller, None, duration, tmp_path)
+    return captured['spec']
+
+
+def test_sma_start_starts_the_runners_held_loop(tmp_path, monkeypatch):
+    """The runner's plate nodes without the runner: sma_start starts them, none misses a sample."""
+    spec = _held_loop(tmp_path, monkeypatch, 'modal-lqr', 0.5)
+    domain = engine_loop.free_domain_id()
+    env = ros_env(domain)
+    procs = [NodeProcess(name, args, env, tmp_path) for name, args in
+             engine_loop.node_commands(spec)]
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = Node('probe', namespace=spec.namespace, context=context)
+    executor = make_executor(context)
+    executor.add_node(node)
+    status = {}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if 'plate_sim' in st.name:
+                status.update({kv.key: kv.value for kv in st.values}, message=st.message)
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, 50)
+    starter = None
+    try:
+        starter = subprocess.Popen(
+            [sys.executable, '-m', 'sma_levitation_ros.nodes.sma_start', 'plate', 'modal-lqr',
+             '--lockstep', '--ros-args', '-r', f'__ns:={spec.namespace}'],
+            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + 120
+        while not status.get('message', '').startswith('finished'):
+            executor.spin_once(timeout_sec=0.1)
+            engine_loop.check_alive(procs)
+            assert time.monotonic() < deadline, (status, [p.log_tail() for p in procs])
+        out, _ = starter.communicate(timeout=30)
+        assert starter.returncode == 0, out
+        assert 'started plate_sim' in out
+        assert int(status['samples']) == spec.n_samples
+        assert status['missed_deadlines'] == '0' and status['resent_samples'] == '0'
+        assert int(status['samples_with_command']) == spec.n_samples - 1
+    finally:
+        if starter is not None and starter.poll() is None:
+            starter.kill()
+            starter.wait()
+        codes = stop_all(procs)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    assert all(code == 0 for code in codes.values()), codes

@@ -365,6 +365,14 @@ TOOLS: tuple[Tool, ...] = (
          "graph; no parameters besides rclpy's (`--use-sim-time` sets `use_sim_time`), "
          'no services besides the parameter services; `sma_record --help` lists the '
          'options'),
+    Tool('sma_start', 'sma_levitation_ros.nodes.sma_start', 'sma_start',
+         'starts a launched loop as the runner does: waits until every node of the loop '
+         "is up, then calls the simulator's `~/start` (in real time the set-point's "
+         'too) and exits; the launch files run it',
+         "counts the subscribers of the loop's topics in the graph (no subscriptions of "
+         'its own), then calls `~/start` (std_srvs/srv/Trigger) of `sma_arm_sim` or '
+         "`plate_sim` (and `sma_setpoint`); no parameters besides rclpy's; "
+         '`sma_start --help` lists the options'),
 )
 
 

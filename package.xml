@@ -29,6 +29,9 @@
   <!-- the runner records and reads bags with rosbags (rosdistro key, from pip) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-ruamel.yaml</exec_depend>
+  <!-- the launch files (launch/*.launch.py, sma_levitation_ros/launching.py) -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -24,8 +24,9 @@ EXECUTABLE = 'sma-levitation'
 NODE_EXECUTABLES = ('sma_arm_sim', 'sma_ekf', 'sma_sliding_mode', 'sma_stress_pid',
                     'sma_setpoint', 'sma_position_pid', 'plate_sim', 'plate_modal_lqr',
                     'plate_one_dof', 'sma_record', 'sma_start')
+LAUNCH_FILES = ('sma_arm.launch.py', 'plate.launch.py')
 # What a colcon workspace needs of the package (never .venv, build/, install/ ...).
-PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', PKG)
+PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', 'launch', PKG)
 
 # rosdep key of each <exec_depend> -> the Python module that proves it is installed.
 # A new <exec_depend> must be added here (or to NO_PYTHON_MODULE) on purpose.
@@ -46,8 +47,13 @@ IMPORT_MODULE = {
     'python3-matplotlib': 'matplotlib',
     'python3-rosbags-pip': 'rosbags',
     'python3-ruamel.yaml': 'ruamel.yaml',
+    'launch': 'launch',
+    'launch_ros': 'launch_ros.actions',
 }
 NO_PYTHON_MODULE = frozenset()
+# Not on PyPI (the launch files' imports): checked where a ROS 2 install or a colcon
+# workspace provides them, skipped elsewhere.
+NOT_ON_PYPI = frozenset({'launch', 'launch_ros'})
 
 
 def _package_xml():
@@ -180,7 +186,12 @@ def test_every_third_party_import_of_the_package_has_an_exec_depend():
 
 @pytest.mark.parametrize('key', [k for k in _exec_depends() if k in IMPORT_MODULE])
 def test_exec_depend_imports(key):
-    importlib.import_module(IMPORT_MODULE[key])
+    try:
+        importlib.import_module(IMPORT_MODULE[key])
+    except ImportError as exc:
+        if key not in NOT_ON_PYPI:
+            raise
+        pytest.skip(f'{key} is not on PyPI and cannot be imported here ({exc})')
 
 
 def test_requirements_are_all_pinned():
@@ -241,6 +252,9 @@ def test_colcon_build_installs_package(tmp_path):
     assert (prefix / 'share' / PKG / 'package.xml').is_file()
     for cfg in sorted((ROOT / 'config').glob('*.yaml')):
         assert (prefix / 'share' / PKG / 'config' / cfg.name).is_file()
+    assert sorted(p.name for p in (ROOT / 'launch').glob('*.launch.py')) == sorted(LAUNCH_FILES)
+    for name in LAUNCH_FILES:      # where `ros2 launch sma_levitation_ros NAME` looks
+        assert (prefix / 'share' / PKG / 'launch' / name).is_file(), name
 
     # Run it as a ROS user would, after sourcing the workspace, and make sure the package
     # comes from the install tree rather than from the editable copy in the venv.

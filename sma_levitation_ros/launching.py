@@ -1,0 +1,110 @@
+# Copyright 2026 sma_levitation_ros developers
+# SPDX-License-Identifier: Apache-2.0
+"""
+The launch descriptions of the closed loops, for ``ros2 launch``.
+
+``launch/sma_arm.launch.py`` and ``launch/plate.launch.py`` return
+:func:`loop_launch_description` of their system. Which nodes run, what each mode sets on
+them and how the loop is started come from :mod:`.interfaces.loops`, the table the runner
+(``sma-levitation run --engine ros``) reads too: every node its own process, the
+simulator held until ``sma_start`` has seen the whole loop in the graph.
+
+Needs ``launch`` and ``launch_ros`` (a ROS 2 installation); nothing else in the package
+imports this module.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import time
+from typing import Any
+
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import LifecycleNode, Node
+
+from .interfaces import executable, SYSTEMS
+from .interfaces.loops import (controllers, loop_nodes, node_settings, recorded_topics,
+                               uses_sim_time)
+from .resources import config_file, PACKAGE
+
+__all__ = ['launch_arguments', 'loop_actions', 'loop_launch_description']
+
+_BOOLEAN = ['true', 'false']
+
+#: system -> what each controller runs
+_CONTROLLER_HELP = {
+    'sma': 'smc: EKF + sliding mode + stress PID; pid: EKF + position PID (the baseline)',
+    'plate': 'modal-lqr: 15-state modal LQR; one-dof: each unit on its own sensor '
+             '(the baseline)',
+}
+
+
+def launch_arguments(system: str) -> list[DeclareLaunchArgument]:
+    """Return the launch arguments of ``system``'s loop, with their defaults."""
+    _, namespace, params = SYSTEMS[system]
+    return [
+        DeclareLaunchArgument(
+            'namespace', default_value=namespace.lstrip('/'),
+            description="namespace of every node; relative, so an including file's "
+                        'PushRosNamespace goes in front of it'),
+        DeclareLaunchArgument(
+            'params_file', default_value=str(config_file(Path(params).name)),
+            description='params file every node reads (sections keyed /**/NODE)'),
+        DeclareLaunchArgument(
+            'controller', default_value=controllers(system)[0],
+            choices=list(controllers(system)), description=_CONTROLLER_HELP[system]),
+        DeclareLaunchArgument(
+            'lockstep', default_value='false', choices=_BOOLEAN,
+            description='true: the simulator publishes /clock and advances one sample per '
+                        'command, the other nodes use_sim_time (deterministic); false: '
+                        'real time, wall-clock timers'),
+        DeclareLaunchArgument(
+            'record', default_value='false', choices=_BOOLEAN,
+            description="true: also record the loop's topics with sma_record"),
+        DeclareLaunchArgument(
+            'bag', default_value='',
+            description='bag directory of record:=true, must not exist (default: '
+                        'NAMESPACE_YYYY_MM_DD-HH_MM_SS in the current directory)'),
+    ]
+
+
+def loop_actions(context: LaunchContext, system: str) -> list[Any]:
+    """Return the actions that start ``system``'s loop, for the arguments in ``context``."""
+    def arg(name: str) -> str:
+        return LaunchConfiguration(name).perform(context)
+
+    controller, namespace, params_file = arg('controller'), arg('namespace'), arg('params_file')
+    lockstep, record = arg('lockstep') == 'true', arg('record') == 'true'
+    actions: list[Any] = []
+    # Composed mode (#19): once the package has its composed executable, a `composed`
+    # argument belongs here: the same nodes and parameters in one process.
+    for name in loop_nodes(system, controller):
+        exe = executable(name)
+        node = LifecycleNode if exe.lifecycle else Node
+        actions.append(node(
+            package=PACKAGE, executable=name, name=exe.node_name, namespace=namespace,
+            parameters=[params_file, {**node_settings(system, name, lockstep),
+                                      'use_sim_time': uses_sim_time(name, lockstep)}],
+            output='screen'))
+    actions.append(Node(
+        package=PACKAGE, executable='sma_start', namespace=namespace,
+        arguments=[system, controller, *(['--lockstep'] if lockstep else []),
+                   *(['--recorder'] if record else [])],
+        output='screen'))
+    if record:
+        bag = arg('bag') or (namespace.strip('/').replace('/', '_') or system) + '_' + (
+            time.strftime('%Y_%m_%d-%H_%M_%S'))
+        actions.append(Node(
+            package=PACKAGE, executable='sma_record', namespace=namespace,
+            arguments=['-o', bag, *(['--use-sim-time'] if lockstep else []),
+                       '--topics', *recorded_topics(system, controller, lockstep)],
+            output='screen'))
+    return actions
+
+
+def loop_launch_description(system: str) -> LaunchDescription:
+    """Return the launch description of ``system``'s loop ('sma' or 'plate')."""
+    return LaunchDescription([*launch_arguments(system),
+                              OpaqueFunction(function=loop_actions, args=[system])])

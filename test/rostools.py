@@ -127,3 +127,37 @@ def non_finite(value: Any, path: str, bad: list[str]) -> None:
         for i, v in enumerate(value):
             non_finite(float(v) if isinstance(v, (np.floating, float)) else v,
                        f'{path}[{i}]', bad)
+
+
+def runner_spec(system: str, controller: str, lockstep: bool, duration: float, out: Any,
+                monkeypatch: Any) -> Any:
+    """
+    Return the LoopSpec ``sma-levitation run SYSTEM --engine ros`` builds; nothing runs.
+
+    The shipped config, a 40 deg step for the arm, no tilt for the plate; ``out`` gets the
+    params file the nodes would read.
+    """
+    from sma_levitation_ros.engine import plate_ros, sma_ros
+    from sma_levitation_ros.levitation.config import load_plate_config
+    from sma_levitation_ros.sma.config import load_sma_config
+
+    captured = {}
+
+    class Captured(Exception):
+        pass
+
+    def capture(spec: Any, stats: Any) -> None:
+        captured['spec'] = spec
+        raise Captured
+    engine = sma_ros if system == 'sma' else plate_ros
+    monkeypatch.setattr(engine, 'run_loop', capture)
+    try:
+        if system == 'sma':
+            sma_ros.run_sma_ros(load_sma_config(), 'step:40', controller, duration, out,
+                                realtime=not lockstep)
+        else:
+            plate_ros.run_plate_ros(load_plate_config(), controller, None, duration, out,
+                                    realtime=not lockstep)
+    except Captured:
+        return captured['spec']
+    raise AssertionError('the runner did not reach run_loop')

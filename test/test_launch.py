@@ -26,15 +26,14 @@ import pytest
 import rclpy
 from rclpy.node import Node as RclpyNode
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rostools import runner_spec
 from sensor_msgs.msg import JointState
 from sma_levitation_ros import interfaces as itf
-from sma_levitation_ros.engine import loop as engine_loop, plate_ros, sma_ros
+from sma_levitation_ros.engine import loop as engine_loop
 from sma_levitation_ros.engine.processes import ros_env
 from sma_levitation_ros.interfaces import loops
-from sma_levitation_ros.levitation.config import load_plate_config
 from sma_levitation_ros.nodes import sma_start
 from sma_levitation_ros.nodes.runtime import make_executor
-from sma_levitation_ros.sma.config import load_sma_config
 import yaml
 
 try:
@@ -123,28 +122,6 @@ def _resolved(argv, default_name):
     return fqn, params
 
 
-def _runner_spec(system, controller, lockstep, tmp_path, monkeypatch):
-    """Return the runner's LoopSpec of a run (`sma-levitation run --engine ros`), not run."""
-    captured = {}
-
-    class Captured(Exception):
-        pass
-
-    def capture(spec, stats):
-        captured['spec'] = spec
-        raise Captured
-    engine = sma_ros if system == 'sma' else plate_ros
-    monkeypatch.setattr(engine, 'run_loop', capture)
-    with pytest.raises(Captured):
-        if system == 'sma':
-            sma_ros.run_sma_ros(load_sma_config(), 'step:40', controller, 2.0, tmp_path,
-                                realtime=not lockstep)
-        else:
-            plate_ros.run_plate_ros(load_plate_config(), controller, None, 2.0, tmp_path,
-                                    realtime=not lockstep)
-    return captured['spec']
-
-
 @pytest.fixture
 def launch_tmp(tmp_path, monkeypatch):
     """launch_ros writes each parameter dictionary to a temporary file: keep them here."""
@@ -164,7 +141,7 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
         'controller': controller, 'lockstep': str(lockstep).lower(), 'record': 'true',
         'params_file': str(ROOT / config), 'bag': str(launch_tmp / 'bag')})])
     launched = {n.node_executable: argv for n, argv in nodes}
-    spec = _runner_spec(system, controller, lockstep, launch_tmp / 'run', monkeypatch)
+    spec = runner_spec(system, controller, lockstep, 2.0, launch_tmp / 'run', monkeypatch)
     runner = engine_loop.node_commands(spec)
     assert [n.node_executable for n, _ in nodes] == [name for name, _ in runner] + list(TOOLS)
     for name, ros_args in runner:

@@ -17,12 +17,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 import pytest
 import rclpy
 from rclpy.node import Node
+from rostools import runner_spec
 from sma_levitation_ros import interfaces as itf
-from sma_levitation_ros.engine import loop as engine_loop, plate_ros
+from sma_levitation_ros.engine import loop as engine_loop
 from sma_levitation_ros.engine.processes import NodeProcess, ros_env, stop_all
 from sma_levitation_ros.interfaces import loops
 from sma_levitation_ros.levitation import closed_loop as plate_closed_loop
-from sma_levitation_ros.levitation.config import PlateConfig
 from sma_levitation_ros.nodes.runtime import make_executor
 from sma_levitation_ros.params import specs
 from sma_levitation_ros.sma import closed_loop as sma_closed_loop
@@ -136,25 +136,9 @@ def test_sma_start_gives_up_naming_what_is_missing():
     assert '/lab/gap_sensors 0 of 1' in line and '/lab/coil_voltage' in line
 
 
-def _held_loop(tmp_path, monkeypatch, controller, duration):
-    """Return the runner's spec of a plate run in lockstep, captured before anything starts."""
-    captured = {}
-
-    class Captured(Exception):
-        pass
-
-    def capture(spec, stats):
-        captured['spec'] = spec
-        raise Captured
-    monkeypatch.setattr(plate_ros, 'run_loop', capture)
-    with pytest.raises(Captured):
-        plate_ros.run_plate_ros(PlateConfig(), controller, None, duration, tmp_path)
-    return captured['spec']
-
-
 def test_sma_start_starts_the_runners_held_loop(tmp_path, monkeypatch):
     """The runner's plate nodes without the runner: sma_start starts them, none misses a sample."""
-    spec = _held_loop(tmp_path, monkeypatch, 'modal-lqr', 0.5)
+    spec = runner_spec('plate', 'modal-lqr', True, 0.5, tmp_path, monkeypatch)
     domain = engine_loop.free_domain_id()
     env = ros_env(domain)
     procs = [NodeProcess(name, args, env, tmp_path) for name, args in

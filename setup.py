@@ -32,6 +32,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml']),
         ('share/' + PACKAGE_NAME + '/config', sorted(glob('config/*.yaml'))),
+        ('share/' + PACKAGE_NAME + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -54,6 +55,7 @@ setup(
             'plate_modal_lqr = sma_levitation_ros.nodes.plate_modal_lqr:main',
             'plate_one_dof = sma_levitation_ros.nodes.plate_one_dof:main',
             'sma_record = sma_levitation_ros.nodes.sma_record:main',
+            'sma_start = sma_levitation_ros.nodes.sma_start:main',
         ],
     },
 )

@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from .excitation import DEFAULT_PROGRAMME, Excitation, parse_programme, Programme
 from ..control.pid import PidParams
 from ..control.setpoints import parse_reference, Reference, SpecError
 from ..params import group, param, ParamError, Params
@@ -21,7 +22,7 @@ __all__ = [
     'ArmParams', 'TransmissionParams', 'WireParams', 'SmaModelParams', 'SensorParams',
     'EkfParams', 'SlidingModeParams', 'StressPidParams', 'PositionPidParams',
     'SimNodeParams', 'LoopParams', 'SmaSimConfig', 'SmaEkfConfig', 'SmaSlidingModeConfig',
-    'SmaSetpointConfig',
+    'SmaSetpointConfig', 'SmaExcitationConfig',
 ]
 
 
@@ -351,3 +352,52 @@ class SmaSetpointConfig(Params):
             self.reference_object()
         except SpecError as exc:
             raise ParamError(str(exc)) from None
+
+
+@dataclass(frozen=True)
+class SmaExcitationConfig(Params):
+    """sma_excitation: an open-loop voltage programme with safety stops (identification)."""
+
+    programme: str = param(DEFAULT_PROGRAMME, unit='', description=(
+        'steps:V1,V2,...@PERIOD_S | ramp:V0,V1,...@SLOPE_V_PER_S | '
+        'pulses:V_FIRST,V_LAST,V_STEP@ON_S,OFF_S | prbs:MEAN_V,AMP_V@BIT_S,DURATION_S[,SEED]'
+        ' | SPEC+SPEC; 0 V once it has ended'))
+    max_voltage: float = param(20.0, unit='V', lo=0.0, hi=100.0, read_only=True,
+                               description='amplifier limit; every programme level must lie '
+                                           'within')
+    min_angle: float = param(math.radians(-5.0), unit='rad', lo=-3.0, hi=3.0, description=(
+        'safety stop (0 V) when the measured angle is below this'))
+    max_angle: float = param(math.radians(60.0), unit='rad', lo=-3.0, hi=3.0, description=(
+        'safety stop (0 V) when the measured angle is above this; the heat stored in the wire '
+        'lifts the arm further, so leave a margin to the mechanical limit'))
+    resume_angle: float = param(math.radians(5.0), unit='rad', lo=-3.0, hi=3.0, description=(
+        'after a stop the programme resumes once the arm is back below this angle (and the '
+        'temperature below max_temperature - temperature_hysteresis)'))
+    max_temperature: float = param(105.0, unit='degC', lo=0.0, hi=300.0, description=(
+        'safety stop (0 V) when temperature_estimate passes this (not checked without one)'))
+    temperature_hysteresis: float = param(5.0, unit='degC', lo=0.0, hi=100.0, description=(
+        'cooling below max_temperature needed before the programme resumes'))
+    latch: bool = param(False, unit='', description=(
+        'a stop holds 0 V for the rest of the programme instead of resuming'))
+    loop: LoopParams = group(LoopParams, 'inputs (ROS node)')
+
+    def programme_object(self) -> Programme:
+        """Return the parsed programme."""
+        return parse_programme(self.programme, max_voltage=self.max_voltage)
+
+    def excitation(self) -> Excitation:
+        """Return the programme guarded by these safety stops."""
+        return Excitation(self.programme_object(), min_angle=self.min_angle,
+                          max_angle=self.max_angle, resume_angle=self.resume_angle,
+                          max_temperature=self.max_temperature,
+                          temperature_hysteresis=self.temperature_hysteresis,
+                          latch=self.latch, max_voltage=self.max_voltage)
+
+    def validate(self) -> None:
+        """Check the programme and that min_angle <= resume_angle <= max_angle."""
+        try:
+            self.programme_object()
+        except SpecError as exc:
+            raise ParamError(str(exc)) from None
+        if not self.min_angle <= self.resume_angle <= self.max_angle:
+            raise ParamError('angles must satisfy min_angle <= resume_angle <= max_angle')

@@ -13,7 +13,8 @@ from .params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, SmaSimC
 from ..params import format_params_yaml, load_sections, Params
 from ..resources import config_file
 
-__all__ = ['SECTIONS', 'SmaConfig', 'load_sma_config', 'default_config_file', 'config_yaml']
+__all__ = ['SECTIONS', 'SmaConfig', 'load_sma_config', 'default_config_file', 'config_yaml',
+           'config_sections']
 
 #: node (section) name -> parameter group
 SECTIONS: dict[str, type[Params]] = {
@@ -104,9 +105,13 @@ def config_yaml(cfg: SmaConfig | None = None) -> str:
     shipped file; a test keeps the two equal.
     """
     cfg = SmaConfig() if cfg is None else cfg
-    sections = dict(zip(SECTIONS, (cfg.sim, cfg.ekf, cfg.sliding_mode, cfg.stress_pid,
-                                   cfg.position_pid, cfg.setpoint)))
-    return HEADER + '\n' + format_params_yaml(sections)
+    return HEADER + '\n' + format_params_yaml(config_sections(cfg))
+
+
+def config_sections(cfg: SmaConfig) -> dict[str, Params]:
+    """Return ``{node name: its parameters}`` of ``cfg``, in the order of :data:`SECTIONS`."""
+    return dict(zip(SECTIONS, (cfg.sim, cfg.ekf, cfg.sliding_mode, cfg.stress_pid,
+                               cfg.position_pid, cfg.setpoint)))
 
 
 if __name__ == '__main__':

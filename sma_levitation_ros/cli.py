@@ -4,7 +4,9 @@
 ``sma-levitation``: run a closed loop, regenerate the paper figures, run the demo.
 
 Usage errors (bad reference, unknown ``--set`` key, value out of range) print one line
-naming the problem and exit with status 2 before anything is written.
+naming the problem and exit with status 2 before anything is written. ``identify`` exits
+with 3 when it refuses the bags (nothing written) and with 4 when it wrote a fit that
+carries warnings.
 """
 
 from __future__ import annotations
@@ -19,10 +21,16 @@ from typing import Any, Callable, Sequence
 from .control.metrics import json_safe
 from .control.setpoints import parse_reference, SpecError
 from .params import ParamError
+from .sma.excitation import DEFAULT_PROGRAMME
+from .sma.identify import DEFAULT_FIT
+
+VOLTAGE = 'voltage'
 
 __all__ = ['main']
 
 EXIT_USAGE = 2
+EXIT_REFUSED = 3
+EXIT_WARNINGS = 4
 DEMO_STEPS_DEG = (20, 30, 40, 50, 60)
 DEMO_DURATION_S = 8.0
 
@@ -63,11 +71,17 @@ def _parser() -> _Parser:
                      help='ros engine: wall-clock timers instead of lockstep')
     sma.add_argument('--reference', required=True, metavar='SPEC',
                      help='step:DEG | steps:DEG1,DEG2@PERIOD_S | '
-                          'ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S')
-    sma.add_argument('--controller', choices=('smc', 'pid'), default='smc',
-                     help='smc: sliding mode + stress PID with EKF; pid: position PID')
-    sma.add_argument('--duration', type=_duration, default=8.0, metavar='S',
-                     help='simulated seconds (default 8)')
+                          'ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S;'
+                          ' open-loop: voltage[:PROGRAMME] (steps:V1,V2,...@PERIOD_S | '
+                          'ramp:V0,V1,...@SLOPE_V_PER_S | pulses:V_FIRST,V_LAST,V_STEP@ON_S,'
+                          'OFF_S | prbs:MEAN_V,AMP_V@BIT_S,DURATION_S[,SEED] | A+B; bare '
+                          f'voltage: the shipped {DEFAULT_PROGRAMME})')
+    sma.add_argument('--controller', choices=('smc', 'pid', 'open-loop'), default='smc',
+                     help='smc: sliding mode + stress PID with EKF; pid: position PID; '
+                          'open-loop: a voltage programme with safety stops, recorded to '
+                          'DIR/bag (system identification)')
+    sma.add_argument('--duration', type=_duration, default=None, metavar='S',
+                     help="simulated seconds (default 8; open-loop: the programme's)")
     sma.add_argument('--out', required=True, type=Path, metavar='DIR', help='output folder')
     _common(sma)
 
@@ -101,6 +115,25 @@ def _parser() -> _Parser:
     fplate.add_argument('--duration', type=_duration, default=20.0, metavar='S',
                         help='simulated seconds of every run (default 20; at least 4)')
     _common(fplate, 'plate.yaml')
+
+    ident = sub.add_parser('identify', help="fit the arm model to a rig's bags",
+                           description='Fit the SMA arm model to recorded bags (joint_states '
+                           'position and effort, or the wire_voltage commands) and write a '
+                           'params file with every model copy set to the fit, plus fit.json '
+                           'and fit.png beside it. Exit status: 0 fit written; 2 usage error; '
+                           '3 bags refused (nothing written); 4 fit written with warnings.')
+    ident.add_argument('bags', nargs='+', type=Path, metavar='BAG', help='rosbag2 folders')
+    ident.add_argument('--out', required=True, type=Path, metavar='FILE.yaml',
+                       help='params file to write (fit.json and fit.png go beside it)')
+    ident.add_argument('--fit', default=None, metavar='NAME,...',
+                       help='parameters to fit, by name as in the params file (h0 or '
+                            'wire.h0; transformation_shift moves A_s, A_f, M_s, M_f together; '
+                            'default: ' + ','.join(n.rsplit('.', 1)[-1] for n in DEFAULT_FIT)
+                            + ')')
+    ident.add_argument('--fixed', type=Path, default=None, metavar='FILE.yaml',
+                       help='params file with the priors and the held values (its sma_ekf '
+                            'model; default: the shipped config/sma_arm.yaml); measure the '
+                            'ambient temperature and set it here')
 
     demo = sub.add_parser('demo', help='the main job: closed loops, figures and a score')
     demo.add_argument('--out', type=Path, default=Path('out/demo'), metavar='DIR',
@@ -159,7 +192,72 @@ def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
     return report
 
 
+def _programme_spec(reference: str, controller: str) -> str | None:
+    """Return the programme of ``--reference voltage[:SPEC]`` (None: an angle reference)."""
+    kind, sep, rest = reference.strip().partition(':')
+    if kind.strip() != VOLTAGE:
+        if controller == 'open-loop':
+            raise UsageError(f'--controller open-loop needs --reference {VOLTAGE}[:PROGRAMME], '
+                             f'not {reference!r}')
+        return None
+    if controller != 'open-loop':
+        raise UsageError(f'--reference {reference!r} is a voltage programme: it needs '
+                         '--controller open-loop')
+    return rest if sep else DEFAULT_PROGRAMME
+
+
+def _cmd_open_loop(args: argparse.Namespace, cfg: Any, programme: str) -> int:
+    """Play a voltage programme through the core engine; record DIR/bag as a rig would."""
+    from .sma.bag import write_arm_bag
+    from .sma.figures import plot_timeseries
+    from .sma.open_loop import simulate_open_loop
+    from .sma.params import SmaExcitationConfig
+    from .sma.report import write_csv
+
+    if args.engine != 'core':
+        raise UsageError('--controller open-loop runs on --engine core (the sma_excitation '
+                         'node for --engine ros is coming)')
+    if args.realtime:
+        raise UsageError('--realtime needs --engine ros')
+    excitation = SmaExcitationConfig(programme=programme)   # ParamError: bad programme
+    spec = excitation.programme_object().spec
+    duration = args.duration or excitation.programme_object().duration
+    out: Path = args.out
+    if (out / 'bag').exists():
+        raise UsageError(f'{out / "bag"} exists: choose another --out')
+    run = simulate_open_loop(cfg, excitation, duration)
+    out.mkdir(parents=True, exist_ok=True)
+    data = run.table
+    write_arm_bag(out / 'bag', data['t'], data['theta_measured'], run.applied, data['V'],
+                  joint_name=cfg.sim.joint_name)
+    write_csv(data, out / 'timeseries.csv')
+    wire = cfg.sim.wire
+    af = wire.austenite_finish + data['sigma'] / wire.stress_influence_austenite
+    report = {'engine': 'core', 'controller': 'open-loop', 'programme': spec,
+              'duration_s': duration, 'overrides': args.set,
+              'params_file': str(args.params) if args.params else 'config/sma_arm.yaml',
+              'bag': str(out / 'bag'),
+              'safety_stops': [{'t_s': t, 'reason': r} for t, r in run.stops],
+              'temperature_cutoffs': run.cutoffs,
+              'angle_range_deg': [math.degrees(float(data['theta'].min())),
+                                  math.degrees(float(data['theta'].max()))],
+              'peak_temperature_degC': float(data['T'].max()),
+              'peak_temperature_above_af_degC': float((data['T'] - af).max()),
+              'peak_voltage_V': float(data['V'].max())}
+    (out / 'report.json').write_text(json.dumps(json_safe(report), indent=2) + '\n')
+    plot_timeseries(data, out / 'run.png', title=f'open-loop  {spec}')
+    lo, hi = report['angle_range_deg']
+    print(f'open-loop {spec}  {duration:g} s  angle {lo:.1f}..{hi:.1f} deg  '
+          f'T_max {report["peak_temperature_degC"]:.1f} C  {len(run.stops)} safety stops  '
+          f'-> {out / "bag"}')
+    return 0
+
+
 def _cmd_run(args: argparse.Namespace, cfg: Any) -> int:
+    programme = _programme_spec(args.reference, args.controller)
+    if programme is not None:
+        return _cmd_open_loop(args, cfg, programme)
+    args.duration = args.duration or 8.0
     spec = args.reference
     max_deg = math.degrees(cfg.sim.arm.max_angle)
     parse_reference(spec, min_deg=0.0, max_deg=max_deg)  # refuse before writing anything
@@ -318,10 +416,75 @@ def _cmd_demo(args: argparse.Namespace, cfg: Any) -> int:
     return 0
 
 
+def _cmd_identify(args: argparse.Namespace) -> int:
+    """Fit the model to the bags; write the params file, fit.json and fit.png."""
+    from .sma.bag import BagError, read_arm_bag
+    from .sma.config import load_sma_config
+    from .sma.identify import DEFAULT_FIT, identify, IdentifyError, resolve_fit_names, \
+        write_fit
+
+    notes: list[str] = []
+    cfg = load_sma_config(args.fixed, (), notes)
+    for note in notes:
+        print(f'note: {note}', file=sys.stderr)
+    names = resolve_fit_names(args.fit.split(',')) if args.fit is not None else DEFAULT_FIT
+    if args.out.exists() and args.out.is_dir():
+        raise UsageError(f'--out {args.out} is a folder: name the params file to write')
+    progress = _Progress()
+    try:
+        recs = []
+        for bag in args.bags:
+            progress(f'reading {bag}')
+            recs.append(read_arm_bag(bag, joint_name=cfg.ekf.loop.joint_name,
+                                     max_voltage=cfg.ekf.max_voltage))
+        result = identify(recs, cfg.ekf.model, names, substeps=cfg.sim.sensor.substeps,
+                          progress=progress)
+    except (BagError, IdentifyError) as exc:
+        progress.done()
+        print(f'sma-levitation: refused: {exc}', file=sys.stderr)
+        return EXIT_REFUSED
+    progress.done()
+    folder = write_fit(result, cfg, recs, args.out)
+    units = {n: result.as_dict()['fit'][n]['unit'] for n in result.names}
+    for n, v, p, c in zip(result.names, result.values, result.prior, result.ci95):
+        print(f'{n:34s} {v:12.6g} +- {c:8.2g} {units[n]:15s} (prior {p:.6g})')
+    print(f'residual {result.rms_deg:.3f} deg RMS, sensor noise {result.noise_deg:.3f} deg, '
+          f'{result.simulations} replays in {result.elapsed_s:.0f} s -> {args.out}, '
+          f'{folder / "fit.json"}, {folder / "fit.png"}')
+    for note in result.notes:
+        print(f'note: {note}')
+    for warning in result.warnings:
+        print(f'sma-levitation: warning: {warning}', file=sys.stderr)
+    return EXIT_WARNINGS if result.warnings else 0
+
+
+class _Progress:
+    """One progress line on stderr: rewritten in place on a terminal, else one per step."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.width = 0
+
+    def __call__(self, text: str) -> None:
+        line = f'identify: {text}'
+        if self.tty:
+            print('\r' + line.ljust(self.width), end='', file=sys.stderr, flush=True)
+            self.width = len(line)
+        else:
+            print(line, file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if self.tty and self.width:
+            print(file=sys.stderr)
+            self.width = 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``sma-levitation``; returns the exit status."""
     try:
         args = _parser().parse_args(argv)
+        if args.command == 'identify':
+            return _cmd_identify(args)
         if args.command == 'run' and args.system == 'plate':
             return _cmd_run_plate(args)
         if args.command == 'figures' and args.system == 'plate':

@@ -50,7 +50,7 @@ def _qos() -> Any:
 def write_arm_bag(path: str | Path, t: Sequence[float], angle: Sequence[float],
                   applied: Sequence[float], commands: Sequence[float], *,
                   namespace: str = '/sma_arm', joint_name: str = 'arm',
-                  storage: str = 'mcap', version: int = 9) -> None:
+                  storage: str = 'mcap', version: int = 9, effort: bool = True) -> None:
     """
     Write a recording as a rig's recorder would.
 
@@ -65,6 +65,7 @@ def write_arm_bag(path: str | Path, t: Sequence[float], angle: Sequence[float],
     :param commands: voltage commanded after each sample (V); NaN: none published.
     :param storage: ``'mcap'`` or ``'sqlite3'``.
     :param version: rosbag2 metadata version, 8 or 9.
+    :param effort: False: joint_states without effort, as an encoder alone records it.
     :raises BagError: the bag cannot be created.
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -74,7 +75,8 @@ def write_arm_bag(path: str | Path, t: Sequence[float], angle: Sequence[float],
     header = ts.types['std_msgs/msg/Header']
     stamp = ts.types['builtin_interfaces/msg/Time'](sec=0, nanosec=0)
     msg = joint_type(header=header(stamp=stamp, frame_id=''), name=[joint_name],
-                     position=np.zeros(1), velocity=np.zeros(0), effort=np.zeros(1))
+                     position=np.zeros(1), velocity=np.zeros(0),
+                     effort=np.zeros(1 if effort else 0))
     command = ts.types[_FLOAT64](data=0.0)
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
     try:
@@ -94,9 +96,10 @@ def write_arm_bag(path: str | Path, t: Sequence[float], angle: Sequence[float],
             ns_time = int(round(tk * 1e9))
             stamp.sec, stamp.nanosec = divmod(ns_time, 1_000_000_000)
             msg.position[0] = y
-            msg.effort[0] = v
+            if effort:
+                msg.effort[0] = v
             writer.write(c_joint, ns_time, serialize(msg, _JOINT_STATES))
-            if math.isfinite(u):
+            if not math.isnan(u):
                 command.data = float(u)
                 writer.write(c_cmd, ns_time, serialize(command, _FLOAT64))
     finally:
@@ -175,6 +178,9 @@ def read_arm_bag(path: str | Path, *, joint_name: str = 'arm',
     """
     from rosbags.highlevel import AnyReader
     path = Path(path)
+    if not path.is_dir():
+        raise BagError(f'{path}: no such bag folder' if not path.exists() else
+                       f'{path}: not a bag folder (give the folder holding metadata.yaml)')
     ts = _typestore()
     try:
         reader = AnyReader([path], default_typestore=ts)

@@ -72,11 +72,14 @@ MIN_DURATION_S = 20.0
 MIN_SWING_RAD = math.radians(5.0)
 STAGE1_LIFT_RAD = math.radians(2.0)
 STAGE1_MARGIN_S = 1.0
-#: warnings: relative confidence half-width, temperature half-width (degC), correlation,
-#: residual against the sensor noise
+#: warnings: relative confidence half-width, temperature half-width (degC), residual
+#: against the sensor noise; a note: correlation
 WARN_RELATIVE_CI = 0.05
 WARN_TEMPERATURE_CI = 1.0
-WARN_CORRELATION = 0.99
+NOTE_CORRELATION = 0.99
+#: smallest singular value of the column-scaled Jacobian, relative to the largest, for
+#: the fitted parameters to count as separable
+SEPARABLE_SV = 1e-6
 WARN_RESIDUAL_RATIO = 1.5
 #: polish restarts near the fit (their spread widens the intervals) and their seed
 RESTARTS = 2
@@ -565,10 +568,21 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
                             '(95 %); lengthen the recording or hold it with --fixed')
     for i in range(n_par):
         for j in range(i + 1, n_par):
-            if abs(corr_x[i, j]) > WARN_CORRELATION:
-                warnings.append(f'{names[i]} and {names[j]} are hard to separate (correlation '
-                                f'{corr_x[i, j]:+.3f} of the fitted coordinates); hold one '
-                                'with --fixed')
+            if abs(corr_x[i, j]) > NOTE_CORRELATION:
+                notes.append(f'{names[i]} and {names[j]} are strongly correlated '
+                             f'({corr_x[i, j]:+.4f} in the fitted coordinates): the data fix '
+                             'a combination; each is determined to its interval')
+    scale = np.linalg.norm(jac, axis=0)
+    if n_par and np.all(scale > 0.0):
+        _, sv, vt = np.linalg.svd(jac / scale, full_matrices=False)
+        if sv[-1] < SEPARABLE_SV * sv[0]:
+            weak = [names[k] for k in np.nonzero(np.abs(vt[-1]) > 0.3)[0]]
+            warnings.append(f'{" and ".join(weak)} cannot be separated: they move the angle '
+                            'alike in this recording; hold all but one with --fixed')
+    for n, c in zip(names, scale):
+        if c == 0.0:
+            warnings.append(f'{n} does not act on the angle in this recording: held at its '
+                            'prior in effect; drop it from --fit')
     rms = _rms_deg(f)
     if rms > WARN_RESIDUAL_RATIO * math.degrees(noise):
         warnings.append(f'the model does not explain the recording: residual {rms:.3f} deg '

@@ -104,6 +104,30 @@ def test_bag_round_trip_every_storage_and_metadata_version(tmp_path, storage, ve
     assert rec.sample_interval == pytest.approx(1e-3)
 
 
+def test_messages_of_different_layouts_are_read_one_by_one(tmp_path):
+    """Every tenth sample names a second joint and one is resent: same values as written."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import get_typestore, Stores
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    joint = ts.types['sensor_msgs/msg/JointState']
+    header, stamp = ts.types['std_msgs/msg/Header'], ts.types['builtin_interfaces/msg/Time']
+    angle = np.linspace(0.0, 0.5, 300)
+    with Writer(tmp_path / 'b', version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection('/arm2/joint_states', 'sensor_msgs/msg/JointState', typestore=ts)
+        for k in list(range(300)) + [150]:
+            two = k % 10 == 0
+            msg = joint(header=header(stamp=stamp(sec=0, nanosec=k * 1_000_000), frame_id=''),
+                        name=['elbow', 'arm'] if two else ['arm'],
+                        position=np.array([9.0, angle[k]] if two else [angle[k]]),
+                        velocity=np.zeros(0),
+                        effort=np.array([0.0, 2.0 * k] if two else [2.0 * k]))
+            w.write(c, k, ts.serialize_cdr(msg, 'sensor_msgs/msg/JointState'))
+    rec = read_arm_bag(tmp_path / 'b')
+    assert np.array_equal(rec.angle, angle)
+    assert np.array_equal(rec.voltage, 2.0 * np.arange(300))
+    assert rec.notes == ['1 repeated samples (same stamp) read once']
+
+
 def test_without_effort_the_commands_in_force_are_the_voltage(tmp_path):
     """A command acts over the interval after the sample it answers; NaN refused, clamped."""
     t = np.arange(6) * 1e-3

@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
+import struct
 from typing import Any, Sequence
 
 import numpy as np
@@ -91,19 +92,127 @@ def write_arm_bag(path: str | Path, t: Sequence[float], angle: Sequence[float],
                                         offered_qos_profiles=qos)
         c_cmd = writer.add_connection(f'{ns}/wire_voltage', _FLOAT64, typestore=ts,
                                       offered_qos_profiles=qos)
-        serialize = ts.serialize_cdr
+        # one message serialised by rosbags, then only its values rewritten in place
+        template = bytes(ts.serialize_cdr(msg, _JOINT_STATES))
+        lay = _layout(template)
+        assert lay is not None      # what rosbags writes for one joint is plain CDR
+        at_pos = lay.position[0]
+        at_eff = lay.effort[0] if effort else 0
+        cmd_template = bytes(ts.serialize_cdr(command, _FLOAT64))
         for tk, y, v, u in zip(t, angle, applied, commands):
             ns_time = int(round(tk * 1e9))
-            stamp.sec, stamp.nanosec = divmod(ns_time, 1_000_000_000)
-            msg.position[0] = y
+            buf = bytearray(template)
+            struct.pack_into('<iI', buf, lay.stamp, *divmod(ns_time, 1_000_000_000))
+            struct.pack_into('<d', buf, at_pos, y)
             if effort:
-                msg.effort[0] = v
-            writer.write(c_joint, ns_time, serialize(msg, _JOINT_STATES))
+                struct.pack_into('<d', buf, at_eff, v)
+            writer.write(c_joint, ns_time, bytes(buf))
             if not math.isnan(u):
-                command.data = float(u)
-                writer.write(c_cmd, ns_time, serialize(command, _FLOAT64))
+                data = bytearray(cmd_template)
+                struct.pack_into('<d', data, 4, u)
+                writer.write(c_cmd, ns_time, bytes(data))
     finally:
         writer.close()
+
+
+@dataclass
+class _Layout:
+    """Byte offsets in a little-endian CDR JointState (arrays: offset of each value)."""
+
+    stamp: int
+    names: list[str]
+    position: list[int]
+    velocity: list[int]
+    effort: list[int]
+
+    def value_bytes(self) -> list[int]:
+        """Every byte that holds a value (stamp, position, velocity, effort)."""
+        out = list(range(self.stamp, self.stamp + 8))
+        for at in self.position + self.velocity + self.effort:
+            out += range(at, at + 8)
+        return out
+
+
+def _layout(raw: bytes) -> _Layout | None:
+    """Parse where the values of a JointState lie (None: not little-endian CDR, or odd)."""
+    if raw[:2] != b'\x00\x01':
+        return None
+
+    def align(pos: int, n: int) -> int:      # CDR aligns relative to the payload (byte 4)
+        return 4 + -(-(pos - 4) // n) * n
+
+    try:
+        pos = 12                                     # stamp: int32 sec, uint32 nanosec
+        pos = align(pos + 4 + struct.unpack_from('<I', raw, pos)[0], 4)    # frame_id
+        names = []
+        count = struct.unpack_from('<I', raw, pos)[0]
+        pos += 4
+        for _ in range(count):
+            pos = align(pos, 4)
+            size = struct.unpack_from('<I', raw, pos)[0]
+            names.append(raw[pos + 4:pos + 3 + size].decode())
+            pos += 4 + size
+        arrays = []
+        for _ in range(3):
+            pos = align(pos, 4)
+            count = struct.unpack_from('<I', raw, pos)[0]
+            pos = align(pos + 4, 8) if count else pos + 4
+            arrays.append([pos + 8 * k for k in range(count)])
+            pos += 8 * count
+    except (struct.error, UnicodeDecodeError):
+        return None
+    if pos != len(raw):
+        return None
+    return _Layout(4, names, *arrays)
+
+
+def _decode_joint_states(raws: list[bytes], joint: str, deserialize: Any
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[str]] | None:
+    """
+    Stamps (ns), positions and efforts of ``joint`` in every message, all at once.
+
+    Only when every message has the first one's layout (same length, same bytes outside
+    the values, which rosbags' reading of the first confirms); None otherwise.
+    """
+    lay = _layout(raws[0]) if raws else None
+    size = len(raws[0]) if raws else 0
+    if lay is None or joint not in lay.names or any(len(r) != size for r in raws):
+        return None
+    i = lay.names.index(joint)
+    first = deserialize(raws[0], _JOINT_STATES)
+    table = np.frombuffer(b''.join(raws), dtype=np.uint8).reshape(len(raws), size)
+    fixed = np.ones(size, dtype=bool)
+    fixed[lay.value_bytes()] = False
+    if not np.array_equal(table[:, fixed], np.broadcast_to(table[0, fixed],
+                                                           (len(raws), int(fixed.sum())))):
+        return None
+
+    def column(at: int, dtype: str) -> np.ndarray:
+        return np.ascontiguousarray(table[:, at:at + np.dtype(dtype).itemsize]).view(dtype)[:, 0]
+
+    stamps = (column(lay.stamp, '<i4').astype(np.int64) * 1_000_000_000
+              + column(lay.stamp + 4, '<u4').astype(np.int64))
+    position = column(lay.position[i], '<f8') if len(lay.position) > i \
+        else np.full(len(raws), math.nan)
+    effort = column(lay.effort[i], '<f8') if len(lay.effort) > i \
+        else np.full(len(raws), math.nan)
+    got = (first.header.stamp.sec * 1_000_000_000 + first.header.stamp.nanosec,
+           first.position[i] if len(first.position) > i else math.nan,
+           first.effort[i] if len(first.effort) > i else math.nan)
+    if not (stamps[0] == got[0] and np.array_equal([position[0], effort[0]], got[1:],
+                                                   equal_nan=True)):
+        return None
+    return stamps, position.astype(float), effort.astype(float), lay.names
+
+
+def _decode_commands(sent: list[tuple[int, bytes]], deserialize: Any
+                     ) -> list[tuple[int, float]]:
+    """(bag time, value) of Float64 messages: at once when all are plain 12-byte CDR."""
+    if sent and all(len(raw) == 12 and raw[:4] == b'\x00\x01\x00\x00' for _, raw in sent):
+        values = np.frombuffer(b''.join(raw[4:] for _, raw in sent), dtype='<f8')
+        if values[0] == deserialize(sent[0][1], _FLOAT64).data:
+            return [(t, float(v)) for (t, _), v in zip(sent, values)]
+    return [(t, float(deserialize(raw, _FLOAT64).data)) for t, raw in sent]
 
 
 @dataclass
@@ -196,43 +305,51 @@ def read_arm_bag(path: str | Path, *, joint_name: str = 'arm',
                            f'topics: {topics}')
         topic = joint[0].topic
         cmd = _topic(conns, 'wire_voltage', _FLOAT64, path, topic.rsplit('/', 1)[0])
-        stamps: list[int] = []
-        angle: list[float] = []
-        effort: list[float] = []
-        seen: set[int] = set()
-        resent = 0
-        names: list[str] = []
         deserialize: Any = ts.deserialize_cdr   # the standard types: the package's store
-        for _, _, raw in reader.messages(connections=joint):
-            m = deserialize(raw, _JOINT_STATES)
-            key = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-            if key in seen:
-                resent += 1
-                continue
-            names = list(m.name)
-            if joint_name not in names:
-                continue
-            i = names.index(joint_name)
-            seen.add(key)
-            stamps.append(key)
-            angle.append(float(m.position[i]) if len(m.position) > i else math.nan)
-            effort.append(float(m.effort[i]) if len(m.effort) > i else math.nan)
-        commands = [(t_bag, float(deserialize(raw, _FLOAT64).data))
-                    for _, t_bag, raw in reader.messages(connections=cmd)] if cmd else []
+        raws: list[bytes] = []
+        sent: list[tuple[int, bytes]] = []
+        for conn, t_bag, raw in reader.messages(connections=joint + cmd):   # one pass
+            if conn.topic == topic:
+                raws.append(bytes(raw))
+            else:
+                sent.append((t_bag, bytes(raw)))
+        fast = _decode_joint_states(raws, joint_name, deserialize)
+        if fast is not None:
+            keys, pos_all, eff_all, names = fast
+        else:                                    # messages differ: one by one
+            rows, names = [], []
+            for raw in raws:
+                m = deserialize(raw, _JOINT_STATES)
+                names = list(m.name)
+                if joint_name not in names:
+                    continue
+                i = names.index(joint_name)
+                rows.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
+                             float(m.position[i]) if len(m.position) > i else math.nan,
+                             float(m.effort[i]) if len(m.effort) > i else math.nan))
+            keys = np.array([r[0] for r in rows], dtype=np.int64)
+            pos_all = np.array([r[1] for r in rows])
+            eff_all = np.array([r[2] for r in rows])
+        # a lockstep resend repeats a sample with its stamp: the first one counts
+        _, first_seen = np.unique(keys, return_index=True)
+        resent = len(keys) - len(first_seen)
+        keep = np.sort(first_seen)
+        stamps, angle, effort = keys[keep], pos_all[keep], eff_all[keep]
+        commands = _decode_commands(sent, deserialize)
     except BagError:
         raise
     except Exception as exc:  # noqa: BLE001 - a corrupt chunk or message
         raise BagError(f'{path}: cannot read messages ({exc})') from None
     finally:
         reader.close()
-    if not stamps:
+    if not len(stamps):
         raise BagError(f'{path}: {topic} has no sample of joint {joint_name!r}'
                        + (f' (names: {names})' if names else ''))
-    order = np.argsort(np.array(stamps, dtype=np.int64), kind='stable')
-    st = np.array(stamps, dtype=np.int64)[order]
+    order = np.argsort(stamps, kind='stable')
+    st = stamps[order]
     t = (st - st[0]) * 1e-9
-    y = np.array(angle)[order]
-    e = np.array(effort)[order]
+    y = angle[order]
+    e = effort[order]
     notes = [f'{resent} repeated samples (same stamp) read once'] if resent else []
     if len(t) < 2:
         raise BagError(f'{path}: {topic} has only {len(t)} sample')

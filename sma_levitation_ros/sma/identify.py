@@ -709,7 +709,7 @@ def _profiles(recs: Sequence[ArmRecording], space: _Space, x: np.ndarray,
             continue
         rep = _Replayer(recs, sub, substeps, pool)
         sol = _least_squares(rep, np.zeros(len(space.names)), sub.step_fine, robust=False,
-                             max_nfev=3, tol=1e-8)
+                             max_nfev=2, tol=1e-8)
         count += rep.count
         h.rms_deg = _rms_deg(sol.fun)
         after = sub.values(sol.x)

@@ -18,10 +18,11 @@ from __future__ import annotations
 
 import math
 import re
+from typing import Callable, Mapping
 
 __all__ = [
-    'SpecError', 'Reference', 'StepReference', 'StepsReference', 'RampReference',
-    'SineReference', 'parse_reference', 'KINDS',
+    'SpecError', 'SpecValue', 'format_number', 'split_kind', 'Reference', 'StepReference',
+    'StepsReference', 'RampReference', 'SineReference', 'parse_reference', 'KINDS',
 ]
 
 KINDS = ('step', 'steps', 'ramp', 'sine')
@@ -50,16 +51,44 @@ class SpecError(ValueError):
         self.reason = reason or message
 
 
-def _fmt(x: float) -> str:
+def format_number(x: float) -> str:
+    """Shortest text of ``x`` that reads back equal (``%g`` when it does)."""
     text = f'{x:g}'
     return text if float(text) == x else repr(x)
+
+
+_fmt = format_number
 
 
 def _fail(spec: object, reason: str) -> SpecError:
     return SpecError(f'bad reference {spec!r}: {reason}', reason)
 
 
-class Reference:
+class SpecValue:
+    """
+    A value parsed from a one-line SPEC: equal when the normalised SPECs are.
+
+    :ivar spec: the normalised SPEC; ``PARSER`` names the function that parses it.
+    """
+
+    __slots__ = ()
+    spec: str
+    PARSER = ''
+
+    def __repr__(self) -> str:
+        """Return ``PARSER('<spec>')``."""
+        return f'{self.PARSER}({self.spec!r})'
+
+    def __eq__(self, other: object) -> bool:
+        """Equal if of the same type with the same normalised SPEC."""
+        return type(other) is type(self) and other.spec == self.spec
+
+    def __hash__(self) -> int:
+        """Hash of the normalised SPEC."""
+        return hash(self.spec)
+
+
+class Reference(SpecValue):
     """
     Base of the reference trajectories.
 
@@ -70,6 +99,7 @@ class Reference:
     __slots__ = ('spec',)
     spec: str
     kind = ''
+    PARSER = 'parse_reference'
 
     def sample(self, t: float) -> tuple[float, float, float]:
         """
@@ -100,18 +130,6 @@ class Reference:
     def degrees(self) -> tuple[float, ...]:
         """Every extreme angle the trajectory reaches (deg), for range checks."""
         raise NotImplementedError
-
-    def __repr__(self) -> str:
-        """Return ``parse_reference('<spec>')``."""
-        return f'parse_reference({self.spec!r})'
-
-    def __eq__(self, other: object) -> bool:
-        """Equal if of the same kind with the same normalised SPEC."""
-        return type(other) is type(self) and other.spec == self.spec
-
-    def __hash__(self) -> int:
-        """Hash of the normalised SPEC."""
-        return hash(self.spec)
 
 
 def _check_duration(duration: float) -> float:
@@ -363,6 +381,27 @@ def _fields(spec: str, kind: str, body: str, names: tuple[str, ...],
     return [_number(spec, p, n) for p, n in zip(parts, names)]
 
 
+def split_kind(text: str, usage: Mapping[str, str],
+               fail: Callable[[str], SpecError]) -> tuple[str, str]:
+    """
+    Split ``KIND:ARGS`` into the kind and the rest.
+
+    :param usage: ``{kind: usage text}`` of the known kinds, in the order to list them.
+    :param fail: makes the error from a reason (the caller's prefix and SPEC).
+    :raises SpecError: no ``:`` or an unknown kind.
+    """
+    known = ', '.join(usage)
+    kind, sep, body = text.strip().partition(':')
+    kind = kind.strip()
+    if not sep:
+        if kind in usage:
+            raise fail(f'expected {usage[kind]}')
+        raise fail(f'expected KIND:ARGS with KIND one of {known}')
+    if kind not in usage:
+        raise fail(f'unknown kind {kind!r} (known: {known})')
+    return kind, body
+
+
 def _bounds_text(lo: float | None, hi: float | None) -> str:
     left = '-inf' if lo is None else _fmt(lo)
     right = 'inf' if hi is None else _fmt(hi)
@@ -392,15 +431,7 @@ def parse_reference(spec: str, *, min_deg: float | None = None,
         raise ValueError(f'min_deg={min_deg!r} > max_deg={max_deg!r}')
     if not isinstance(spec, str):
         raise _fail(spec, 'expected a string')
-    known = ', '.join(KINDS)
-    kind, sep, body = spec.strip().partition(':')
-    kind = kind.strip()
-    if not sep:
-        if kind in _USAGE:
-            raise _fail(spec, f'expected {_USAGE[kind]}')
-        raise _fail(spec, f'expected KIND:ARGS with KIND one of {known}')
-    if kind not in _USAGE:
-        raise _fail(spec, f'unknown kind {kind!r} (known: {known})')
+    kind, body = split_kind(spec, _USAGE, lambda reason: _fail(spec, reason))
     if ':' in body:
         raise _fail(spec, f'expected {_USAGE[kind]}')
     ref: Reference

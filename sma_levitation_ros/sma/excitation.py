@@ -27,7 +27,7 @@ import bisect
 import math
 from typing import Sequence
 
-from ..control.setpoints import SpecError
+from ..control.setpoints import format_number as _fmt, SpecError, SpecValue, split_kind
 
 __all__ = ['DEFAULT_PROGRAMME', 'Excitation', 'KINDS', 'Programme', 'parse_programme']
 
@@ -49,16 +49,11 @@ MAX_BITS = 10 ** 6
 _LFSR_BITS = 15
 
 
-def _fmt(x: float) -> str:
-    text = f'{x:g}'
-    return text if float(text) == x else repr(x)
-
-
 def _fail(spec: object, reason: str) -> SpecError:
     return SpecError(f'bad programme {spec!r}: {reason}', reason)
 
 
-class Programme:
+class Programme(SpecValue):
     """
     Base of the voltage programmes.
 
@@ -70,6 +65,7 @@ class Programme:
     kind = ''
     spec = ''
     duration = 0.0
+    PARSER = 'parse_programme'
 
     def sample(self, t: float) -> float:
         """Return the voltage (V) at programme time ``t`` (s); 0 V outside [0, duration)."""
@@ -83,18 +79,6 @@ class Programme:
     def levels(self) -> tuple[float, ...]:
         """Every extreme voltage the programme reaches (V), for range checks."""
         raise NotImplementedError
-
-    def __repr__(self) -> str:
-        """Return ``parse_programme('<spec>')``."""
-        return f'parse_programme({self.spec!r})'
-
-    def __eq__(self, other: object) -> bool:
-        """Equal if of the same type with the same normalised SPEC."""
-        return type(other) is type(self) and other.spec == self.spec
-
-    def __hash__(self) -> int:
-        """Hash of the normalised SPEC."""
-        return hash(self.spec)
 
 
 class StepsProgramme(Programme):
@@ -298,15 +282,7 @@ def _split(spec: str, kind: str, body: str) -> tuple[list[str], list[str]]:
 
 
 def _parse_one(spec: str, part: str) -> Programme:
-    known = ', '.join(KINDS)
-    kind, sep, body = part.strip().partition(':')
-    kind = kind.strip()
-    if not sep:
-        if kind in _USAGE:
-            raise _fail(spec, f'expected {_USAGE[kind]}')
-        raise _fail(spec, f'expected KIND:ARGS with KIND one of {known}')
-    if kind not in _USAGE:
-        raise _fail(spec, f'unknown kind {kind!r} (known: {known})')
+    kind, body = split_kind(part, _USAGE, lambda reason: _fail(spec, reason))
     left, right = _split(spec, kind, body)
     usage = f'expected {_USAGE[kind]}'
     if kind in ('steps', 'ramp'):

@@ -8,18 +8,20 @@ own integrator) and scipy's least squares minimises the angle error over the cho
 parameters, in stages that keep it out of the many local minima of an open-loop
 replay (a small change of the wire's heat balance moves the moment the arm runs away):
 
-1. heat balance (h0, h2, resistance, ...) on the samples before the wire first
+1. heat balance (h0, resistance, ...) on the samples before the wire first
    transforms, with the transformation moved out of reach: there the angle follows the
    wire's thermal expansion only;
-2. a grid of starts over the transformation shift, scored on all samples;
-3. every parameter from the best starts, with a robust loss (a replay that runs away a
-   moment early or late does not dominate);
-4. a plain least-squares polish, whose Jacobian gives the confidence intervals, the
-   correlations and the identifiability analysis.
+2. grids of starts over the transformation shift, C_A, the gravity torque and C_M, one
+   after the other, scored on all samples (a robust cost);
+3. the other parameters from the best starts with the heat balance held, with a robust
+   loss (a replay that runs away a moment early or late does not dominate);
+4. a plain least-squares polish of all, restarted nearby; its Jacobian and the spread
+   of the restarts give the confidence intervals, the correlations and the
+   identifiability analysis.
 
 The transformation shift is fitted as the shift of the heating band at the stress that
-holds the arm at rest, a combination the angle determines by itself; the shift of the
-four zero-stress temperatures follows from it and the fitted C_A and gravity torque.
+holds the arm at rest, and C_M as the hysteresis width there (:class:`_Space`): the
+angle determines those by themselves.
 """
 
 from __future__ import annotations
@@ -67,7 +69,8 @@ _CM = 'wire.stress_influence_martensite'
 _TRANSFORMATION = ('wire.austenite_start', 'wire.austenite_finish',
                    'wire.martensite_start', 'wire.martensite_finish')
 #: refusals: shortest total recording (s); smallest angle swing that shows the wire
-#: transformed (rad); programme-free tail of samples skipped by stage 1 (s)
+#: transformed (rad). Stage 1: the lift above which the wire transforms (rad) and the
+#: time before it left out (s)
 MIN_DURATION_S = 20.0
 MIN_SWING_RAD = math.radians(5.0)
 STAGE1_LIFT_RAD = math.radians(2.0)
@@ -614,9 +617,11 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
                        'ci95_halfwidth': 1.96 * sd_band + float(np.sum(dx[idx]))}
     if SHIFT in names:
         notes.append(f'{SHIFT} is fitted as the shift of the heating band at the stress that '
-                     'holds the arm at rest, and C_M as the change of the cooling band '
-                     'relative to it (lumped: *_band_start_at_rest_degC, better determined '
-                     'than their parts)')
+                     'holds the arm at rest (lumped: heating_band_start_at_rest_degC, better '
+                     'determined than its parts)')
+    if _CM in names:
+        notes.append(f'{_CM} is fitted as the change of the cooling band at rest relative to '
+                     'the heating band (lumped: cooling_band_start_at_rest_degC)')
     bag_rms, fitted = [], []
     start = 0
     for r in recs:

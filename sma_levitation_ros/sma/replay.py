@@ -13,7 +13,7 @@ from __future__ import annotations
 from numba import njit
 import numpy as np
 
-from . import kernels as K
+from . import kernels
 from .params import SensorParams, SmaModelParams
 from .plant import SmaArmPlant
 
@@ -27,7 +27,7 @@ def _replay(c, m, th, om, sg, tp, volts, dts, substeps, out):  # pragma: no cove
         h = dts[k] / substeps
         v = volts[k]
         for _ in range(substeps):
-            th, om, sg, tp = K.rk4_step(c, m, th, om, sg, tp, v, h)
+            th, om, sg, tp = kernels.rk4_step(c, m, th, om, sg, tp, v, h)
         out[k] = th
 
 

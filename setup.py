@@ -50,6 +50,7 @@ setup(
             'sma_stress_pid = sma_levitation_ros.nodes.sma_stress_pid:main',
             'sma_setpoint = sma_levitation_ros.nodes.sma_setpoint:main',
             'sma_position_pid = sma_levitation_ros.nodes.sma_position_pid:main',
+            'sma_excitation = sma_levitation_ros.nodes.sma_excitation:main',
             'plate_sim = sma_levitation_ros.nodes.plate_sim:main',
             'plate_modal_lqr = sma_levitation_ros.nodes.plate_modal_lqr:main',
             'plate_one_dof = sma_levitation_ros.nodes.plate_one_dof:main',

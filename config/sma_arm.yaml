@@ -315,3 +315,31 @@
       lockstep: false
       # joint name of the arm in JointState; range any
       joint_name: "arm"
+
+/**/sma_excitation:
+  ros__parameters:
+    # steps:V1,V2,...@PERIOD_S | ramp:V0,V1,...@SLOPE_V_PER_S | pulses:V_FIRST,V_LAST,V_STEP@ON_S,OFF_S | prbs:MEAN_V,AMP_V@BIT_S,DURATION_S[,SEED] | SPEC+SPEC; 0 V once it has ended; range any
+    programme: "pulses:4,10.5,0.5@4,4"
+    # amplifier limit; every programme level must lie within [V]; range [0, 100], read-only
+    max_voltage: 20.0
+    # safety stop (0 V) when the measured angle is below this [rad]; range [-3, 3]
+    min_angle: -0.08726646259971647
+    # safety stop (0 V) when the measured angle is above this; the heat stored in the wire lifts the arm further, so leave a margin to the mechanical limit [rad]; range [-3, 3]
+    max_angle: 1.0471975511965976
+    # after a stop the programme resumes once the arm is back below this angle (and the temperature below max_temperature - temperature_hysteresis) [rad]; range [-3, 3]
+    resume_angle: 0.08726646259971647
+    # safety stop (0 V) when temperature_estimate passes this (not checked without one) [degC]; range [0, 300]
+    max_temperature: 105.0
+    # cooling below max_temperature needed before the programme resumes [degC]; range [0, 100]
+    temperature_hysteresis: 5.0
+    # a stop holds 0 V for the rest of the programme instead of resuming; range any
+    latch: false
+    loop:
+      # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
+      lockstep: false
+      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      input_timeout: 0.05
+      # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
+      expected_rate: 1000.0
+      # joint name of the arm in JointState; range any
+      joint_name: "arm"

@@ -12,6 +12,7 @@ carries warnings.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -20,7 +21,7 @@ from typing import Any, Callable, Sequence
 
 from .control.metrics import json_safe
 from .control.setpoints import parse_reference, SpecError
-from .params import ParamError
+from .params import ParamError, replace_flat
 from .sma.excitation import DEFAULT_PROGRAMME
 from .sma.identify import DEFAULT_FIT
 
@@ -75,7 +76,8 @@ def _parser() -> _Parser:
                           ' open-loop: voltage[:PROGRAMME] (steps:V1,V2,...@PERIOD_S | '
                           'ramp:V0,V1,...@SLOPE_V_PER_S | pulses:V_FIRST,V_LAST,V_STEP@ON_S,'
                           'OFF_S | prbs:MEAN_V,AMP_V@BIT_S,DURATION_S[,SEED] | A+B; bare '
-                          f'voltage: the shipped {DEFAULT_PROGRAMME})')
+                          'voltage: sma_excitation.programme of the params file, shipped '
+                          f'{DEFAULT_PROGRAMME})')
     sma.add_argument('--controller', choices=('smc', 'pid', 'open-loop'), default='smc',
                      help='smc: sliding mode + stress PID with EKF; pid: position PID; '
                           'open-loop: a voltage programme with safety stops, recorded to '
@@ -203,42 +205,58 @@ def _programme_spec(reference: str, controller: str) -> str | None:
     if controller != 'open-loop':
         raise UsageError(f'--reference {reference!r} is a voltage programme: it needs '
                          '--controller open-loop')
-    return rest if sep else DEFAULT_PROGRAMME
+    return rest if sep else None
 
 
-def _cmd_open_loop(args: argparse.Namespace, cfg: Any, programme: str) -> int:
-    """Play a voltage programme through the core engine; record DIR/bag as a rig would."""
-    from .sma.bag import write_arm_bag
+def _cmd_open_loop(args: argparse.Namespace, cfg: Any, programme: str | None) -> int:
+    """
+    Play a voltage programme with its safety stops; record DIR/bag as a rig would.
+
+    Core engine: the rig's topics only (joint_states with effort, wire_voltage). Ros
+    engine: sma_arm_sim, sma_ekf and sma_excitation as processes, every topic recorded.
+    """
     from .sma.figures import plot_timeseries
-    from .sma.open_loop import simulate_open_loop
-    from .sma.params import SmaExcitationConfig
     from .sma.report import write_csv
 
-    if args.engine != 'core':
-        raise UsageError('--controller open-loop runs on --engine core (the sma_excitation '
-                         'node for --engine ros is coming)')
-    if args.realtime:
+    if args.realtime and args.engine != 'ros':
         raise UsageError('--realtime needs --engine ros')
-    excitation = SmaExcitationConfig(programme=programme)   # ParamError: bad programme
+    # the params file's sma_excitation section, with the programme of --reference if given
+    excitation = replace_flat(cfg.excitation, {} if programme is None
+                              else {'programme': programme})   # ParamError: bad programme
+    cfg = dataclasses.replace(cfg, excitation=excitation)
     spec = excitation.programme_object().spec
     duration = args.duration or excitation.programme_object().duration
     out: Path = args.out
     if (out / 'bag').exists():
         raise UsageError(f'{out / "bag"} exists: choose another --out')
-    run = simulate_open_loop(cfg, excitation, duration)
-    out.mkdir(parents=True, exist_ok=True)
-    data = run.table
-    write_arm_bag(out / 'bag', data['t'], data['theta_measured'], run.applied, data['V'],
-                  joint_name=cfg.sim.joint_name)
+    meta: dict[str, Any] = {}
+    if args.engine == 'ros':
+        from .engine.sma_ros import OPEN_LOOP, run_sma_ros
+        data, stats = run_sma_ros(cfg, spec, OPEN_LOOP, duration, out, realtime=args.realtime)
+        diag = stats.diagnostics.get('sma_excitation', {})
+        stops: list[dict[str, Any]] = []
+        n_stops = int(diag.get('safety_stops', 0))
+        cutoffs = int(stats.diagnostics.get('sma_arm_sim', {}).get('temperature_cutoffs', 0))
+        meta = {'ros': stats.as_dict(), 'mode': 'realtime' if args.realtime else 'lockstep'}
+    else:
+        from .sma.bag import write_arm_bag
+        from .sma.open_loop import simulate_open_loop
+        run = simulate_open_loop(cfg, excitation, duration)
+        out.mkdir(parents=True, exist_ok=True)
+        data = run.table
+        write_arm_bag(out / 'bag', data['t'], data['theta_measured'], run.applied, data['V'],
+                      joint_name=cfg.sim.joint_name)
+        stops = [{'t_s': t, 'reason': r} for t, r in run.stops]
+        n_stops, cutoffs = len(stops), run.cutoffs
     write_csv(data, out / 'timeseries.csv')
     wire = cfg.sim.wire
     af = wire.austenite_finish + data['sigma'] / wire.stress_influence_austenite
-    report = {'engine': 'core', 'controller': 'open-loop', 'programme': spec,
+    report = {'engine': args.engine, 'controller': 'open-loop', 'programme': spec,
               'duration_s': duration, 'overrides': args.set,
               'params_file': str(args.params) if args.params else 'config/sma_arm.yaml',
-              'bag': str(out / 'bag'),
-              'safety_stops': [{'t_s': t, 'reason': r} for t, r in run.stops],
-              'temperature_cutoffs': run.cutoffs,
+              'bag': str(out / 'bag'), **meta,
+              'safety_stop_count': n_stops, 'safety_stops': stops,
+              'temperature_cutoffs': cutoffs,
               'angle_range_deg': [math.degrees(float(data['theta'].min())),
                                   math.degrees(float(data['theta'].max()))],
               'peak_temperature_degC': float(data['T'].max()),
@@ -248,15 +266,15 @@ def _cmd_open_loop(args: argparse.Namespace, cfg: Any, programme: str) -> int:
     plot_timeseries(data, out / 'run.png', title=f'open-loop  {spec}')
     lo, hi = report['angle_range_deg']
     print(f'open-loop {spec}  {duration:g} s  angle {lo:.1f}..{hi:.1f} deg  '
-          f'T_max {report["peak_temperature_degC"]:.1f} C  {len(run.stops)} safety stops  '
+          f'T_max {report["peak_temperature_degC"]:.1f} C  {n_stops} safety stops  '
           f'-> {out / "bag"}')
     return 0
 
 
 def _cmd_run(args: argparse.Namespace, cfg: Any) -> int:
-    programme = _programme_spec(args.reference, args.controller)
-    if programme is not None:
-        return _cmd_open_loop(args, cfg, programme)
+    if args.controller == 'open-loop':
+        return _cmd_open_loop(args, cfg, _programme_spec(args.reference, args.controller))
+    _programme_spec(args.reference, args.controller)
     args.duration = args.duration or 8.0
     spec = args.reference
     max_deg = math.degrees(cfg.setpoint.max_angle)

@@ -30,7 +30,7 @@ import pytest
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rostools import NS, RosHarness
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from sma_levitation_ros import interfaces as itf
 from sma_levitation_ros.nodes.parameters import StartupError
 from sma_levitation_ros.nodes.plate_sim import GAP_NAMES
@@ -40,7 +40,9 @@ ROOT = Path(__file__).resolve().parents[1]
 SUCCESS = TransitionCallbackReturn.SUCCESS
 BUILTIN_TOPICS = frozenset({'/parameter_events', '/rosout'})
 MANAGED = {e.name: e for e in itf.EXECUTABLES if e.lifecycle}
-VOLTAGE_NODES = ('sma_stress_pid', 'sma_position_pid')
+VOLTAGE_NODES = ('sma_stress_pid', 'sma_position_pid', 'sma_excitation')
+#: per node, what a signal test adds to ``ros2 run``: a programme that starts at 5 V
+RUN_ARGS = {'sma_excitation': ['-p', 'programme:=steps:5@100']}
 #: a valid override every lifecycle node takes; configure must read it again each time
 TIMEOUT = 0.3
 
@@ -66,6 +68,10 @@ def pressure(t: float, value: float) -> FluidPressure:
     return _stamp(FluidPressure(fluid_pressure=value), t)
 
 
+def temperature(t: float, value: float) -> Temperature:
+    return _stamp(Temperature(temperature=value), t)
+
+
 def gaps(t: float) -> JointState:
     return _stamp(JointState(name=list(GAP_NAMES), position=[1e-4] * 5, effort=[0.0] * 5), t)
 
@@ -84,6 +90,9 @@ CASES: dict[str, tuple[str, Any, Callable[[float], list[tuple[str, Any]]]]] = {
     'sma_position_pid': ('wire_voltage', Float64,
                          lambda t: [('joint_states', joint(t, 0.0)),
                                     ('angle_setpoint', joint(t, 0.5))]),
+    'sma_excitation': ('wire_voltage', Float64,
+                       lambda t: [('joint_states', joint(t, 0.01)),
+                                  ('temperature_estimate', temperature(t, 30.0))]),
     'plate_modal_lqr': ('coil_voltage', Float64MultiArray, lambda t: [('gap_sensors', gaps(t))]),
     'plate_one_dof': ('coil_voltage', Float64MultiArray, lambda t: [('gap_sensors', gaps(t))]),
 }
@@ -296,7 +305,7 @@ def test_a_stop_signal_leaves_the_safe_output_behind(ros, name, sig):
     pubs = {t: ros.publisher(type(m), t) for t, m in inputs(0.0)}
     proc = subprocess.Popen(
         [sys.executable, '-m', MANAGED[name].module, '--ros-args', '-r', f'__ns:={NS}',
-         '-p', 'loop.lockstep:=true'],
+         '-p', 'loop.lockstep:=true', *RUN_ARGS.get(name, [])],
         cwd=ROOT, env=dict(os.environ), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         text=True)
     try:

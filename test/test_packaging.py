@@ -23,7 +23,7 @@ PKG = 'sma_levitation_ros'
 EXECUTABLE = 'sma-levitation'
 NODE_EXECUTABLES = ('sma_arm_sim', 'sma_ekf', 'sma_sliding_mode', 'sma_stress_pid',
                     'sma_setpoint', 'sma_position_pid', 'plate_sim', 'plate_modal_lqr',
-                    'plate_one_dof', 'sma_record')
+                    'plate_one_dof', 'sma_record', 'sma_excitation')
 # What a colcon workspace needs of the package (never .venv, build/, install/ ...).
 PACKAGE_FILES = ('package.xml', 'setup.py', 'setup.cfg', 'resource', 'config', PKG)
 

@@ -33,6 +33,8 @@ class RosRunStats:
     simulated_s: float = 0.0
     recorded: dict[str, int] = field(default_factory=dict)
     exit_codes: dict[str, int] = field(default_factory=dict)
+    #: each node's last diagnostics values, by node name (as :func:`read_bag` gives them)
+    diagnostics: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready."""

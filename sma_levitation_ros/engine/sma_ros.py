@@ -23,7 +23,8 @@ from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
 
-__all__ = ['NAMESPACE', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros', 'bag_to_table']
+__all__ = ['NAMESPACE', 'OPEN_LOOP', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros',
+           'bag_to_table']
 
 NAMESPACE = NAMESPACES['sma']
 
@@ -34,10 +35,14 @@ TOPICS = topic_classes('sma')
 #: topics each node publishes (relative to the namespace unless absolute)
 PUBLISHES = published_topics('sma')
 
+#: the controller of an excitation run: sma_excitation plays a voltage programme
+OPEN_LOOP = 'open-loop'
 
-def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
-                   ) -> dict[str, Any]:
+
+def _node_sections(cfg: SmaConfig, spec: str, controller: str, duration: float,
+                   lockstep: bool) -> dict[str, Any]:
     loop = {'loop.lockstep': lockstep}
+    open_loop = controller == OPEN_LOOP
     return {
         'sma_arm_sim': replace_flat(cfg.sim, {'node.lockstep': lockstep,
                                               'node.autostart': False,
@@ -46,8 +51,10 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
         'sma_sliding_mode': replace_flat(cfg.sliding_mode, loop),
         'sma_stress_pid': replace_flat(cfg.stress_pid, loop),
         'sma_position_pid': replace_flat(cfg.position_pid, loop),
-        'sma_setpoint': replace_flat(cfg.setpoint, {'reference': spec,
-                                                    'autostart': lockstep, **loop}),
+        'sma_setpoint': replace_flat(cfg.setpoint, dict(
+            loop, autostart=lockstep, **({} if open_loop else {'reference': spec}))),
+        'sma_excitation': replace_flat(cfg.excitation, dict(
+            loop, **({'programme': spec} if open_loop else {}))),
     }
 
 
@@ -60,8 +67,10 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     Run the loop as ROS processes, record ``out/bag``, return the table and stats.
 
     :param cfg: all node parameters (the runner adds lockstep, stop time and reference).
-    :param spec: reference SPEC for sma_setpoint.
-    :param controller: 'smc' (EKF + sliding mode + stress PID) or 'pid' (position PID).
+    :param spec: reference SPEC for sma_setpoint; with 'open-loop', the voltage programme
+        for sma_excitation.
+    :param controller: 'smc' (EKF + sliding mode + stress PID), 'pid' (position PID) or
+        'open-loop' (EKF + sma_excitation: the programme with its safety stops).
     :param duration: simulated seconds.
     :param out: output folder; the bag goes to ``out/bag``, node logs to ``out/logs``.
     :param realtime: wall-clock timers instead of lockstep.
@@ -79,12 +88,14 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / 'params.yaml'
-    sections = _node_sections(cfg, spec, duration, lockstep)
+    sections = _node_sections(cfg, spec, controller, duration, lockstep)
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
-    names = ['sma_arm_sim', 'sma_setpoint']
-    names += ['sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'] if controller == 'smc' \
-        else ['sma_ekf', 'sma_position_pid']
+    names = {'smc': ['sma_arm_sim', 'sma_setpoint', 'sma_ekf', 'sma_sliding_mode',
+                     'sma_stress_pid'],
+             'pid': ['sma_arm_sim', 'sma_setpoint', 'sma_ekf', 'sma_position_pid'],
+             OPEN_LOOP: ['sma_arm_sim', 'sma_ekf', 'sma_excitation']}[controller]
+    has_setpoint = 'sma_setpoint' in names
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = RosRunStats()
     # real time: the trajectory's t = 0 is the simulator's start; true_state is published
@@ -92,7 +103,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     run_loop(LoopSpec(out=out, params_file=params_file, namespace=NAMESPACE, sim='sma_arm_sim',
                       nodes=names, publishes=PUBLISHES, topics=TOPICS,
                       need_sub=_graph_needs(controller, lockstep, len(names)),
-                      start=('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)),
+                      start=('sma_arm_sim',) + (() if lockstep or not has_setpoint
+                                                else ('sma_setpoint',)),
                       sample_topic='true_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
                       placement=dict(placement or {}), graph_settle_s=graph_settle_s),
@@ -100,11 +112,17 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     table, diags = bag_to_table(out / 'bag', lockstep=lockstep,
                                 n_samples=n_samples if lockstep else None)
     fill_stats(stats, diags.get('sma_arm_sim', {}), len(table['t']))
+    stats.diagnostics = diags
     return table, stats
 
 
 def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int]:
     """Count the subscribers each topic needs before the run starts (the recorder's too)."""
+    if controller == OPEN_LOOP:
+        need = {'joint_states': 3, 'wire_voltage': 3, 'temperature_estimate': 2}
+        if lockstep:   # sma_ekf's and sma_excitation's clock, and the recorder's two
+            need['/clock'] = n_procs + 1
+        return need
     smc = controller == 'smc'
     need = {'joint_states': 2 if smc else 3, 'wire_voltage': 3, 'angle_setpoint': 2,
             'state_estimate': 2 if smc else 1}

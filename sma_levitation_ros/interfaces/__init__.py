@@ -28,8 +28,9 @@ from typing import Any, Sequence
 
 from ..levitation.params import PlateModalLqrConfig, PlateOneDofConfig, PlateSimConfig
 from ..params import Params, specs
-from ..sma.params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, SmaSimConfig,
-                          SmaSlidingModeConfig, StressPidParams)
+from ..sma.params import (PositionPidParams, SmaEkfConfig, SmaExcitationConfig,
+                          SmaSetpointConfig, SmaSimConfig, SmaSlidingModeConfig,
+                          StressPidParams)
 
 __all__ = [
     'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME', 'QosProfile', 'QOS',
@@ -338,6 +339,11 @@ EXECUTABLES: tuple[Executable, ...] = (
          'baseline: angle error → wire voltage',
          _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('joint_states', 'angle_setpoint'),
          live=('pid.',), deactivate=_ZERO_VOLT),
+    _exe('sma_excitation', 'sma', 'sma_excitation', 'SmaExcitationNode', SmaExcitationConfig,
+         'identification: a voltage programme → wire voltage, 0 V while the angle is out '
+         'of range or the temperature estimate too high',
+         _pubs('wire_voltage') + (_DIAG_PUB,) + _subs('joint_states', 'temperature_estimate'),
+         deactivate=_ZERO_VOLT),
     _exe('plate_sim', 'plate', 'plate_sim', 'PlateSimNode', PlateSimConfig,
          'plate plant: five gap sensors and coil currents, five coil voltages in; modal '
          'ground truth',

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast, Sequence
 
-from .params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, SmaSimConfig,
-                     SmaSlidingModeConfig, StressPidParams)
+from .params import (PositionPidParams, SmaEkfConfig, SmaExcitationConfig, SmaSetpointConfig,
+                     SmaSimConfig, SmaSlidingModeConfig, StressPidParams)
 from ..params import format_params_yaml, load_sections, Params
 from ..resources import config_file
 
@@ -24,6 +24,7 @@ SECTIONS: dict[str, type[Params]] = {
     'sma_stress_pid': StressPidParams,
     'sma_position_pid': PositionPidParams,
     'sma_setpoint': SmaSetpointConfig,
+    'sma_excitation': SmaExcitationConfig,
 }
 
 
@@ -37,6 +38,7 @@ class SmaConfig:
     stress_pid: StressPidParams = field(default_factory=StressPidParams)
     position_pid: PositionPidParams = field(default_factory=PositionPidParams)
     setpoint: SmaSetpointConfig = field(default_factory=SmaSetpointConfig)
+    excitation: SmaExcitationConfig = field(default_factory=SmaExcitationConfig)
 
 
 def default_config_file() -> Path:
@@ -65,7 +67,8 @@ def load_sma_config(path: str | Path | None = None,
                      sliding_mode=cast(SmaSlidingModeConfig, s['sma_sliding_mode']),
                      stress_pid=cast(StressPidParams, s['sma_stress_pid']),
                      position_pid=cast(PositionPidParams, s['sma_position_pid']),
-                     setpoint=cast(SmaSetpointConfig, s['sma_setpoint']))
+                     setpoint=cast(SmaSetpointConfig, s['sma_setpoint']),
+                     excitation=cast(SmaExcitationConfig, s['sma_excitation']))
 
 
 #: top of config/sma_arm.yaml: how to use it and why the assumed values are what they are
@@ -111,7 +114,7 @@ def config_yaml(cfg: SmaConfig | None = None) -> str:
 def config_sections(cfg: SmaConfig) -> dict[str, Params]:
     """Return ``{node name: its parameters}`` of ``cfg``, in the order of :data:`SECTIONS`."""
     return dict(zip(SECTIONS, (cfg.sim, cfg.ekf, cfg.sliding_mode, cfg.stress_pid,
-                               cfg.position_pid, cfg.setpoint)))
+                               cfg.position_pid, cfg.setpoint, cfg.excitation)))
 
 
 if __name__ == '__main__':

@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterator
 import pytest
 from rosgraph_msgs.msg import Clock
 from rostools import RosHarness
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from sma_levitation_ros import interfaces, params as params_module
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
 from sma_levitation_ros.nodes.plate_sim import coil_voltage_msg, GAP_NAMES
@@ -122,6 +122,12 @@ def _pressure(t: float, value: float) -> FluidPressure:
     return m
 
 
+def _temperature(t: float, value: float) -> Temperature:
+    m = Temperature(temperature=value)
+    sec_to_stamp(t, m.header.stamp)
+    return m
+
+
 def _gaps(t: float) -> JointState:
     m = JointState(name=list(GAP_NAMES), position=[1e-5] * 5, effort=[0.0] * 5)
     sec_to_stamp(t, m.header.stamp)
@@ -142,6 +148,7 @@ INPUTS: dict[str, Callable[[float], Any]] = {
     'state_estimate': _joint,
     'stress_setpoint': lambda t: _pressure(t, 200e6),
     'stress_estimate': lambda t: _pressure(t, 170e6),
+    'temperature_estimate': lambda t: _temperature(t, 40.0),
     'gap_sensors': _gaps,
     'coil_voltage': lambda t: coil_voltage_msg([0.0] * 5),
     '/clock': _clock,

@@ -32,6 +32,7 @@ from .messages import check_stamp, InputError, read_joint, read_scalar
 from .runtime import run_node
 from .stamps import now_sec
 from .sync import InputPair
+from .voltage_command import safe_voltage
 from ..sma.excitation import Excitation
 from ..sma.params import SmaExcitationConfig
 
@@ -148,9 +149,7 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
     def publish(self, v: float) -> None:
         """Publish a voltage, clamped to [0, max_voltage]; a NaN becomes 0 V."""
         assert self.pub is not None
-        if not math.isfinite(v):
-            v = 0.0
-        self._out.data = min(max(v, 0.0), self.cfg.max_voltage)
+        self._out.data = safe_voltage(v, self.cfg.max_voltage)
         self.pub.publish(self._out)
         self.published += 1
 

@@ -30,12 +30,17 @@ from .sync import InputPair
 from ..control.pid import Pid
 from ..sma.params import PositionPidParams, StressPidParams
 
-__all__ = ['VoltageCommandNode', 'FIRST_DT']
+__all__ = ['VoltageCommandNode', 'FIRST_DT', 'safe_voltage']
 
 #: dt of the first sample after a (re)start (s): the PID has no previous stamp
 FIRST_DT = 1e-3
 
 C = TypeVar('C', StressPidParams, PositionPidParams)
+
+
+def safe_voltage(v: float, max_voltage: float) -> float:
+    """Return ``v`` (V) clamped to the amplifier range [0, max_voltage]; a NaN gives 0 V."""
+    return min(max(v, 0.0), max_voltage) if math.isfinite(v) else 0.0
 
 
 class VoltageCommandNode(ManagedNode[C]):
@@ -152,9 +157,7 @@ class VoltageCommandNode(ManagedNode[C]):
     def publish(self, v: float) -> None:
         """Publish a voltage, clamped to [0, max_voltage]; a NaN becomes 0 V."""
         assert self.pub is not None
-        if not math.isfinite(v):
-            v = 0.0
-        out = min(max(v, 0.0), self.max_voltage)
+        out = safe_voltage(v, self.max_voltage)
         self.clamped += out != v
         self._out.data = out
         self.pub.publish(self._out)

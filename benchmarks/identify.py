@@ -36,7 +36,6 @@ import sys
 import time
 from typing import Any
 
-import numpy as np
 
 from sma_levitation_ros.cli import main as cli
 from sma_levitation_ros.control.setpoints import parse_reference
@@ -51,7 +50,7 @@ STEPS_DEG = (20, 40, 60)
 
 
 def draw(rng: random.Random, case: str) -> dict[str, float]:
-    """Plant values of one draw (flattened names; the shift as 'shift')."""
+    """Return one random plant perturbation: flattened names, the shift as 'shift'."""
     d = {'wire.h0': rng.uniform(0.7, 1.3), 'wire.resistance_per_length': rng.uniform(0.9, 1.1),
          'shift': rng.uniform(-5.0, 5.0),
          'wire.stress_influence_austenite': rng.uniform(0.8, 1.2),

@@ -35,7 +35,8 @@ _BOOLEAN = ['true', 'false']
 
 #: system -> what each controller runs
 _CONTROLLER_HELP = {
-    'sma': 'smc: EKF + sliding mode + stress PID; pid: EKF + position PID (the baseline)',
+    'sma': 'smc: EKF + sliding mode + stress PID; pid: EKF + position PID (the baseline); '
+           'open-loop: EKF + sma_excitation (its programme, for identification)',
     'plate': 'modal-lqr: 15-state modal LQR; one-dof: each unit on its own sensor '
              '(the baseline)',
 }

@@ -31,7 +31,7 @@ LOOPS = [(s, c) for s in loops.LOOPS for c in loops.controllers(s)]
 
 
 def test_controllers_are_the_core_engines():
-    assert loops.controllers('sma') == sma_closed_loop.CONTROLLERS
+    assert loops.controllers('sma') == sma_closed_loop.CONTROLLERS + ('open-loop',)
     assert loops.controllers('plate') == plate_closed_loop.CONTROLLERS
     with pytest.raises(ValueError, match='smc, pid'):
         loops.loop_nodes('sma', 'lqr')

@@ -24,7 +24,8 @@ from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
 
-__all__ = ['NAMESPACE', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros', 'bag_to_table']
+__all__ = ['NAMESPACE', 'OPEN_LOOP', 'TOPICS', 'RosRunError', 'RosRunStats', 'run_sma_ros',
+           'bag_to_table']
 
 NAMESPACE = NAMESPACES['sma']
 
@@ -35,15 +36,22 @@ TOPICS = topic_classes('sma')
 #: topics each node publishes (relative to the namespace unless absolute)
 PUBLISHES = published_topics('sma')
 
+#: the controller of an excitation run: sma_excitation plays a voltage programme
+OPEN_LOOP = 'open-loop'
 
-def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
-                   ) -> dict[str, Any]:
-    """Every node's section: its config, what the mode sets, stop time and reference."""
+
+def _node_sections(cfg: SmaConfig, spec: str, controller: str, duration: float,
+                   lockstep: bool) -> dict[str, Any]:
+    """Every node's section: its config, what the mode sets, stop time and the SPEC."""
     configs = {'sma_arm_sim': cfg.sim, 'sma_ekf': cfg.ekf, 'sma_sliding_mode': cfg.sliding_mode,
                'sma_stress_pid': cfg.stress_pid, 'sma_position_pid': cfg.position_pid,
-               'sma_setpoint': cfg.setpoint}
-    runner = {'sma_arm_sim': {'node.stop_time': duration}, 'sma_setpoint': {'reference': spec}}
-    return {name: replace_flat(c, {**node_settings('sma', name, lockstep),
+               'sma_setpoint': cfg.setpoint, 'sma_excitation': cfg.excitation}
+    runner: dict[str, dict[str, Any]] = {'sma_arm_sim': {'node.stop_time': duration}}
+    if controller == OPEN_LOOP:
+        runner['sma_excitation'] = {'programme': spec}
+    else:
+        runner['sma_setpoint'] = {'reference': spec}
+    return {name: replace_flat(c, {**node_settings('sma', name, lockstep, controller),
                                    **runner.get(name, {})})
             for name, c in configs.items()}
 
@@ -57,8 +65,10 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     Run the loop as ROS processes, record ``out/bag``, return the table and stats.
 
     :param cfg: all node parameters (the runner adds lockstep, stop time and reference).
-    :param spec: reference SPEC for sma_setpoint.
-    :param controller: 'smc' (EKF + sliding mode + stress PID) or 'pid' (position PID).
+    :param spec: reference SPEC for sma_setpoint; with 'open-loop', the voltage programme
+        for sma_excitation.
+    :param controller: 'smc' (EKF + sliding mode + stress PID), 'pid' (position PID) or
+        'open-loop' (EKF + sma_excitation: the programme with its safety stops).
     :param duration: simulated seconds.
     :param out: output folder; the bag goes to ``out/bag``, node logs to ``out/logs``.
     :param realtime: wall-clock timers instead of lockstep.
@@ -77,7 +87,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     params_file = out / 'params.yaml'
-    sections = _node_sections(cfg, spec, duration, lockstep)
+    sections = _node_sections(cfg, spec, controller, duration, lockstep)
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
     names = loop_nodes('sma', controller)
@@ -88,7 +98,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     run_loop(LoopSpec(out=out, params_file=params_file, namespace=NAMESPACE, sim='sma_arm_sim',
                       nodes=names, publishes=PUBLISHES, topics=TOPICS,
                       need_sub=graph_needs('sma', controller, lockstep, recorder=True),
-                      start=started_nodes('sma', lockstep),
+                      start=started_nodes('sma', lockstep, controller),
                       sample_topic='true_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
                       placement=dict(placement or {}), graph_settle_s=graph_settle_s),
@@ -96,6 +106,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     table, diags = bag_to_table(out / 'bag', lockstep=lockstep,
                                 n_samples=n_samples if lockstep else None)
     fill_stats(stats, diags.get('sma_arm_sim', {}), len(table['t']))
+    stats.diagnostics = diags
     return table, stats
 
 

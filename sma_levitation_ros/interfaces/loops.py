@@ -30,6 +30,7 @@ LOOPS: dict[str, dict[str, tuple[str, ...]]] = {
         'smc': ('sma_arm_sim', 'sma_setpoint', 'sma_ekf', 'sma_sliding_mode',
                 'sma_stress_pid'),
         'pid': ('sma_arm_sim', 'sma_setpoint', 'sma_ekf', 'sma_position_pid'),
+        'open-loop': ('sma_arm_sim', 'sma_ekf', 'sma_excitation'),
     },
     'plate': {
         'modal-lqr': ('plate_sim', 'plate_modal_lqr'),
@@ -71,14 +72,17 @@ def simulator(system: str) -> str:
     return LOOPS[system][controllers(system)[0]][0]
 
 
-def started_nodes(system: str, lockstep: bool) -> tuple[str, ...]:
+def started_nodes(system: str, lockstep: bool,
+                  controller: str | None = None) -> tuple[str, ...]:
     """
     Return the nodes held until the loop is complete, in the order they are started.
 
     The simulator; in real time also the set-point, so that the trajectory's t = 0 is the
-    simulator's first sample (in lockstep it follows /clock and needs no start).
+    simulator's first sample (in lockstep it follows /clock and needs no start). Of the
+    ``controller``'s loop, or of every loop of ``system`` when None.
     """
-    nodes = dict.fromkeys(n for c in controllers(system) for n in LOOPS[system][c])
+    loops = controllers(system) if controller is None else (controller,)
+    nodes = dict.fromkeys(n for c in loops for n in loop_nodes(system, c))
     sim = simulator(system)
     return (sim,) + (() if lockstep else
                      tuple(n for n in nodes if n in START_PARAMETER and n != sim))
@@ -89,7 +93,8 @@ def uses_sim_time(node: str, lockstep: bool) -> bool:
     return lockstep and executable(node).lockstep_uses_sim_time
 
 
-def node_settings(system: str, node: str, lockstep: bool) -> dict[str, Any]:
+def node_settings(system: str, node: str, lockstep: bool,
+                  controller: str | None = None) -> dict[str, Any]:
     """
     Return the parameters the mode sets on ``node``, over its params file.
 
@@ -99,7 +104,8 @@ def node_settings(system: str, node: str, lockstep: bool) -> dict[str, Any]:
     """
     settings: dict[str, Any] = {executable(node).lockstep_parameter: lockstep}
     if node in START_PARAMETER:
-        settings[START_PARAMETER[node]] = node not in started_nodes(system, lockstep)
+        settings[START_PARAMETER[node]] = node not in started_nodes(system, lockstep,
+                                                                    controller)
     return settings
 
 

@@ -51,14 +51,15 @@ def test_sma_header_figures_follow_the_parameters(length):
 
 def test_plate_header_figures_scale_with_the_thickness():
     """
-    A thicker plate: mass and static forces grow as h, and so do the free frequencies.
+    A thinner plate: mass and static forces shrink as h, and so do the free frequencies.
 
     Bending and twist frequencies go as sqrt(D / (rho h)) with D ~ h^3, i.e. as h; the
     flat plate's static forces share its weight, ~ h.
     """
     base = PlateConfig()
-    thick = dataclasses.replace(base, sim=replace_flat(base.sim, {'plate.thickness': 0.3e-3}))
-    ratio = 0.3 / 0.27
+    # thinner, not thicker: a stiffer plate has no equilibrium at the header's 7 deg
+    thick = dataclasses.replace(base, sim=replace_flat(base.sim, {'plate.thickness': 0.25e-3}))
+    ratio = 0.25 / 0.27
     texts = [flat_text(plate_header(cfg)) for cfg in (base, thick)]
     plate = base.sim.plate
     mass = plate.density * plate.length_x * plate.length_y * plate.thickness

@@ -36,12 +36,13 @@ def test_ros_engine_open_loop_equals_the_core_run(tmp_path):
                               1.5)
     assert len(ros['t']) == len(core.table['t']) == 1501
     # the same command at every sample, the stop included
-    assert np.abs(ros['V'][:-1] - core.table['V'][:-1]).max() < 1e-12
+    assert np.abs(ros['V_cmd'] - core.table['V_cmd']).max() < 1e-12
+    assert np.abs(ros['V'][:-1] - core.table['V'][:-1]).max() < 1e-12     # as applied
     assert report['safety_stop_count'] == len(core.stops) == 1
     assert 'temperature' in core.stops[0][1]
     stop = int(round(core.stops[0][0] * 1000))
-    assert ros['V'][stop - 1] == 20.0 and ros['V'][stop] == 0.0
-    assert (ros['V'][1000:] == 0.0).all()      # the 12 V step held off by the stop
+    assert ros['V_cmd'][stop - 1] == 20.0 and ros['V_cmd'][stop] == 0.0
+    assert (ros['V_cmd'][1000:] == 0.0).all()      # the 12 V step held off by the stop
     rms = math.degrees(float(np.sqrt(np.mean((ros['theta'] - core.table['theta']) ** 2))))
     assert rms < 1e-6
     assert np.abs(ros['T_hat'] - core.table['T_hat']).max() < 1e-5    # csv: 9 digits

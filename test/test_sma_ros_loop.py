@@ -178,6 +178,6 @@ def test_lockstep_nodes_equal_the_core_loop_on_a_plant_that_is_not_its_model(tmp
     core = simulate(cfg, parse_reference('step:40'), 'smc', 2.5)
     assert len(table['t']) == len(core['t']) == 2501
     err_theta = math.degrees(float(np.abs(table['theta'] - core['theta']).max()))
-    err_volts = float(np.abs(table['V'] - core['V']).max())
+    err_volts = float(np.abs(table['V_cmd'] - core['V_cmd']).max())
     print(f'{corner}: ros vs core {err_theta:.3g} deg, {err_volts:.3g} V')
     assert err_theta < 1e-6 and err_volts < 1e-6

@@ -175,14 +175,14 @@ class NamedWriter:
         """Message with ``names``, their values in ``field`` and the other fields empty."""
         self.msg = JointState()
         self.msg.name = list(names)
-        self._values = [0.0] * len(names)
-        setattr(self.msg, field, self._values)
-        self._field = field
+        setattr(self.msg, field, [0.0] * len(names))
+        self._values = getattr(self.msg, field)      # the message's own array, set in place
 
     def fill(self, t: float, *values: float) -> JointState:
         """Set stamp and values (never NaN: callers check); return the message."""
         sec_to_stamp(t, self.msg.header.stamp)
-        setattr(self.msg, self._field, [float(v) for v in values])
+        for i, v in enumerate(values):
+            self._values[i] = v
         return self.msg
 
 

@@ -208,8 +208,10 @@
     loop:
       # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: zero dynamic voltage and an ERROR diagnostic [s]; range [0.0001, 10]
+      # real time: no fresh input for this long (by arrival, on this node's clock) is stale: zero dynamic voltage and an ERROR diagnostic; an input that took this much longer to come than its stream's fastest is late and not computed [s]; range [0.0001, 10]
       input_timeout: 0.01
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0
 
 /**/plate_one_dof:
   ros__parameters:
@@ -287,5 +289,7 @@
     loop:
       # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: zero dynamic voltage and an ERROR diagnostic [s]; range [0.0001, 10]
+      # real time: no fresh input for this long (by arrival, on this node's clock) is stale: zero dynamic voltage and an ERROR diagnostic; an input that took this much longer to come than its stream's fastest is late and not computed [s]; range [0.0001, 10]
       input_timeout: 0.01
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0

@@ -202,6 +202,8 @@
       input_timeout: 1.0
       # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
       expected_rate: 1000.0
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 
@@ -237,10 +239,12 @@
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      # real time: no fresh input for this long (by arrival, on this node's clock) is stale: safe output and an ERROR diagnostic; an input that took this much longer to come than its stream's fastest is late and not acted on [s]; range [0.001, 10]
       input_timeout: 0.05
       # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
       expected_rate: 1000.0
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 
@@ -266,10 +270,12 @@
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: 0 V and an ERROR diagnostic [s]; range [0.001, 10]
+      # real time: no fresh input for this long (by arrival, on this node's clock) is stale: 0 V and an ERROR diagnostic; an input that took this much longer to come than its stream's fastest is late and not acted on [s]; range [0.001, 10]
       input_timeout: 0.05
       # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
       expected_rate: 1000.0
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0
 
 /**/sma_position_pid:
   ros__parameters:
@@ -293,10 +299,12 @@
     loop:
       # wait for inputs with equal stamps before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # an input older than this is stale: safe output and an ERROR diagnostic [s]; range [0.001, 10]
+      # real time: no fresh input for this long (by arrival, on this node's clock) is stale: safe output and an ERROR diagnostic; an input that took this much longer to come than its stream's fastest is late and not acted on [s]; range [0.001, 10]
       input_timeout: 0.05
       # real time: the rate of the node's per-sample input (the simulator's sample_rate); below 90 % of it the diagnostics WARN; 0: not checked [Hz]; range [0, 100000]
       expected_rate: 1000.0
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0
       # joint name of the arm in JointState; range any
       joint_name: "arm"
 

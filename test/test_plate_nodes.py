@@ -226,9 +226,9 @@ def test_controller_stops_commanding_on_stale_input_and_recovers(ros):
     assert len(out) == n
     assert feed_until(driving)                            # fresh input: recovers
     ros.spin_for(0.1)                   # the samples still in flight land (< input_timeout)
-    # a sample stamped in the future is refused, not computed
+    # a sample stamped further ahead than loop.max_clock_offset (5 s) is refused
     n, rejected = len(out), node.rejected
-    pub.publish(gaps(node.get_clock().now().nanoseconds * 1e-9 + 5.0, np.zeros(10)))
+    pub.publish(gaps(node.get_clock().now().nanoseconds * 1e-9 + 60.0, np.zeros(10)))
     assert ros.spin_until(lambda: node.rejected == rejected + 1)
     ros.spin_for(0.05)
     assert len(out) == n

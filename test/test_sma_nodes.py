@@ -119,7 +119,7 @@ def test_ekf_heats_the_wire_with_the_applied_voltage_not_the_commands(ros):
     ros.wait_matched([meas, volt], [])
     volt.publish(Float64(data=20.0))      # the controller asks for full voltage ...
     assert ros.spin_until(lambda: len(node._history) == 1)
-    # stamps (ROS time) after the command's arrival, less than MAX_STAMP_LEAD_S ahead
+    # stamps (ROS time) 0.2 s ahead, within loop.max_clock_offset
     t0 = time.time() + 0.2
 
     def sample(k: int, applied: float | None) -> None:
@@ -286,14 +286,16 @@ def test_stress_pid_commands_zero_on_stale_inputs_and_recovers(ros):
         st.level == DiagnosticStatus.ERROR and 'sma_stress_pid' in st.name
         for d in diags for st in d.status), timeout=3.0)
     assert feed_until(driving)                                # fresh inputs: recovers
-    # a pair that waited 0.5 s in a queue (a stalled process) is not acted on
+    # a pair that came 0.5 s later than its stream's fastest (it waited upstream or in a
+    # queue while a process stalled: here the node's monotonic clock jumps) is not
+    # acted on; the watchdog finds the inputs stale
     ros.spin_for(0.1)                   # (the last fresh inputs land first)
     n, late = len(volts), node.late
-    t_old = node.get_clock().now().nanoseconds * 1e-9 - 0.5
-    node.inputs.t_primary = node.inputs.t_secondary = t_old - 1.0   # (older still)
-    est.publish(pressure(t_old, 170e6))
-    assert ros.spin_until(lambda: abs(node.inputs.t_secondary - t_old) < 1e-6)
-    sp.publish(pressure(t_old, 200e6))
+    node.monotonic = lambda: time.monotonic() + 0.5
+    t = node.get_clock().now().nanoseconds * 1e-9
+    est.publish(pressure(t, 170e6))
+    assert ros.spin_until(lambda: abs(node.inputs.t_secondary - t) < 1e-6)
+    sp.publish(pressure(t, 200e6))
     assert ros.spin_until(lambda: node.late == late + 1)
     assert all(v.data == 0.0 for v in volts[n:])             # only the watchdog's 0 V
 

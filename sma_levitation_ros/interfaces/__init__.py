@@ -32,7 +32,8 @@ from ..sma.params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, Sm
                           SmaSlidingModeConfig, StressPidParams)
 
 __all__ = [
-    'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME', 'QosProfile', 'QOS',
+    'PUB', 'SUB', 'DROPPED_SHARE_ERROR', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME',
+    'QosProfile', 'QOS',
     'QOS_POLICIES', 'SYSTEMS', 'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service',
     'Executable', 'EXECUTABLES', 'Tool', 'TOOLS', 'BUILTIN_PARAMETERS',
     'LIFECYCLE_PARAMETER', 'LIFECYCLE_SERVICES', 'executable', 'resolve', 'endpoints',
@@ -56,6 +57,11 @@ QOS_POLICIES = ('history', 'depth', 'reliability')
 
 #: parameters rclpy declares on every node, besides the Params class's and the QoS ones
 BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+#: a node that dropped more than this share of the inputs it received within one
+#: diagnostics period (late, refused, out of order) reports ERROR on /diagnostics
+DROPPED_SHARE_ERROR = 0.05
+_DROPPED = f'{DROPPED_SHARE_ERROR:.0%}'.replace('%', ' %')
 
 
 @dataclass(frozen=True)
@@ -229,8 +235,10 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('true_martensite_fraction', _F64, 'true ξ (0…1)'),
         TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
         TopicInfo('/diagnostics', _DIAG,
-                  'per node: counters, stale inputs (ERROR), rejected inputs (WARN), '
-                  'deadline misses, filter health'),
+                  'per node: counters; ERROR on stale inputs, on stamps more than '
+                  '`loop.max_clock_offset` ahead of its clock (naming the offset) or on more '
+                  f'than {_DROPPED} of its inputs dropped in a period, WARN on fewer; deadline '
+                  'misses, filter health'),
     ),
     'plate': (
         TopicInfo('gap_sensors', _JS,
@@ -247,8 +255,10 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
                   'effort = true dynamic coil current of unit i (A); ground truth'),
         TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
         TopicInfo('/diagnostics', _DIAG,
-                  'per node: counters, stale inputs, rejected inputs, deadline misses; a '
-                  'touchdown is an ERROR event (the simulator stops)'),
+                  'per node: counters; ERROR on stale inputs, on stamps more than '
+                  f'`loop.max_clock_offset` ahead of its clock or on more than {_DROPPED} of its '
+                  'inputs dropped in a period, WARN on fewer; deadline misses; a touchdown '
+                  'is an ERROR event (the simulator stops)'),
     ),
 }
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import math
 
 from ..params import group, param, ParamError, Params
-from ..sma.params import SimNodeParams
+from ..sma.params import max_clock_offset_param, SimNodeParams
 
 __all__ = [
     'PlateParams', 'UnitsParams', 'MagnetParams', 'AmplifierParams', 'GapLimitsParams',
@@ -190,7 +190,10 @@ class PlateLoopParams(Params):
         'wait for the sample of every sensor before computing (deterministic with a '
         'lockstep simulator)'))
     input_timeout: float = param(0.01, unit='s', lo=1e-4, hi=10.0, description=(
-        'an input older than this is stale: zero dynamic voltage and an ERROR diagnostic'))
+        "real time: no fresh input for this long (by arrival, on this node's clock) is "
+        'stale: zero dynamic voltage and an ERROR diagnostic; an input that took this much '
+        "longer to come than its stream's fastest is late and not computed"))
+    max_clock_offset: float = max_clock_offset_param()
 
 
 @dataclass(frozen=True)

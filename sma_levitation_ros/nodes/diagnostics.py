@@ -7,13 +7,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Mapping, TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
-__all__ = ['OK', 'WARN', 'ERROR', 'InputStats', 'Diagnostics', 'ThrottledWarnings']
+from .messages import MAX_CLOCK_OFFSET_PARAMETER
+from ..interfaces import DROPPED_SHARE_ERROR
+
+if TYPE_CHECKING:
+    from .timing import LeadCheck
+
+__all__ = ['OK', 'WARN', 'ERROR', 'DROPPED_SHARE_ERROR', 'InputStats', 'Diagnostics',
+           'ThrottledWarnings', 'too_many_dropped']
 
 OK = DiagnosticStatus.OK
 WARN = DiagnosticStatus.WARN
@@ -21,6 +28,11 @@ ERROR = DiagnosticStatus.ERROR
 
 #: a checked input slower than this fraction of its expected rate makes the status WARN
 SLOW_INPUT_FRACTION = 0.9
+
+
+def too_many_dropped(dropped: int, received: int) -> bool:
+    """Say whether ``dropped`` of ``received`` inputs is more than DROPPED_SHARE_ERROR."""
+    return received > 0 and dropped > DROPPED_SHARE_ERROR * received
 
 
 @dataclass
@@ -35,6 +47,14 @@ class InputStats:
     expected_rate: float | None = None
     #: the inputs whose rate is checked; empty: every input
     checked: tuple[str, ...] = ()
+
+    def received(self) -> int:
+        """Return the messages received while active (acted on or dropped)."""
+        return sum(self.counts.values()) - self.ignored
+
+    def missing(self) -> list[str]:
+        """Return the inputs that have not delivered a message yet."""
+        return [t for t, n in self.counts.items() if n == 0]
 
 
 class Diagnostics:
@@ -69,26 +89,61 @@ class Diagnostics:
         self.values: dict[str, Any] = {}
         #: (wall time, input counts) of the previous status: the input-rate window
         self._rate_last: tuple[float, dict[str, int]] | None = None
+        #: inputs received and dropped (by reason) at the previous update_counts
+        self._received = self._inputs.received()
+        self._dropped: dict[str, int] = {}
 
-    def update_counts(self, published: int, rejected_inputs: int, stale_inputs: int,
-                      **more: Any) -> None:
+    def update_counts(self, published: int, rejected_inputs: int, stale_inputs: int, *,
+                      dropped: Mapping[str, int] | None = None,
+                      clock: LeadCheck | None = None, **more: Any) -> None:
         """
         Set counters and derive the level from what changed since the last call.
 
-        ERROR while inputs are stale, WARN when inputs were rejected in the period or
-        nothing was published yet, OK otherwise.
+        ERROR while inputs are stale, when inputs were refused for a stamp too far ahead
+        of this node's clock (the message names the offset and ``loop.max_clock_offset``),
+        or when more than DROPPED_SHARE_ERROR of the inputs received were dropped; WARN
+        when any input was dropped or nothing was published yet (naming the inputs not
+        seen yet); OK otherwise.
+
+        :param dropped: cumulative counts of dropped inputs by reason, e.g.
+            ``{'rejected': 3, 'late': 1}`` (default: ``rejected_inputs`` alone); the
+            inputs received are those of the node's InputStats.
+        :param clock: the node's lead check (its refusals are dropped inputs too).
         """
         prev = self.values
-        new_rejects = rejected_inputs - int(prev.get('rejected_inputs', 0))
+        drops = dict(dropped) if dropped is not None else {'rejected': rejected_inputs}
+        if clock is not None:
+            drops['clock offset'] = clock.refused
+            more['clock_offset_refused_inputs'] = clock.refused
+            lead = clock.take_max()
+            if lead is not None:
+                more['max_stamp_lead_s'] = lead
+        new_drops = {k: n - int(self._dropped.get(k, 0)) for k, n in drops.items()}
+        self._dropped = drops
+        received = self._inputs.received()
+        new_received, self._received = received - self._received, received
+        new_dropped = sum(new_drops.values())
         new_stale = stale_inputs - int(prev.get('stale_inputs', 0))
         prev.update(published=published, rejected_inputs=rejected_inputs,
-                    stale_inputs=stale_inputs, **more)
+                    stale_inputs=stale_inputs, dropped_inputs=sum(drops.values()), **more)
+        why = ', '.join(f'{n} {k}' for k, n in new_drops.items() if n)
         if new_stale > 0:
             self.report(ERROR, f'{new_stale} stale inputs in the last period: safe output')
-        elif new_rejects > 0:
-            self.report(WARN, f'{new_rejects} inputs rejected in the last period')
+        elif new_drops.get('clock offset', 0) > 0:
+            assert clock is not None
+            self.report(ERROR, f"{new_drops['clock offset']} inputs refused in the last "
+                        f'period: stamped {clock.refused_lead:.3g} s ahead of this '
+                        f"node's clock, more than {MAX_CLOCK_OFFSET_PARAMETER} "
+                        f'({clock.max_lead:g} s)')
+        elif too_many_dropped(new_dropped, new_received):
+            self.report(ERROR, f'{new_dropped} of {new_received} inputs dropped in the last '
+                        f'period ({why})')
+        elif new_dropped > 0:
+            self.report(WARN, f'{new_dropped} inputs dropped in the last period ({why})')
         elif published == 0:
-            self.report(WARN, 'waiting for inputs')
+            missing = self._inputs.missing()
+            self.report(WARN, 'waiting for inputs' + (f': {", ".join(missing)}'
+                                                      if missing else ''))
         else:
             self.report(OK, 'running')
 
@@ -159,12 +214,16 @@ class ThrottledWarnings:
         self._last: dict[str, float] = {}
         self._held: dict[str, int] = {}
 
-    def __call__(self, key: str, text: str) -> None:
-        """Log ``text`` unless a line of ``key`` went out less than a period ago."""
+    def __call__(self, key: str, text: str, *, error: bool = False) -> None:
+        """Log ``text`` (an error if ``error``) unless ``key`` logged less than a period ago."""
         now = time.monotonic()
         if now - self._last.get(key, -math.inf) < self._period:
             self._held[key] = self._held.get(key, 0) + 1
             return
         held = self._held.pop(key, 0)
         self._last[key] = now
-        self._logger.warning(text + (f' ({held} more like it held back)' if held else ''))
+        line = text + (f' ({held} more like it held back)' if held else '')
+        if error:
+            self._logger.error(line)
+        else:
+            self._logger.warning(line)

@@ -41,6 +41,7 @@ the node waits unconfigured for ``ros2 lifecycle set`` or a lifecycle manager.
 
 from __future__ import annotations
 
+import time
 from typing import Any, Callable, Generic, TypeVar
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -98,6 +99,10 @@ class ManagedNode(LifecycleNode, Generic[P]):
         self.input_stats = InputStats()
         #: the reason the last configure failed (None: it did not)
         self.configure_error: str | None = None
+        #: the node's monotonic clock (s): input arrivals and ages are judged on it
+        self.monotonic: Callable[[], float] = time.monotonic
+        self._created = time.monotonic()
+        self._inputs_logged = False
         self._diagnostics_name = diagnostics_name
         self._state = 'unconfigured'
         self._quiet_failure = False        # autostart: the StartupError says why
@@ -136,6 +141,16 @@ class ManagedNode(LifecycleNode, Generic[P]):
     def lifecycle_state(self) -> str:
         """Return the label of the current lifecycle state, e.g. ``'active'``."""
         return self._state
+
+    def timing_summary(self) -> str:
+        """Return how the node keeps time, for its start-up line: lockstep or real time."""
+        if self.params is None:
+            return f'{self.lifecycle_state} (autostart false: waiting for a lifecycle manager)'
+        if flatten(self.params.value)[self.exe.lockstep_parameter]:
+            return f'{self.lifecycle_state}, lockstep (inputs paired by stamp, sim time)'
+        rate = self.input_stats.expected_rate
+        return (f'{self.lifecycle_state}, real time'
+                + (f', inputs expected at {rate:g} Hz' if rate else ''))
 
     def autostart(self) -> None:
         """
@@ -262,12 +277,24 @@ class ManagedNode(LifecycleNode, Generic[P]):
     def _gate(self, topic: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
         """Wrap ``callback``: count every message, deliver only while active."""
         stats = self.input_stats
-        stats.counts.setdefault(topic, 0)
+        counts = stats.counts
+        counts.setdefault(topic, 0)
 
         def gated(msg: Any) -> None:
-            stats.counts[topic] += 1         # the input rate on /diagnostics
+            counts[topic] += 1               # the input rate on /diagnostics
+            if not self._inputs_logged and counts[topic] == 1:
+                self._first_input()
             if self.active:
                 callback(msg)
             else:
                 stats.ignored += 1
         return gated
+
+    def _first_input(self) -> None:
+        """Log one INFO line once every input has delivered its first message."""
+        if self.input_stats.missing():
+            return
+        self._inputs_logged = True
+        after = time.monotonic() - self._created
+        self.get_logger().info(f'inputs arriving: {", ".join(self.input_stats.counts)} '
+                               f'(all of them {after:.3g} s after start)')

@@ -11,8 +11,8 @@ from sensor_msgs.msg import FluidPressure, JointState, Temperature
 
 from .stamps import sec_to_stamp, stamp_to_sec
 
-__all__ = ['InputError', 'MAX_STAMP_LEAD_S', 'check_stamp', 'read_stamp', 'read_joint',
-           'read_scalar', 'JointWriter', 'ScalarWriter']
+__all__ = ['InputError', 'ClockOffsetError', 'check_lead', 'check_order', 'read_stamp',
+           'read_joint', 'read_scalar', 'JointWriter', 'ScalarWriter']
 
 #: finite values beyond these are not readings of this arm: refused as malformed
 ANGLE_BOUND = 2.0 * math.pi         # rad (a full turn)
@@ -20,28 +20,51 @@ RATE_BOUND = 1e3                    # rad/s
 ACCELERATION_BOUND = 1e6            # rad/s^2
 STRESS_BOUND = 1e10                 # Pa (ten times any wire's strength)
 
-#: a stamp further ahead of the node's clock than this (s) is refused: the clocks of one
-#: machine, or of synchronised hosts, never differ by that much (with use_sim_time, a
-#: node that receives no /clock sees every real-time stamp this far ahead)
-MAX_STAMP_LEAD_S = 1.0
+#: the parameter that sets how far a stamp may be ahead of the receiving node's clock
+MAX_CLOCK_OFFSET_PARAMETER = 'loop.max_clock_offset'
 
 
 class InputError(ValueError):
     """A malformed or non-finite input message; the message says what was wrong."""
 
 
-def check_stamp(t: float, t_last: float, now: float) -> None:
-    """
-    Refuse a stamp ``t`` (s) in the future of ``now`` or before the stream's last ``t_last``.
+class ClockOffsetError(InputError):
+    """A stamp too far ahead of the node's clock: the clocks disagree; says by how much."""
 
-    An equal stamp (a resent sample) passes; callers decide what a repeat means.
+    def __init__(self, lead: float, max_lead: float) -> None:
+        """Name the measured offset ``lead`` (s) and the tolerance ``max_lead`` (s)."""
+        super().__init__(f"stamp {lead:.3g} s ahead of this node's clock, more than "
+                         f'{MAX_CLOCK_OFFSET_PARAMETER} ({max_lead:g} s): the clocks '
+                         'disagree (not synchronised, or use_sim_time without /clock?)')
+        self.lead = lead
 
-    :raises InputError: the stamp is more than MAX_STAMP_LEAD_S ahead of the node clock,
-        or it went back in time.
+
+def check_lead(t: float, now: float, max_lead: float) -> float:
     """
-    if t - now > MAX_STAMP_LEAD_S:
-        raise InputError(f'stamp {t:.6f} s is {t - now:.3g} s ahead of the node clock '
-                         '(clocks not synchronised, or use_sim_time without /clock?)')
+    Refuse a stamp ``t`` (s) more than ``max_lead`` ahead of the node clock's ``now``.
+
+    The one check that compares a sender's clock with the receiver's: it catches clocks
+    that disagree beyond ``loop.max_clock_offset`` (and a node on sim time that gets no
+    /clock, whose clock reads 0).
+
+    :return: the lead ``t - now`` (s; negative: the stamp is behind).
+    :raises ClockOffsetError: the stamp is too far ahead.
+    """
+    lead = t - now
+    if lead > max_lead:
+        raise ClockOffsetError(lead, max_lead)
+    return lead
+
+
+def check_order(t: float, t_last: float) -> None:
+    """
+    Refuse a lockstep stamp ``t`` (s) before the stream's last one ``t_last``.
+
+    An equal stamp (a resent sample) passes; callers decide what a repeat means. Real-time
+    streams are ordered by :class:`.timing.InputClock` instead.
+
+    :raises InputError: the stamp went back in time.
+    """
     if t < t_last:
         raise InputError(f'stamp went back in time ({t:.6f} s after {t_last:.6f} s)')
 

@@ -7,10 +7,13 @@ gap_sensors (gaps and dynamic coil currents of the five units) -> the core contr
 ``update(y)`` -> coil_voltage (five dynamic voltages). The output is clamped to the
 read-only amplifier limit (total voltage R I0 + v within +-max_voltage) whatever the
 controller computed, and is never NaN. An input with a NaN, arrays of the wrong length,
-names other than gap_1..gap_5, or a stamp in the future or back in time is refused
-(counted, WARN diagnostic, throttled log line; the last good output stays). In real
-time, while the gap input is older than input_timeout, the node stops commanding and
-raises an ERROR diagnostic at once: without measurements no command is safe (zero
+names other than gap_1..gap_5, a stamp back in time or more than ``loop.max_clock_offset``
+ahead of the node clock is refused (counted, diagnostic, throttled log line; the last
+good output stays). In real time, while no fresh gap input has arrived for input_timeout
+(by the node's monotonic clock, :mod:`.timing`: no synchronised clocks needed), the node
+stops commanding and raises an ERROR diagnostic at once; a sample that took input_timeout
+longer to come than the stream's fastest is late and not computed; a step of the
+sensors' clock is bridged. Without measurements no command is safe (zero
 dynamic voltage, the bias currents only, lets the plate touch down in about 0.1 s), so
 the amplifiers' own command timeout takes over (plate_sim: its local 1-DOF fallback).
 The estimator restarts from the equilibrium when fresh input returns. In lockstep the
@@ -35,11 +38,12 @@ from std_msgs.msg import Float64MultiArray
 from .diagnostics import ThrottledWarnings
 from .endpoints import Endpoints
 from .lifecycle import ManagedNode
-from .messages import check_stamp, InputError, read_stamp
+from .messages import check_order, ClockOffsetError, InputError, read_stamp
 from .parameters import StartupError
 from .plate_sim import coil_voltage_msg, GAP_NAMES
 from .runtime import run_node
 from .stamps import now_sec
+from .timing import InputClock, LeadCheck
 from ..levitation.controllers import DiscreteLqg
 from ..levitation.model import ModelError, N_UNITS
 from ..levitation.params import PlateLoopParams, PlateModalLqrConfig
@@ -101,12 +105,14 @@ class PlateControllerNode(ManagedNode[C]):
         self.pub: Publisher | None = None
         self._out = coil_voltage_msg()
         self.warn = ThrottledWarnings(self)
+        self.lead = LeadCheck(math.inf)
+        self.clock = InputClock()         # real time: the gap samples' stamps and arrivals
         self.v = np.zeros(N_UNITS)
-        self.t_input = -math.inf          # stamp of the last good input
         self.t_done = -math.inf           # stamp of the last computed sample
         self.published = 0
         self.saturated_commands = 0     # commands the controller clamped to its limits
         self.rejected = 0
+        self.late = 0
         self.repeated = 0
         self.time_jumps = 0
         self.stale = 0
@@ -124,8 +130,10 @@ class PlateControllerNode(ManagedNode[C]):
         self.pub = endpoints.publisher(Float64MultiArray, 'coil_voltage')
         endpoints.gated_subscription(JointState, 'gap_sensors', self._on_gaps)
         self.v[:] = 0.0
-        self.t_input = self.t_done = -math.inf
-        self.published = self.saturated_commands = self.rejected = 0
+        self.t_done = -math.inf
+        self.lead = LeadCheck(cfg.loop.max_clock_offset)
+        self.clock = InputClock(late_after=cfg.loop.input_timeout)
+        self.published = self.saturated_commands = self.rejected = self.late = 0
         self.repeated = self.time_jumps = self.stale = 0
         self.safe = False
         if not cfg.loop.lockstep:
@@ -135,7 +143,7 @@ class PlateControllerNode(ManagedNode[C]):
         """Restart the estimator from the equilibrium; wait for a fresh input."""
         assert self.ctrl is not None
         self.ctrl.reset()
-        self.t_input = -math.inf
+        self.clock = InputClock(late_after=self.loop.input_timeout)
         self.t_done = -math.inf
 
     def deactivate_node(self) -> None:
@@ -146,18 +154,26 @@ class PlateControllerNode(ManagedNode[C]):
 
     def _on_gaps(self, msg: JointState) -> None:
         assert self.ctrl is not None
-        now = now_sec(self)
+        lockstep = self.loop.lockstep
         try:
             t, y = read_gap_sensors(msg)
-            check_stamp(t, self.t_done, now)
+            self.lead(t, now_sec(self))
+            if lockstep:
+                check_order(t, self.t_done)
+            else:                       # refuses a repeat too
+                self.clock.accept(t, self.monotonic())
         except InputError as exc:
-            return self._reject(f'gap_sensors: {exc}')
-        if t == self.t_done:            # a resent sample: computed already
+            return self._reject(f'gap_sensors: {exc}', clock=isinstance(exc, ClockOffsetError))
+        if lockstep and t == self.t_done:   # a resent sample: computed already
             self.repeated += 1
             return
-        self.t_input = t                # (a late sample still shows the sensor is alive)
-        if not self.loop.lockstep and now - t > self.loop.input_timeout:
-            return                      # stale on arrival: not computed
+        if not lockstep:
+            if self.clock.stepped:
+                self.warn('step', "gap_sensors: the sensors' clock stepped "
+                          f'{self.clock.stepped:+.3g} s: bridged by the arrival time')
+            if self.clock.late:
+                self.late += 1          # waited upstream or in a queue: not computed
+                return
         if self.safe:                   # fresh input after a stale spell: start over
             self.ctrl.reset()
             self.safe = False
@@ -185,7 +201,7 @@ class PlateControllerNode(ManagedNode[C]):
     def _watchdog(self) -> None:
         if not self.active:
             return
-        if now_sec(self) - self.t_input > self.loop.input_timeout:
+        if self.clock.age(self.monotonic()) > self.loop.input_timeout:
             self.stale += 1
             if not self.safe:
                 self.safe = True
@@ -196,15 +212,19 @@ class PlateControllerNode(ManagedNode[C]):
                 self.update_diagnostics()         # the ERROR goes out at once, not in 1 s
                 self.diag.publish()
 
-    def _reject(self, reason: str) -> None:
+    def _reject(self, reason: str, *, clock: bool = False) -> None:
         self.rejected += 1
-        self.warn('rejected', f'rejected input: {reason}')
+        self.warn('clock' if clock else 'rejected', f'rejected input: {reason}', error=clock)
 
     def update_diagnostics(self) -> None:
         """Refresh the diagnostics values from the node's counters."""
         assert self.ctrl is not None and self.diag is not None
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
-                                stale_inputs=self.stale, repeated_inputs=self.repeated,
+                                stale_inputs=self.stale, clock=self.lead,
+                                dropped={'rejected': self.rejected - self.lead.refused,
+                                         'late': self.late},
+                                late_inputs=self.late, clock_steps=self.clock.steps,
+                                repeated_inputs=self.repeated,
                                 time_jumps=self.time_jumps,
                                 max_abs_voltage_V=float(np.max(np.abs(self.v))),
                                 saturated=self.ctrl.saturated,

@@ -10,15 +10,19 @@ output monitor can): the filter then heats the wire as the amplifier did, whatev
 commands were lost or late on the way. A measurement without effort (an encoder alone)
 is predicted with the commands on ``wire_voltage``: in lockstep the one that answered
 the previous estimate (the measurement is fused only once it has arrived); in real time
-the node keeps the commands with their arrival times (node clock) and predicts piecewise,
-each stretch of the interval with the command then in force, a command older than
-command_timeout taken as 0 V, as the amplifier takes it.
+the node keeps the commands with their arrival times (its monotonic clock), maps the
+measurement interval onto that clock through the measurements' own arrivals
+(:meth:`.timing.InputClock.to_arrival`, no synchronised clocks needed) and predicts
+piecewise, each stretch of the interval with the command then in force, a command older
+than command_timeout taken as 0 V, as the amplifier takes it.
 
 Voltages are clamped to the amplifier range [0, max_voltage] before they are used, as the
-amplifier clamps them. A non-finite value, unknown joint, stamp in the future or back in
-time is refused (counted, WARN diagnostic, throttled log line; the filter keeps its
-state); a gap between measurements longer than ``loop.input_timeout`` restarts the
-filter instead of predicting through it.
+amplifier clamps them. A non-finite value, unknown joint, a stamp repeated, back in time
+or more than ``loop.max_clock_offset`` ahead of the node clock is refused (counted,
+diagnostic, throttled log line; the filter keeps its state); a gap between measurements
+longer than ``loop.input_timeout`` restarts the filter instead of predicting through it.
+In real time a step of the sensor's clock is bridged by the arrival interval
+(:class:`~.timing.InputClock`), not taken for a gap.
 
 A lifecycle node (:class:`~.lifecycle.ManagedNode`): activate restarts the filter from
 rest; while inactive the inputs are ignored and no estimate is published.
@@ -34,12 +38,13 @@ from rclpy.publisher import Publisher
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
-from .diagnostics import ERROR, OK, ThrottledWarnings, WARN
+from .diagnostics import OK, ThrottledWarnings, WARN
 from .endpoints import Endpoints
 from .lifecycle import ManagedNode
-from .messages import check_stamp, InputError, JointWriter, read_joint, ScalarWriter
+from .messages import ClockOffsetError, InputError, JointWriter, read_joint, ScalarWriter
 from .runtime import run_node
 from .stamps import now_sec
+from .timing import InputClock, LeadCheck
 from ..sma.ekf import SmaEkf
 from ..sma.params import EstimatorLoopParams, SmaEkfConfig
 
@@ -68,8 +73,11 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         self._w_stress = ScalarWriter(FluidPressure)
         self._w_temp = ScalarWriter(Temperature)
         self.warn = ThrottledWarnings(self)
+        self.lead = LeadCheck(math.inf)
+        #: real time: the measurements' stamps and arrivals
+        self.clock = InputClock()
         self.voltage = 0.0
-        #: real time: (arrival time s, voltage) of recent commands, oldest first
+        #: real time: (arrival time, monotonic s, voltage) of recent commands, oldest first
         self._history: deque[tuple[float, float]] = deque(maxlen=HISTORY)
         self._v_at_last = (-math.inf, 0.0)    # (arrival s, V) of the command in force
         self.t_last: float | None = None
@@ -96,6 +104,7 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         endpoints.gated_subscription(JointState, 'joint_states', self._on_measurement)
         endpoints.gated_subscription(Float64, 'wire_voltage', self._on_voltage)
         self._w_state = JointWriter(cfg.loop.joint_name)
+        self.lead = LeadCheck(cfg.loop.max_clock_offset)
         self.from_applied = self.from_commands = self.rejected = self.clamped = 0
         self._restart()
 
@@ -112,6 +121,7 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         self.t_last = None
         self._pending = None
         self._voltages_since_estimate = 0
+        self.clock = InputClock()
 
     def _on_voltage(self, msg: Float64) -> None:
         v = msg.data
@@ -121,7 +131,7 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         self.voltage = self._clamp(v)
         self.clamped += self.voltage != v
         if not self.loop.lockstep:
-            self._history.append((now_sec(self), self.voltage))
+            self._history.append((self.monotonic(), self.voltage))
         self._voltages_since_estimate += 1
         if self._pending is not None:
             pending = self._pending
@@ -131,10 +141,15 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
     def _on_measurement(self, msg: JointState) -> None:
         try:
             t, y, _, effort = read_joint(msg, self.loop.joint_name)
-            check_stamp(t, -math.inf, now_sec(self))
+            self.lead(t, now_sec(self))
+            if not self.loop.lockstep:      # dt from the stamps, bridged over clock steps
+                self.clock.accept(t, self.monotonic())
         except InputError as exc:
-            self._reject(f'joint_states: {exc}')
+            self._reject(f'joint_states: {exc}', clock=isinstance(exc, ClockOffsetError))
             return
+        if not self.loop.lockstep and self.clock.stepped:
+            self.warn('step', f"joint_states: the sensor's clock stepped "
+                      f'{self.clock.stepped:+.3g} s: bridged by the arrival time')
         applied = self._clamp(effort) if len(msg.effort) else None
         if (applied is None and self.loop.lockstep and self.t_last is not None
                 and not self._voltages_since_estimate):
@@ -144,9 +159,17 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
             return
         self._fuse(t, y, applied)
 
-    def _fuse(self, t: float, y: float, applied: float | None) -> None:
+    def _fuse(self, stamp: float, y: float, applied: float | None) -> None:
+        """
+        Predict to the measurement stamped ``stamp`` (s), update with it, publish.
+
+        Real time: dt and the stretches of the piecewise prediction are on the
+        measurements' continuous timeline (the last one :attr:`clock` accepted).
+        """
         ekf = self.ekf
         assert ekf is not None and self.diag is not None
+        lockstep = self.loop.lockstep
+        t = stamp if lockstep else self.clock.t
         if self.t_last is not None:
             dt = t - self.t_last
             if dt <= 0.0:
@@ -154,26 +177,28 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
                 return
             if dt > self.loop.input_timeout:
                 ekf.reset()
-                self.diag.report(WARN, f'gap of {dt:.3g} s: filter reset')
+                self.warn('gap', f'joint_states: gap of {dt:.3g} s: filter reset')
             elif applied is not None:
                 self.from_applied += 1
                 self._predict(applied, dt)
-                if not self.loop.lockstep:
-                    self._predict_piecewise(t, t)   # keeps the command in force current
+                if not lockstep:            # keeps the command in force current
+                    a = self.clock.to_arrival(t)
+                    self._predict_piecewise(a, a)
             else:
                 self.from_commands += 1
-                if self.loop.lockstep:
+                if lockstep:
                     self._predict(self.voltage, dt)
                 else:
-                    self._predict_piecewise(self.t_last, t)
+                    self._predict_piecewise(self.clock.to_arrival(self.t_last),
+                                            self.clock.to_arrival(t))
         ekf.update(y)
         self.t_last = t
         self._voltages_since_estimate = 0
         x, p = ekf.x, ekf.P
         assert self.pub_state and self.pub_stress and self.pub_temp
-        self.pub_state.publish(self._w_state.fill(t, float(x[0]), float(x[1])))
-        self.pub_stress.publish(self._w_stress.fill(t, float(x[2]), float(p[2, 2])))
-        self.pub_temp.publish(self._w_temp.fill(t, float(x[3]), float(p[3, 3])))
+        self.pub_state.publish(self._w_state.fill(stamp, float(x[0]), float(x[1])))
+        self.pub_stress.publish(self._w_stress.fill(stamp, float(x[2]), float(p[2, 2])))
+        self.pub_temp.publish(self._w_temp.fill(stamp, float(x[3]), float(p[3, 3])))
 
     def _clamp(self, voltage: float) -> float:
         """Clamp to the amplifier range [0, max_voltage], as the amplifier does."""
@@ -181,13 +206,15 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
 
     def _predict(self, voltage: float, dt: float) -> None:
         assert self.ekf is not None
-        steps = max(1, math.ceil(dt / MAX_STEP_S - 1e-6))
+        # within 0.1 % of a whole number of sub-steps: no more (real-time stamps near
+        # 1.8e9 s resolve 0.24 us, and a period of 1.0002 ms is one step, not two)
+        steps = max(1, math.ceil(dt / MAX_STEP_S - 1e-3))
         for _ in range(steps):
             self.ekf.predict(voltage, dt / steps)
 
     def _predict_piecewise(self, t0: float, t1: float) -> None:
         """
-        Predict from t0 to t1 with the commands in force (arrival times).
+        Predict from t0 to t1 (the node's monotonic clock) with the commands then in force.
 
         Then forget the commands that are no longer needed.
         """
@@ -220,11 +247,10 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         if stop > start:
             self._predict(v, stop - start)
 
-    def _reject(self, reason: str) -> None:
+    def _reject(self, reason: str, *, clock: bool = False) -> None:
         assert self.diag is not None
         self.rejected += 1
-        self.diag.report(WARN, f'rejected input: {reason}')
-        self.warn('rejected', f'rejected input: {reason}')
+        self.warn('clock' if clock else 'rejected', f'rejected input: {reason}', error=clock)
 
     def update_diagnostics(self) -> None:
         """Refresh the diagnostics values from the node's counters."""
@@ -233,16 +259,18 @@ class SmaEkfNode(ManagedNode[SmaEkfConfig]):
         v = self.diag.values
         v['updates'] = h.updates
         v['gated_measurements'] = h.gated
-        v['rejected_inputs'] = self.rejected + h.rejected_inputs
         v['clamped_commands'] = self.clamped
         v['intervals_predicted_with_applied_voltage'] = self.from_applied
         v['intervals_predicted_with_commands'] = self.from_commands
         v['filter_resets'] = h.resets
         v['covariance_trace'] = float(self.ekf.P.trace())
         v['last_nis'] = self.ekf.last_nis
-        if self.t_last is None:
-            self.diag.report(WARN, 'no measurement yet')
-        elif self.diag.level == ERROR:
+        refused = self.rejected + h.rejected_inputs
+        self.diag.update_counts(published=h.updates, rejected_inputs=refused, stale_inputs=0,
+                                clock=self.lead,
+                                dropped={'rejected': refused - self.lead.refused},
+                                clock_steps=self.clock.steps)
+        if self.diag.level != OK:
             pass
         elif h.resets:
             self.diag.report(WARN, 'numerical reset happened')

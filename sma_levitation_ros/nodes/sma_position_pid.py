@@ -16,7 +16,6 @@ from sensor_msgs.msg import JointState
 from .endpoints import Endpoints
 from .messages import InputError, read_joint
 from .runtime import run_node
-from .stamps import now_sec
 from .voltage_command import VoltageCommandNode
 from ..sma.params import PositionPidParams
 
@@ -40,24 +39,21 @@ class SmaPositionPidNode(VoltageCommandNode[PositionPidParams]):
     def _on_measurement(self, msg: JointState) -> None:
         try:
             t, theta, _, _ = read_joint(msg, self.joint_name)
-            ready = self.inputs.set_primary(t, theta, now_sec(self))
         except InputError as exc:
             return self.reject(f'joint_states: {exc}')
-        if ready:
-            self._run()
+        self.store(True, t, theta, 'joint_states')
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
             t, theta_d, _, _ = read_joint(msg, self.joint_name)
-            ready = self.inputs.set_secondary(t, theta_d, now_sec(self))
         except InputError as exc:
             return self.reject(f'angle_setpoint: {exc}')
-        if ready:
-            self._run()
+        self.store(False, t, theta_d, 'angle_setpoint')
 
-    def _run(self) -> None:
+    def run_pair(self) -> None:
+        """Measured angle (primary) against the angle set-point."""
         pair = self.inputs
-        self.command(pair.t_primary, pair.secondary, pair.primary)
+        self.command(pair.secondary, pair.primary)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,7 +16,6 @@ from sensor_msgs.msg import FluidPressure
 from .endpoints import Endpoints
 from .messages import InputError, read_scalar
 from .runtime import run_node
-from .stamps import now_sec
 from .voltage_command import VoltageCommandNode
 from ..sma.params import StressPidParams
 
@@ -38,24 +37,21 @@ class SmaStressPidNode(VoltageCommandNode[StressPidParams]):
     def _on_setpoint(self, msg: FluidPressure) -> None:
         try:
             t, sigma_d = read_scalar(msg)
-            ready = self.inputs.set_primary(t, sigma_d, now_sec(self))
         except InputError as exc:
             return self.reject(f'stress set-point: {exc}')
-        if ready:
-            self._run()
+        self.store(True, t, sigma_d, 'stress set-point')
 
     def _on_estimate(self, msg: FluidPressure) -> None:
         try:
             t, sigma = read_scalar(msg)
-            ready = self.inputs.set_secondary(t, sigma, now_sec(self))
         except InputError as exc:
             return self.reject(f'stress estimate: {exc}')
-        if ready:
-            self._run()
+        self.store(False, t, sigma, 'stress estimate')
 
-    def _run(self) -> None:
+    def run_pair(self) -> None:
+        """Stress set-point (primary) against the stress estimate."""
         pair = self.inputs
-        self.command(pair.t_primary, pair.primary, pair.secondary)
+        self.command(pair.primary, pair.secondary)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -4,11 +4,14 @@
 The amplifier edge of the SMA arm: a lifecycle node that commands the wire voltage.
 
 The output is clamped to [0, max_voltage] (read_only) whatever the PID computed. In real
-time a watchdog commands 0 V while an input is older than input_timeout, with an ERROR
-diagnostic; output resumes when fresh inputs return. An input that is non-finite,
-stamped in the future or back in time is refused (counted, WARN diagnostic, throttled
-log line; the last good state is kept); a jump forward of more than input_timeout
-between samples is integrated over input_timeout only. PID gains are live-tunable.
+time a watchdog commands 0 V while an input has not arrived fresh for input_timeout (by
+the node's monotonic clock: no synchronised clocks needed, :mod:`.timing`), with an
+ERROR diagnostic; output resumes when fresh inputs return. An input that is non-finite,
+repeated, out of order or stamped more than ``loop.max_clock_offset`` ahead of the node
+clock is refused (counted, diagnostic, throttled log line; the last good state is kept);
+a jump of the stamps by more than input_timeout that the arrivals show too (a gap) is
+integrated over input_timeout only; a step of the sender's clock is bridged by the
+arrival interval. PID gains are live-tunable.
 Deactivate commands 0 V once, after which inputs are ignored and nothing is published
 (the watchdog too is off). :mod:`.sma_stress_pid` and :mod:`.sma_position_pid` add
 their inputs.
@@ -22,11 +25,8 @@ from typing import Any, TypeVar
 from rclpy.publisher import Publisher
 from std_msgs.msg import Float64
 
-from .diagnostics import ThrottledWarnings
 from .endpoints import Endpoints
-from .lifecycle import ManagedNode
-from .stamps import now_sec
-from .sync import InputPair
+from .sync import PairedNode
 from ..control.pid import Pid
 from ..sma.params import PositionPidParams, StressPidParams
 
@@ -38,12 +38,13 @@ FIRST_DT = 1e-3
 C = TypeVar('C', StressPidParams, PositionPidParams)
 
 
-class VoltageCommandNode(ManagedNode[C]):
+class VoltageCommandNode(PairedNode[C]):
     """
     Base of the nodes that command the wire amplifier: PID, clamp, watchdog, diagnostics.
 
-    Subclasses add their two inputs in :meth:`configure_inputs` and call :meth:`command`
-    when a pair of them is ready.
+    Subclasses add their two inputs in :meth:`configure_inputs`, hand each message's
+    stamp and value to :meth:`~.sync.PairedNode.store` and implement
+    :meth:`~.sync.PairedNode.run_pair`, which calls :meth:`command`.
 
     :param executable: the node's name in the interface table.
     :param diagnostics_name: the name of its /diagnostics status.
@@ -59,16 +60,12 @@ class VoltageCommandNode(ManagedNode[C]):
         self.input_timeout = 0.0
         self.max_voltage = 0.0
         self.pid: Pid | None = None
-        self.inputs = InputPair(False)
         self.pub: Publisher | None = None
-        self.warn = ThrottledWarnings(self)
         self._out = Float64()
         self.t_prev: float | None = None
         self.published = 0
-        self.rejected = 0
         self.stale = 0
         self.time_jumps = 0
-        self.late = 0
         self.clamped = 0
         self.safe = False
 
@@ -82,12 +79,11 @@ class VoltageCommandNode(ManagedNode[C]):
         self.input_stats.checked = (self.sample_input,)
         self.max_voltage = cfg.max_voltage
         self.pid = Pid(cfg.pid)
-        self.inputs = InputPair(loop.lockstep)
+        self.configure_pair(loop.lockstep, loop.input_timeout, loop.max_clock_offset)
         self.pub = endpoints.publisher(Float64, 'wire_voltage')
         self._out = Float64()
         self.t_prev = None
-        self.published = self.rejected = self.stale = self.time_jumps = 0
-        self.late = self.clamped = 0
+        self.published = self.stale = self.time_jumps = self.clamped = 0
         self.safe = False
         self.configure_inputs(cfg, endpoints)
         if not loop.lockstep:
@@ -102,7 +98,7 @@ class VoltageCommandNode(ManagedNode[C]):
         assert self.pid is not None
         self.pid.reset(0.0)
         self.t_prev = None
-        self.inputs = InputPair(self.lockstep)
+        self.inputs = self.new_pair()
 
     def deactivate_node(self) -> None:
         """Command 0 V once (the safe output) and reset the PID."""
@@ -118,22 +114,25 @@ class VoltageCommandNode(ManagedNode[C]):
         assert self.pid is not None
         self.pid.set_params(cfg.pid)
 
-    def command(self, t: float, setpoint: float, measurement: float) -> None:
+    def command(self, setpoint: float, measurement: float) -> None:
         """
-        Run the PID for the sample stamped t and publish the clamped voltage.
+        Run the PID for the stored pair's sample and publish the clamped voltage.
 
-        Real time: a pair whose inputs are input_timeout apart waits for the watchdog;
-        an input older than input_timeout when it is handled (it waited in a queue while
-        this process stalled) is not acted on, counted as a late input.
+        Real time: a primary input that took input_timeout longer to come than its
+        stream's fastest (it waited upstream or in a queue while a process stalled) is
+        not acted on, counted as a late input; a pair whose inputs arrived input_timeout
+        apart waits for the watchdog. dt comes from the primary's stamps
+        (bridged over a step of its sender's clock).
         """
         assert self.pid is not None
         pair = self.inputs
         if not self.lockstep:
-            if pair.t_primary - pair.t_secondary > self.input_timeout:
-                return          # the watchdog commands 0 V
-            if pair.now - t > self.input_timeout:
+            if pair.primary_clock.late:
                 self.late += 1
                 return
+            if pair.secondary_age() > self.input_timeout:
+                return          # the watchdog commands 0 V
+        t = pair.t_continuous
         dt = FIRST_DT if self.t_prev is None else t - self.t_prev
         if dt <= 0.0:
             self.reject(f'input stamp went back or repeated (dt={dt:.3g} s)')
@@ -164,9 +163,7 @@ class VoltageCommandNode(ManagedNode[C]):
         if not self.active:
             return
         assert self.pid is not None
-        now = now_sec(self)
-        oldest = min(self.inputs.t_primary, self.inputs.t_secondary)
-        if now - oldest > self.input_timeout:
+        if self.monotonic() - self.inputs.oldest_fresh() > self.input_timeout:
             if not self.safe and self.published:
                 self.get_logger().error('inputs stale: commanding 0 V')
             self.safe = True
@@ -175,16 +172,14 @@ class VoltageCommandNode(ManagedNode[C]):
             self.t_prev = None
             self.publish(0.0)
 
-    def reject(self, reason: str) -> None:
-        """Count and log a refused input."""
-        self.rejected += 1
-        self.warn('rejected', f'rejected input: {reason}')
-
     def update_diagnostics(self) -> None:
         """Refresh the diagnostics values from the node's counters."""
         assert self.diag is not None and self.pid is not None
         self.diag.update_counts(published=self.published, rejected_inputs=self.rejected,
-                                stale_inputs=self.stale, voltage_V=self._out.data,
+                                stale_inputs=self.stale, clock=self.lead,
+                                dropped=self.dropped(),
+                                clock_steps=self.inputs.clock_steps(),
+                                voltage_V=self._out.data,
                                 saturated=self.pid.saturated, clamped_outputs=self.clamped,
                                 time_jumps=self.time_jumps, late_inputs=self.late,
                                 safe_output=self.safe)

@@ -23,7 +23,7 @@ __all__ = [
     'EkfParams', 'SlidingModeParams', 'StressPidParams', 'PositionPidParams',
     'SimNodeParams', 'LoopParams', 'StressLoopParams', 'EstimatorLoopParams',
     'SetpointLoopParams', 'SmaSimConfig', 'SmaEkfConfig', 'SmaSlidingModeConfig',
-    'SmaSetpointConfig',
+    'SmaSetpointConfig', 'max_clock_offset_param',
 ]
 
 
@@ -65,6 +65,15 @@ def _expected_rate() -> Any:
         'below 90 % of it the diagnostics WARN; 0: not checked'))
 
 
+def max_clock_offset_param() -> Any:
+    """Return the field of ``loop.max_clock_offset``: the one check that compares clocks."""
+    return param(5.0, unit='s', lo=0.01, hi=1e6, description=(
+        "an input stamped more than this ahead of this node's clock is refused (ERROR "
+        'diagnostic and log line naming the offset): the clocks disagree, or the node is '
+        'on sim time without /clock; ages are judged on arrival and need no synchronised '
+        'clocks'))
+
+
 def _joint_name() -> Any:
     return param('arm', unit='', description='joint name of the arm in JointState')
 
@@ -75,8 +84,11 @@ class LoopParams(Params):
 
     lockstep: bool = _lockstep()
     input_timeout: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description=(
-        'an input older than this is stale: safe output and an ERROR diagnostic'))
+        "real time: no fresh input for this long (by arrival, on this node's clock) is "
+        'stale: safe output and an ERROR diagnostic; an input that took this much longer '
+        "to come than its stream's fastest is late and not acted on"))
     expected_rate: float = _expected_rate()
+    max_clock_offset: float = max_clock_offset_param()
     joint_name: str = _joint_name()
 
 
@@ -86,8 +98,11 @@ class StressLoopParams(Params):
 
     lockstep: bool = _lockstep()
     input_timeout: float = param(0.05, unit='s', lo=1e-3, hi=10.0, description=(
-        'an input older than this is stale: 0 V and an ERROR diagnostic'))
+        "real time: no fresh input for this long (by arrival, on this node's clock) is "
+        'stale: 0 V and an ERROR diagnostic; an input that took this much longer to come '
+        "than its stream's fastest is late and not acted on"))
     expected_rate: float = _expected_rate()
+    max_clock_offset: float = max_clock_offset_param()
 
 
 @dataclass(frozen=True)
@@ -99,6 +114,7 @@ class EstimatorLoopParams(Params):
         'a measurement more than this after the previous one finds the estimate stale: '
         'the filter restarts instead of predicting through the gap (WARN diagnostic)'))
     expected_rate: float = _expected_rate()
+    max_clock_offset: float = max_clock_offset_param()
     joint_name: str = _joint_name()
 
 

@@ -14,7 +14,7 @@ import time
 from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.clock import Clock
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -57,6 +57,7 @@ class Endpoints:
         self.timers: list[Timer] = []
         #: the QoS override parameters rclpy declared for these endpoints
         self.parameters: list[str] = []
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
 
     def publisher(self, msg_type: Any, topic: str) -> Publisher:
         """Create a publisher with the table's QoS (and its override parameters)."""
@@ -87,7 +88,15 @@ class Endpoints:
 
     def timer(self, period: float, callback: Callable[[], None],
               clock: Clock | None = None) -> Timer:
-        """Create a timer of ``period`` seconds (the node clock unless ``clock``)."""
+        """
+        Create a timer of ``period`` seconds.
+
+        On ``clock`` if given; else on the node clock when the node uses sim time, and
+        otherwise on the steady (monotonic) clock: a step of the system clock then
+        neither stalls the timer (a step back) nor makes it skip (a step forward).
+        """
+        if clock is None and not self._node.get_parameter('use_sim_time').value:
+            clock = self._steady
         timer = self._node.create_timer(period, callback, clock=clock)
         self.timers.append(timer)
         return timer

@@ -6,14 +6,19 @@ Time keeping shared by the simulator nodes: lockstep with resends, or real time.
 Lockstep: publishes /clock and the sample, and advances one sample when the command
 for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed deadline
 and publishes the same sample again (``lockstep_resends`` times) before advancing with
-the last command. Real time: a wall-clock timer steps the plant at its rate, catching up
-after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall is skipped and
-counted as an overrun), and from the first sample whose time is more than
+the last command. Real time: a timer on the monotonic clock steps the plant at its
+rate, catching up after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall
+is skipped and counted as an overrun), and from the first sample whose time is more than
 ``command_timeout`` after the last command's arrival the plant's safe command holds
-(also inside a catch-up: a stall of the simulator does not stretch the timeout). A
-real-time sample is stamped with the time it represents, the start time plus k periods
-(ROS clock), not the time it happened to be published: an estimator integrating over
-stamp differences then integrates exactly the plant's time.
+(also inside a catch-up: a stall of the simulator does not stretch the timeout).
+
+A real-time sample is stamped as a DAQ stamps it, with the ROS clock's time of the
+instant it represents (not of its publication): the sample's monotonic time plus the
+ROS clock's offset from the monotonic clock, measured at each tick. A change of that
+offset (NTP slewing, drift) is followed smoothly, at most STAMP_SLEW of a period per
+sample, so stamp differences stay within that of whole periods and an estimator
+integrating over them integrates the plant's time; a change of more than
+STAMP_STEP_S (the ROS clock was stepped) is followed at once, counted and logged.
 Both stop at ``stop_time``; ``~/start`` starts.
 """
 
@@ -28,7 +33,7 @@ from rclpy.node import Node
 from rclpy.timer import Timer
 from std_srvs.srv import Trigger
 
-from .diagnostics import ERROR, OK, ThrottledWarnings, WARN
+from .diagnostics import ERROR, OK, ThrottledWarnings, too_many_dropped, WARN
 from .endpoints import Endpoints
 from .parameters import ParamBinding
 from .. import interfaces
@@ -40,6 +45,16 @@ __all__ = ['SimulatorNode']
 MAX_CATCH_UP = 100
 #: command latency percentiles are over this many most recent samples
 LATENCY_WINDOW = 16384
+#: real time: a change of the ROS clock's offset from the monotonic clock of more than
+#: this (s) is a step of the ROS clock: the stamps follow it at once
+STAMP_STEP_S = 1e-3
+#: ... a smaller one is followed at this fraction of the difference per tick, at most
+#: STAMP_SLEW of a sample period per sample
+STAMP_GAIN = 0.01
+STAMP_SLEW = 0.01
+#: an offset measurement whose two monotonic reads are further apart than this (s; the
+#: process was preempted between them) is not used
+OFFSET_READ_S = 50e-6
 
 
 class SimulatorNode(Node):
@@ -58,11 +73,13 @@ class SimulatorNode(Node):
         """Declare the parameters; create the diagnostics and ``~/start``."""
         exe = interfaces.executable(executable)
         super().__init__(exe.node_name, **node_kwargs)
+        #: the node's monotonic clock (s): sample times, command arrivals; tests inject one
+        self.monotonic = time.monotonic
         self.params = ParamBinding(self, exe.config, is_live=exe.is_live)
         node_cfg: SimNodeParams = self.params.value.node
         self.node_cfg = node_cfg
         self.endpoints = Endpoints(self, exe, lockstep=node_cfg.lockstep)
-        self.diag = self.endpoints.diagnostics('simulator', self.update_diag)
+        self.diag = self.endpoints.diagnostics('simulator', self._diagnostics_tick)
         self.warn = ThrottledWarnings(self)
         self.dt = 0.0
         self.k = 0
@@ -83,13 +100,23 @@ class SimulatorNode(Node):
         self.finished = False
         self._waiting_since = 0.0
         self._t0_wall = 0.0
-        self._t0_ros = 0.0
+        #: real time: the ROS clock minus the monotonic clock (s) the stamps use
+        self.stamp_offset = 0.0
+        self.clock_steps = 0
+        self._received = self._dropped = 0      # commands at the last diagnostics
         self.overruns = 0
         self.stale_spells = 0
         self.stale_since = 0.0      # ROS time (s) the latest stale spell began; 0: none yet
         self.command_stale = False
         self._timer: Timer | None = None
         self.create_service(Trigger, '~/start', self._on_start)
+
+    def timing_summary(self) -> str:
+        """Return how the simulator keeps time, for its start-up line."""
+        mode = ('lockstep (publishes /clock, one sample per command)'
+                if self.node_cfg.lockstep else 'real time')
+        state = 'running' if self.running else 'waiting for ~/start'
+        return f'{mode}, {1.0 / self.dt:g} Hz samples, {state}'
 
     def keep_time(self, dt: float) -> None:
         """
@@ -132,6 +159,7 @@ class SimulatorNode(Node):
         v['resent_samples'] = self.resent
         v['rejected_commands'] = self.rejected
         v['overrun_samples'] = self.overruns
+        v['ros_clock_steps'] = self.clock_steps
         v['stale_command_spells'] = self.stale_spells
         # as text: a float status value has 6 significant digits, too few for a stamp
         v['last_stale_spell_start_s'] = f'{self.stale_since:.6f}'
@@ -143,14 +171,25 @@ class SimulatorNode(Node):
             v['command_latency_p50_ms'] = 1e3 * float(p50)
             v['command_latency_p99_ms'] = 1e3 * float(p99)
 
+    def _diagnostics_tick(self) -> None:
+        """Before each status: the counters, and ERROR on too many refused commands."""
+        self.update_diag()
+        received, dropped = self.commands + self.rejected, self.rejected
+        new_received, new_dropped = received - self._received, dropped - self._dropped
+        self._received, self._dropped = received, dropped
+        if self.diag.level != ERROR and too_many_dropped(new_dropped, new_received):
+            self.diag.report(ERROR, f'{new_dropped} of {new_received} commands refused in '
+                             'the last period')
+
     # ------------------------------------------------------------------ control
     def start(self) -> bool:
         """Begin stepping (idempotent)."""
         if self.running:
             return False
         self.running = True
-        self._t0_wall = time.monotonic()
-        self._t0_ros = self.get_clock().now().nanoseconds * 1e-9
+        self._t0_wall = self.monotonic()
+        offset = self._clock_offset()
+        self.stamp_offset = offset if offset is not None else self._ros_now() - self._t0_wall
         if not self.node_cfg.lockstep:
             self._timer = self.endpoints.timer(self.dt, self._realtime_tick)
         self._publish()
@@ -173,9 +212,11 @@ class SimulatorNode(Node):
         Book a valid command the subclass has just stored; in lockstep, advance.
 
         The first command after a sample answers it: its latency is the wall time
-        since the sample was published.
+        since the sample was published. The first command of all is logged.
         """
-        now = self.command_wall = time.monotonic()
+        now = self.command_wall = self.monotonic()
+        if not self.commands:
+            self.get_logger().info('inputs arriving: the first command')
         self.commands += 1
         self.command_stale = False
         if not self._answered_this:
@@ -216,14 +257,14 @@ class SimulatorNode(Node):
     def _lockstep_watchdog(self) -> None:
         if not self.running or self.finished:
             return
-        if time.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
+        if self.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
             self.missed += 1
             self.diag.report(WARN, f'missed deadline at t={self.sim_time:.3f} s')
             if self._resends < self.node_cfg.lockstep_resends:
                 self._resends += 1
                 self.resent += 1
                 self.resend_sample()
-                self._waiting_since = time.monotonic()
+                self._waiting_since = self.monotonic()
             else:
                 self._advance()
         self.update_diag()
@@ -236,7 +277,7 @@ class SimulatorNode(Node):
         if self._commands_since_tick:
             self.on_time += 1
         self._commands_since_tick = 0
-        now = time.monotonic()
+        now = self.monotonic()
         if now - self.command_wall <= self.node_cfg.command_timeout:
             self.diag.report(OK, 'running')
         behind = int((now - self._t0_wall) / self.dt) - self.k
@@ -244,10 +285,10 @@ class SimulatorNode(Node):
             skipped = behind - MAX_CATCH_UP
             self.overruns += skipped
             self._t0_wall += skipped * self.dt
-            self._t0_ros += skipped * self.dt
             behind = MAX_CATCH_UP
         if behind < 1:                  # an early tick: the plant is not behind
             return
+        self._follow_ros_clock(behind)
         timeout = self.node_cfg.command_timeout
         for _ in range(behind):
             # the sample's own wall time: after a stall of this process the catch-up
@@ -269,15 +310,48 @@ class SimulatorNode(Node):
         """Begin a stale spell: the safe command, an ERROR published at once."""
         self.command_stale = True
         self.stale_spells += 1
-        self.stale_since = self._t0_ros + self.sim_time   # the sample the timeout hit
+        self.stale_since = self._stamp()                  # the sample the timeout hit
         self.hold_safe_command()
         self.diag.report(ERROR, 'command stale: safe command')
         self.update_diag()
         self.diag.publish()
 
     def _publish(self) -> None:
-        t = self.sim_time if self.node_cfg.lockstep else self._t0_ros + self.sim_time
+        t = self.sim_time if self.node_cfg.lockstep else self._stamp()
         self.samples += 1
         self.publish_sample(t)
-        self._waiting_since = time.monotonic()
+        self._waiting_since = self.monotonic()
         self._answered_this = False
+
+    # --------------------------------------------------------- real-time stamps
+    def _ros_now(self) -> float:
+        """Return the node's ROS clock (s)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self) -> float:
+        """Return the ROS time (s) of the current sample's instant."""
+        return self._t0_wall + self.sim_time + self.stamp_offset
+
+    def _clock_offset(self) -> float | None:
+        """Measure the ROS clock minus the monotonic clock (s); None if preempted."""
+        m0 = self.monotonic()
+        ros = self._ros_now()
+        m1 = self.monotonic()
+        if m1 - m0 > OFFSET_READ_S:
+            return None
+        return ros - 0.5 * (m0 + m1)
+
+    def _follow_ros_clock(self, samples: int) -> None:
+        """Move the stamps' offset toward the ROS clock's (``samples`` about to be made)."""
+        offset = self._clock_offset()
+        if offset is None:
+            return
+        err = offset - self.stamp_offset
+        if abs(err) > STAMP_STEP_S:
+            self.stamp_offset = offset
+            self.clock_steps += 1
+            self.warn('ros clock', f'the ROS clock stepped {err:+.6f} s against the '
+                      'monotonic clock: the sample stamps follow it')
+            return
+        limit = STAMP_SLEW * self.dt * samples
+        self.stamp_offset += min(max(STAMP_GAIN * err, -limit), limit)

@@ -6,14 +6,17 @@ sma_setpoint: publishes the angle set-point trajectory (angle_setpoint).
 JointState of the arm joint: position = theta_d (rad), velocity = dtheta_d/dt (rad/s),
 effort = d2theta_d/dt2 (rad/s^2, the acceleration feed-forward; JointState has no
 acceleration field). Time starts at the first publication after start (``autostart``, or a call of
-``~/start``). Real time: a timer at ``rate``. Lockstep (use_sim_time): one set-point per
-/clock tick, stamped with it (a /clock that goes back in time is ignored and counted).
+``~/start``). Real time: a timer at ``rate`` on the monotonic clock; the trajectory's time
+is monotonic too (a step of the system clock does not jump the trajectory), each set-point
+is stamped with the ROS clock. Lockstep (use_sim_time): one set-point per /clock tick,
+stamped with it (a /clock that goes back in time is ignored and counted).
 The reference is live: ``ros2 param set /sma_arm/sma_setpoint reference step:30``.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from rclpy.node import Node
@@ -21,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from .diagnostics import ThrottledWarnings
+from .diagnostics import InputStats, ThrottledWarnings
 from .endpoints import Endpoints
 from .messages import InputError, JointWriter, read_stamp
 from .parameters import ParamBinding
@@ -48,17 +51,29 @@ class SmaSetpointNode(Node):
         self.pub = self.endpoints.publisher(JointState, 'angle_setpoint')
         self._w = JointWriter(cfg.loop.joint_name, effort=True)
         self.t0: float | None = None
+        self.lockstep = cfg.loop.lockstep
+        self.rate = cfg.rate
+        #: the node's monotonic clock (s): real-time trajectory time; tests inject one
+        self.monotonic = time.monotonic
         self.running = cfg.autostart
         self.create_service(Trigger, '~/start', self._on_start)
         self.published = 0
         self.rejected = 0
         self.t_last = -math.inf
-        self.diag = self.endpoints.diagnostics('set-point', self._update_diag)
+        self.input_stats = InputStats(counts={'/clock': 0} if cfg.loop.lockstep else {})
+        self.diag = self.endpoints.diagnostics('set-point', self._update_diag,
+                                               inputs=self.input_stats)
         self.warn = ThrottledWarnings(self)
         if cfg.loop.lockstep:
             self.endpoints.subscription(Clock, '/clock', self._on_clock)
         else:
             self.endpoints.timer(1.0 / cfg.rate, self._on_timer)
+
+    def timing_summary(self) -> str:
+        """Return how the node keeps time, for its start-up line."""
+        mode = ('lockstep, one set-point per /clock tick' if self.lockstep
+                else f'real time, {self.rate:g} Hz')
+        return f'{mode}, {"running" if self.running else "waiting for ~/start"}'
 
     def _retune(self, cfg: SmaSetpointConfig) -> None:
         self.reference = cfg.reference_object()
@@ -71,6 +86,10 @@ class SmaSetpointNode(Node):
         return response
 
     def _on_clock(self, msg: Clock) -> None:
+        counts = self.input_stats.counts
+        counts['/clock'] += 1
+        if counts['/clock'] == 1:
+            self.get_logger().info('inputs arriving: /clock')
         try:
             t = read_stamp(msg.clock)
         except InputError as exc:
@@ -83,18 +102,19 @@ class SmaSetpointNode(Node):
                       f'{self.t_last:.6f} s): ignored')
             return
         self.t_last = t
-        self._publish(t)
+        self._publish(t, t)
 
     def _on_timer(self) -> None:
-        self._publish(now_sec(self))
+        self._publish(now_sec(self), self.monotonic())
 
-    def _publish(self, now: float) -> None:
+    def _publish(self, stamp: float, now: float) -> None:
+        """Publish the set-point of time ``now`` (s, the trajectory's clock) stamped ``stamp``."""
         if not self.running:
             return
         if self.t0 is None:
             self.t0 = now
         pos, vel, acc = self.reference.sample(now - self.t0)
-        self.pub.publish(self._w.fill(now, pos, vel, acc))
+        self.pub.publish(self._w.fill(stamp, pos, vel, acc))
         self.published += 1
 
     def _update_diag(self) -> None:

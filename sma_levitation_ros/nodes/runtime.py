@@ -16,8 +16,9 @@ from rclpy.signals import SignalHandlerOptions
 
 from .lifecycle import ManagedNode
 from .parameters import check_qos_overrides, StartupError
+from .ros_args import params_files, RosArgsError
 
-__all__ = ['StopSignals', 'make_executor', 'spin', 'close', 'run_node']
+__all__ = ['StopSignals', 'make_executor', 'spin', 'close', 'announce', 'run_node']
 
 
 class StopSignals:
@@ -99,17 +100,38 @@ def close(executor: Any, node: Node | None, context: Any = None) -> None:
     rclpy.try_shutdown(context=context)
 
 
+def announce(node: Node, files: Sequence[str]) -> None:
+    """
+    Log the node's one start-up INFO line: name, namespace, timing, parameters file.
+
+    The timing (lockstep or real time, and the rate) is the node's ``timing_summary()``.
+    """
+    summary = getattr(node, 'timing_summary', None)
+    timing = summary() if callable(summary) else 'running'
+    source = ', '.join(files) if files else 'the defaults (no --params-file)'
+    node.get_logger().info(f'started {node.get_name()} in namespace {node.get_namespace()}: '
+                           f'{timing}; parameters from {source}')
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """
     Init rclpy, build the node, spin until SIGINT, SIGTERM or shutdown; return exit status.
 
-    A lifecycle node then configures and activates itself if its ``autostart`` parameter
-    says so (:meth:`.lifecycle.ManagedNode.autostart`); a plain node's ``qos_overrides.*``
-    keys are checked here (a lifecycle node checks them when it configures). A
-    StartupError is printed as one line and gives exit status 2. On the way out a
+    A ``--params-file`` that is missing or unreadable is refused before rclpy reads it
+    (one line, exit status 2). A lifecycle node then configures and activates itself if
+    its ``autostart`` parameter says so (:meth:`.lifecycle.ManagedNode.autostart`); a
+    plain node's ``qos_overrides.*`` keys are checked here (a lifecycle node checks them
+    when it configures). A StartupError is printed as one line and gives exit status 2.
+    Once running the node logs one INFO line (:func:`announce`). On the way out a
     lifecycle node takes the shutdown transition while the context still works, so an
     active controller commands its safe output once (:meth:`.lifecycle.ManagedNode.shut_down`).
     """
+    argv = list(args) if args is not None else sys.argv[1:]
+    try:
+        files = params_files(argv)
+    except RosArgsError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     code = 0
     with StopSignals() as stop:
         rclpy.init(args=list(args) if args is not None else None,
@@ -122,6 +144,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
                 node.autostart()
             else:
                 check_qos_overrides(node)
+            announce(node, files)
             executor = make_executor()
             executor.add_node(node)
             spin(executor, stop=stop)

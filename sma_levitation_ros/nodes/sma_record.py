@@ -20,7 +20,8 @@ SIGINT or SIGTERM: the messages the subscriptions still hold are written, the ba
 closed (summary, ``metadata.yaml``) and the exit status is 0. Everything received is
 flushed to disk every ``--flush-period`` seconds: after a SIGKILL (or a crash) the bag
 holds what it had at the last flush, and ``sma_record --reindex DIR`` makes it readable.
-Exit status 2: bad arguments, an existing output directory, a requested topic of a type
+Exit status 2: bad arguments (a ``--params-file`` that does not exist among them), an
+existing output directory, a requested topic of a type
 the recorder cannot store; 1: a requested topic did not appear in time, or the bag could
 not be written.
 """
@@ -226,7 +227,14 @@ def main(args: Sequence[str] | None = None) -> int:
     """Console entry point; returns the exit status."""
     from rclpy.utilities import remove_ros_args
 
+    from .ros_args import params_files, RosArgsError
+
     argv = ['sma_record', *(sys.argv[1:] if args is None else args)]
+    try:
+        params_files(argv[1:])
+    except RosArgsError as exc:
+        print(f'sma_record: error: {exc}', file=sys.stderr)
+        return 2
     parser = _parser()
     opts = parser.parse_args(remove_ros_args(argv)[1:])
     if opts.reindex is not None:

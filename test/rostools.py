@@ -13,7 +13,9 @@ import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
+from sma_levitation_ros.nodes.stamps import sec_to_stamp
 
 
 NS = '/test'
@@ -105,6 +107,13 @@ def spin_until(executor: Any, cond: Callable[[], bool], timeout: float) -> bool:
             return False
         executor.spin_once(timeout_sec=0.01)
     return True
+
+
+def pressure_msg(t: float, value: float) -> FluidPressure:
+    """Return a FluidPressure of ``value`` (Pa) stamped ``t`` (s)."""
+    m = FluidPressure(fluid_pressure=value)
+    sec_to_stamp(t, m.header.stamp)
+    return m
 
 
 def set_param(node: Node, name: str, value: Any) -> Any:

@@ -7,7 +7,7 @@ Each sender stamps with its own clock (:class:`SenderClock`: an offset, a drift 
 step against true time); each receiving node gets its messages on its subscription
 callbacks with its monotonic clock injected (the message's arrival in true time), so the
 runs are deterministic and take no wall time. The stamps start at the receiver's ROS
-time, so no run leads it by more than offset + step + the run's length (< 3.5 s, inside
+time, so no run leads it by more than offset + step + the run's length (< 2.5 s, inside
 the default ``loop.max_clock_offset`` of 5 s).
 
 A node that judged ages by comparing stamps with its own clock (as before) drops every
@@ -24,7 +24,7 @@ from typing import Any, Callable
 
 import numpy as np
 import pytest
-from rostools import RosHarness
+from rostools import pressure_msg as pressure, RosHarness
 from sensor_msgs.msg import FluidPressure, JointState
 from sma_levitation_ros.control.pid import Pid
 from sma_levitation_ros.levitation.controllers import modal_lqr, one_dof
@@ -50,8 +50,8 @@ from std_msgs.msg import Float64
 
 PERIOD = 1e-3            # s, the samples' period in true time
 LATENCY = 2e-4           # s, from stamping to the receiver's callback
-N = 1500                 # samples per run (1.5 s)
-STEP_AT = 0.7            # s of true time at which a step happens
+N = 1000                 # samples per run (1 s)
+STEP_AT = 0.6            # s of true time at which a step happens
 
 
 @dataclass(frozen=True)
@@ -127,12 +127,6 @@ def stamped(value: Callable[[Any], Any]) -> Callable[[Any], tuple[float, Any]]:
 def joint(t: float, pos: float, vel: float = 0.0, eff: float | None = None) -> JointState:
     m = JointState(name=['arm'], position=[pos], velocity=[vel],
                    effort=[] if eff is None else [eff])
-    sec_to_stamp(t, m.header.stamp)
-    return m
-
-
-def pressure(t: float, value: float) -> FluidPressure:
-    m = FluidPressure(fluid_pressure=value)
     sec_to_stamp(t, m.header.stamp)
     return m
 

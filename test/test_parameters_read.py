@@ -23,8 +23,8 @@ from typing import Any, Callable, Iterator
 
 import pytest
 from rosgraph_msgs.msg import Clock
-from rostools import RosHarness
-from sensor_msgs.msg import FluidPressure, JointState
+from rostools import pressure_msg, RosHarness
+from sensor_msgs.msg import JointState
 from sma_levitation_ros import interfaces, params as params_module
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
 from sma_levitation_ros.nodes.plate_sim import coil_voltage_msg, GAP_NAMES
@@ -116,12 +116,6 @@ def _joint(t: float, name: str = 'arm', velocity: bool = True,
     return m
 
 
-def _pressure(t: float, value: float) -> FluidPressure:
-    m = FluidPressure(fluid_pressure=value)
-    sec_to_stamp(t, m.header.stamp)
-    return m
-
-
 def _gaps(t: float) -> JointState:
     m = JointState(name=list(GAP_NAMES), position=[1e-5] * 5, effort=[0.0] * 5)
     sec_to_stamp(t, m.header.stamp)
@@ -140,8 +134,8 @@ INPUTS: dict[str, Callable[[float], Any]] = {
     'joint_states': lambda t: _joint(t, velocity=False),       # no effort: the commands
     'angle_setpoint': lambda t: _joint(t, effort=True),
     'state_estimate': _joint,
-    'stress_setpoint': lambda t: _pressure(t, 200e6),
-    'stress_estimate': lambda t: _pressure(t, 170e6),
+    'stress_setpoint': lambda t: pressure_msg(t, 200e6),
+    'stress_estimate': lambda t: pressure_msg(t, 170e6),
     'gap_sensors': _gaps,
     'coil_voltage': lambda t: coil_voltage_msg([0.0] * 5),
     '/clock': _clock,

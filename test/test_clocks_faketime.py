@@ -7,10 +7,10 @@ The SMA loop in real time with the simulator's system clock off (libfaketime).
 its ROS clock is off, its monotonic clock is not, as after NTP slewed or stepped one
 machine's clock); the set-point, EKF, sliding-mode and stress PID processes and the
 runner's recorder keep the true clock. Offsets of -0.5 s and +0.3 s, a drift of x1.001,
-and a step of -1 s two seconds into the run: the arm must reach the 40 deg set-point,
-the controllers must drop no input as late and report no clock offset, and the
-recording must show that the simulator's stamps really were off by that much (bag
-time minus stamp).
+and a step of -1 s during the run: the arm must reach the 40 deg set-point, the
+controllers must drop no more than a few inputs as late and refuse none for its clock,
+and the EKF (on the true clock) must have seen the simulator's stamps off by that much
+(its ``max_stamp_lead_s`` on /diagnostics).
 
 Opt-in: real time depends on the machine's speed (``SMA_LEVITATION_REALTIME_TESTS=1``,
 as test_faults.py), and libfaketime must be installed (Debian/Ubuntu: ``apt-get install
@@ -28,6 +28,8 @@ import time
 
 import numpy as np
 import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
 from sma_levitation_ros.engine.common import read_bag, stamp_ns
 from sma_levitation_ros.engine.processes import Placement
 from sma_levitation_ros.engine.sma_ros import run_sma_ros
@@ -69,46 +71,80 @@ def _run(tmp_path: Path, env: dict[str, str]) -> Path:
     return out
 
 
-def _check(out: Path) -> tuple[np.ndarray, np.ndarray]:
+def _check(out: Path) -> tuple[np.ndarray, np.ndarray, dict[str, dict[str, str]]]:
     """
-    Check the loop worked; return (bag time s, bag time minus stamp s) of each sample.
+    Check the loop worked; return the EKF's view of the simulator's clock and the diagnostics.
 
-    By the recorder's clock (the true one), not by the simulator's stamps: the arm is
-    within SETTLED_DEG of the set-point over the run's last second; no controller
-    refused an input for its clock or dropped more than a few as late.
+    The arm is within SETTLED_DEG of the set-point over the last 500 samples recorded
+    (the recorder may fall behind the 1 kHz streams on a busy machine, so neither its
+    clock nor a count per second of it is used); no controller refused an input for its
+    clock or dropped more than a few as late. Returned: (the EKF's clock s, its
+    ``max_stamp_lead_s``) of each diagnostics period in which it fused measurements:
+    the simulator's stamps minus the EKF's (true) clock, less the quickest delivery, and
+    each node's last diagnostics values.
     """
     series, diags = read_bag(out / 'bag')
-    bag = np.array([t for t, _ in series['true_state']], dtype=np.int64) * 1e-9
     theta = np.degrees([m.position[0] for _, m in series['true_state']])
-    tail = theta[bag > bag[-1] - 1.0]
-    assert len(tail) > 500
-    assert np.abs(tail - STEP_DEG).max() < SETTLED_DEG, (
-        f'arm at {tail.mean():.2f} deg, set-point {STEP_DEG:g} deg')
+    assert len(theta) > 500 * DURATION
+    tail = theta[-500:]
+    error = np.abs(tail - STEP_DEG).max()
+    assert error < SETTLED_DEG, f'arm at {tail.mean():.2f} deg, set-point {STEP_DEG:g} deg'
+    late = {}
     for node in ('sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'):
         d = diags[node]
         assert int(d['clock_offset_refused_inputs']) == 0, (node, d)
-        assert int(d.get('late_inputs', 0)) < 20, (node, d)
-    js = series['joint_states']
-    t_bag = np.array([t for t, _ in js], dtype=np.int64)
-    stamps = np.array([stamp_ns(m) for _, m in js], dtype=np.int64)
-    return (t_bag - t_bag[0]) * 1e-9, (t_bag - stamps) * 1e-9
+        late[node] = int(d.get('late_inputs', 0))
+        assert late[node] < 20, (node, d)
+    t, leads = _ekf_leads(out / 'bag')
+    assert len(leads) >= 4, "the EKF reported its inputs' lead in too few periods"
+    print(f'\n{out.parent.name}: last 500 samples {tail.mean():.2f} deg (max error '
+          f'{error:.2f} deg); EKF max_stamp_lead_s first {leads[0]:+.4f} s, median '
+          f'{np.median(leads):+.4f} s, last {leads[-1]:+.4f} s over {len(leads)} periods; '
+          f'late inputs {late}; simulator ros_clock_steps '
+          f'{diags["sma_arm_sim"].get("ros_clock_steps")}, EKF clock_steps '
+          f'{diags["sma_ekf"].get("clock_steps")}')
+    return t - t[0], leads, diags
 
 
-@pytest.mark.parametrize('faketime, lag', [('-0.5', 0.5), ('+0.3', -0.3)])
-def test_arm_reaches_the_set_point_with_the_simulators_clock_offset(tmp_path, faketime, lag):
-    _, lags = _check(_run(tmp_path, {'FAKETIME': faketime}))
-    # the recorder's clock minus the sim's stamps: the offset, plus delivery
-    assert np.median(lags) == pytest.approx(lag, abs=0.05)
+def _ekf_leads(bag: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Return (stamp s, max_stamp_lead_s) of the EKF's diagnostics in which it fused samples."""
+    t, leads, updates = [], [], 0
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic.endswith('/diagnostics')]
+        for conn, _, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            for st in msg.status:
+                if st.name.split(':', 1)[0].rsplit('/', 1)[-1] != 'sma_ekf':
+                    continue
+                v = {kv.key: kv.value for kv in st.values}
+                n = int(v.get('updates', 0))
+                if n > updates and 'max_stamp_lead_s' in v:
+                    t.append(stamp_ns(msg) * 1e-9)
+                    leads.append(float(v['max_stamp_lead_s']))
+                updates = max(updates, n)
+    return np.array(t), np.array(leads)
+
+
+#: the EKF's max_stamp_lead_s is the offset less the quickest delivery of a period (s)
+LEAD_TOL = 0.02
+
+
+@pytest.mark.parametrize('faketime, offset', [('-0.5', -0.5), ('+0.3', 0.3)])
+def test_arm_reaches_the_set_point_with_the_simulators_clock_offset(tmp_path, faketime, offset):
+    _, leads, _ = _check(_run(tmp_path, {'FAKETIME': faketime}))
+    assert np.median(leads) == pytest.approx(offset, abs=LEAD_TOL)
 
 
 def test_arm_reaches_the_set_point_with_the_simulators_clock_drifting(tmp_path):
-    t, lags = _check(_run(tmp_path, {'FAKETIME': '+0 x1.001'}))
-    # the sim's clock gains 1 ms per second on the recorder's
-    assert np.polyfit(t, lags, 1)[0] == pytest.approx(-1e-3, abs=2e-4)
+    t, leads, _ = _check(_run(tmp_path, {'FAKETIME': '+0 x1.001'}))
+    # the sim's clock gains 1 ms per second on the EKF's
+    slope = np.polyfit(t, leads, 1)[0]
+    print(f"the simulator's stamps gain {slope * 1e6:+.0f} ppm on the EKF's clock")
+    assert slope == pytest.approx(1e-3, abs=2e-4)
 
 
 def test_arm_reaches_the_set_point_through_a_step_of_the_simulators_clock(tmp_path):
-    # libfaketime rereads its offset from the file every second: -1 s halfway through
+    # libfaketime rereads its offset from the file every second: -1 s during the run
     spec = tmp_path / 'faketime'
     spec.write_text('+0\n')
 
@@ -120,8 +156,10 @@ def test_arm_reaches_the_set_point_through_a_step_of_the_simulators_clock(tmp_pa
 
     stepper = threading.Thread(target=step_later, daemon=True)
     stepper.start()
-    _, lags = _check(_run(tmp_path, {'FAKETIME_TIMESTAMP_FILE': str(spec),
-                                     'FAKETIME_CACHE_DURATION': '1'}))
+    _, leads, diags = _check(_run(tmp_path, {'FAKETIME_TIMESTAMP_FILE': str(spec),
+                                             'FAKETIME_CACHE_DURATION': '1'}))
     stepper.join(timeout=1.0)
-    assert np.median(lags[:500]) == pytest.approx(0.0, abs=0.05)
-    assert np.median(lags[-500:]) == pytest.approx(1.0, abs=0.05)
+    assert leads[0] == pytest.approx(0.0, abs=LEAD_TOL)
+    assert leads[-1] == pytest.approx(-1.0, abs=LEAD_TOL)
+    assert int(diags['sma_arm_sim']['ros_clock_steps']) >= 1
+    assert int(diags['sma_ekf']['clock_steps']) >= 1

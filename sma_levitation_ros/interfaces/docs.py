@@ -262,7 +262,8 @@ def render_interfaces() -> str:
         '`-r __ns:=/other` moves a node. SI units and radians everywhere (REP 103); '
         'temperatures in °C. Types are as `ros2 topic type` prints them.',
         '',
-        'Two ways to run: **real time** (the default: wall-clock timers) and **lockstep** '
+        "Two ways to run: **real time** (the default: timers on each node's monotonic clock, "
+        'stamps from its ROS clock) and **lockstep** '
         '(the simulator advances one sample per command and publishes `/clock`; every '
         'other node sets `use_sim_time: true` and its lockstep parameter). Endpoints '
         'marked "lockstep only" or "with `use_sim_time: true`" exist only then.',

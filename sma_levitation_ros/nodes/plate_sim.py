@@ -9,7 +9,8 @@ dynamic coil current of unit n, so a recording holds what the core engine tabula
 takes the five dynamic coil voltages
 (``coil_voltage``, clamped to the amplifier limit here as on the rig, whoever publishes
 it; a malformed command is refused, counted and logged, and the last one holds). Real
-time: a wall-clock timer steps the plant at its sample rate with the last command. A
+time: a timer on the monotonic clock steps the plant at its sample rate with the last
+command, each sample stamped with the ROS time of its instant (nodes/simulator.py). A
 command older than command_timeout (default 20 ms: without control the plate touches
 down about 0.1 s after its controller died) hands the plate to the amplifiers'
 ``fallback``: by default a local 1-DOF loop per unit on its own gap and current (the

@@ -74,6 +74,12 @@ class Outputs:
 
 
 # ------------------------------------------------------------------ message generators
+#: the fuzzer's stamps run up to a few seconds ahead of the node clock; with the lead
+#: tolerance at 1 s those are refused, so the valid message sent after the fuzz (1 s on)
+#: is newer than any stamp the node accepted
+LEAD_1S = {'loop.max_clock_offset': 1.0}
+
+
 class Fuzzer:
     """
     Valid messages of a node's inputs, mutated at random (seeded).
@@ -286,7 +292,7 @@ def test_arm_sim(ros, lockstep):
 
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_ekf(ros, lockstep):
-    node = ros.start(SmaEkfNode, **{'loop.lockstep': lockstep})
+    node = ros.start(SmaEkfNode, **{'loop.lockstep': lockstep, **LEAD_1S})
     f = Fuzzer(2, lambda: now_sec(node), not lockstep)
     out = fuzz(ros, node, {'joint_states': lambda: f.joint(('arm',), 0.3, velocity=False),
                            'wire_voltage': f.voltage}, {})
@@ -304,7 +310,7 @@ def test_ekf(ros, lockstep):
 
 @pytest.mark.parametrize('lockstep', [False, True])
 def test_sliding_mode(ros, lockstep):
-    node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': lockstep})
+    node = ros.start(SmaSlidingModeNode, **{'loop.lockstep': lockstep, **LEAD_1S})
     f = Fuzzer(3, lambda: now_sec(node), not lockstep)
     out = fuzz(ros, node, {'state_estimate': lambda: f.joint(('arm',), 0.5),
                            'angle_setpoint': lambda: f.joint(('arm',), 0.5, effort=True)},
@@ -323,7 +329,7 @@ def test_sliding_mode(ros, lockstep):
                                            (SmaStressPidNode, True),
                                            (SmaPositionPidNode, False)])
 def test_voltage_command_nodes(ros, cls, lockstep):
-    node = ros.start(cls, **{'loop.lockstep': lockstep})
+    node = ros.start(cls, **{'loop.lockstep': lockstep, **LEAD_1S})
     f = Fuzzer(4, lambda: now_sec(node), not lockstep)
     if cls is SmaStressPidNode:
         inputs = {'stress_setpoint': lambda: f.scalar(FluidPressure, 50e6, 150e6),
@@ -372,7 +378,7 @@ def test_plate_sim(ros, lockstep):
                                            (PlateModalLqrNode, False),
                                            (PlateOneDofNode, True)])
 def test_plate_controllers(ros, cls, lockstep):
-    node = ros.start(cls, **{'loop.lockstep': lockstep})
+    node = ros.start(cls, **{'loop.lockstep': lockstep, **LEAD_1S})
     f = Fuzzer(7, lambda: now_sec(node), not lockstep)
     lo, hi = node.ctrl.v_min.copy(), node.ctrl.v_max.copy()
     out = fuzz(ros, node,

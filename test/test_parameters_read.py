@@ -23,8 +23,8 @@ from typing import Any, Callable, Iterator
 
 import pytest
 from rosgraph_msgs.msg import Clock
-from rostools import RosHarness
-from sensor_msgs.msg import FluidPressure, JointState, Temperature
+from rostools import pressure_msg, RosHarness
+from sensor_msgs.msg import JointState, Temperature
 from sma_levitation_ros import interfaces, params as params_module
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
 from sma_levitation_ros.nodes.messages import HEATING_LIMIT_NAMES, VOLTAGE_LIMIT_NAMES
@@ -117,12 +117,6 @@ def _joint(t: float, name: str = 'arm', velocity: bool = True,
     return m
 
 
-def _pressure(t: float, value: float) -> FluidPressure:
-    m = FluidPressure(fluid_pressure=value)
-    sec_to_stamp(t, m.header.stamp)
-    return m
-
-
 def _temperature(t: float, value: float) -> Temperature:
     m = Temperature(temperature=value)
     sec_to_stamp(t, m.header.stamp)
@@ -153,8 +147,8 @@ INPUTS: dict[str, Callable[[float], Any]] = {
     'joint_states': lambda t: _joint(t, velocity=False),       # no effort: the commands
     'angle_setpoint': lambda t: _joint(t, effort=True),
     'state_estimate': _joint,
-    'stress_setpoint': lambda t: _pressure(t, 200e6),
-    'stress_estimate': lambda t: _pressure(t, 170e6),
+    'stress_setpoint': lambda t: pressure_msg(t, 200e6),
+    'stress_estimate': lambda t: pressure_msg(t, 170e6),
     'heating_limit': lambda t: _named(t, HEATING_LIMIT_NAMES, 20.0),
     'voltage_limit': lambda t: _named(t, VOLTAGE_LIMIT_NAMES, 20.0),
     'temperature_estimate': lambda t: _temperature(t, 40.0),

@@ -104,7 +104,14 @@ def main(args: Sequence[str] | None = None) -> int:
     """Console entry point; returns the exit status."""
     from rclpy.utilities import remove_ros_args
 
+    from .ros_args import params_files, RosArgsError
+
     argv = ['sma_start', *(sys.argv[1:] if args is None else args)]
+    try:
+        params_files(argv[1:])
+    except RosArgsError as exc:
+        print(f'sma_start: error: {exc}', file=sys.stderr)
+        return 2
     parser = _parser()
     opts = parser.parse_args(remove_ros_args(argv)[1:])
     if opts.controller not in controllers(opts.system):

@@ -13,7 +13,7 @@ import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import FluidPressure
+from sensor_msgs.msg import FluidPressure, Temperature
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
 from sma_levitation_ros.nodes.stamps import sec_to_stamp
 
@@ -112,6 +112,13 @@ def spin_until(executor: Any, cond: Callable[[], bool], timeout: float) -> bool:
 def pressure_msg(t: float, value: float) -> FluidPressure:
     """Return a FluidPressure of ``value`` (Pa) stamped ``t`` (s)."""
     m = FluidPressure(fluid_pressure=value)
+    sec_to_stamp(t, m.header.stamp)
+    return m
+
+
+def temperature_msg(t: float, value: float) -> Temperature:
+    """Return a Temperature of ``value`` (degC) stamped ``t`` (s)."""
+    m = Temperature(temperature=value)
     sec_to_stamp(t, m.header.stamp)
     return m
 

@@ -24,8 +24,8 @@ from typing import Any, Callable
 
 import numpy as np
 import pytest
-from rostools import pressure_msg as pressure, RosHarness
-from sensor_msgs.msg import FluidPressure, JointState, Temperature
+from rostools import pressure_msg as pressure, RosHarness, temperature_msg as temperature
+from sensor_msgs.msg import FluidPressure, JointState
 from sma_levitation_ros.control.pid import Pid
 from sma_levitation_ros.levitation.controllers import modal_lqr, one_dof
 from sma_levitation_ros.levitation.params import PlateModalLqrConfig, PlateOneDofConfig
@@ -129,12 +129,6 @@ def stamped(value: Callable[[Any], Any]) -> Callable[[Any], tuple[float, Any]]:
 def joint(t: float, pos: float, vel: float = 0.0, eff: float | None = None) -> JointState:
     m = JointState(name=['arm'], position=[pos], velocity=[vel],
                    effort=[] if eff is None else [eff])
-    sec_to_stamp(t, m.header.stamp)
-    return m
-
-
-def temperature(t: float, value: float) -> Temperature:
-    m = Temperature(temperature=value)
     sec_to_stamp(t, m.header.stamp)
     return m
 

@@ -23,8 +23,8 @@ from typing import Any, Callable, Iterator
 
 import pytest
 from rosgraph_msgs.msg import Clock
-from rostools import pressure_msg, RosHarness
-from sensor_msgs.msg import JointState, Temperature
+from rostools import pressure_msg, RosHarness, temperature_msg
+from sensor_msgs.msg import JointState
 from sma_levitation_ros import interfaces, params as params_module
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
 from sma_levitation_ros.nodes.messages import HEATING_LIMIT_NAMES, VOLTAGE_LIMIT_NAMES
@@ -117,12 +117,6 @@ def _joint(t: float, name: str = 'arm', velocity: bool = True,
     return m
 
 
-def _temperature(t: float, value: float) -> Temperature:
-    m = Temperature(temperature=value)
-    sec_to_stamp(t, m.header.stamp)
-    return m
-
-
 def _gaps(t: float) -> JointState:
     m = JointState(name=list(GAP_NAMES), position=[1e-5] * 5, effort=[0.0] * 5)
     sec_to_stamp(t, m.header.stamp)
@@ -151,7 +145,7 @@ INPUTS: dict[str, Callable[[float], Any]] = {
     'stress_estimate': lambda t: pressure_msg(t, 170e6),
     'heating_limit': lambda t: _named(t, HEATING_LIMIT_NAMES, 20.0),
     'voltage_limit': lambda t: _named(t, VOLTAGE_LIMIT_NAMES, 20.0),
-    'temperature_estimate': lambda t: _temperature(t, 40.0),
+    'temperature_estimate': lambda t: temperature_msg(t, 40.0),
     'gap_sensors': _gaps,
     'coil_voltage': lambda t: coil_voltage_msg([0.0] * 5),
     '/clock': _clock,

@@ -134,8 +134,8 @@ def runner_spec(system: str, controller: str, lockstep: bool, duration: float, o
     """
     Return the LoopSpec ``sma-levitation run SYSTEM --engine ros`` builds; nothing runs.
 
-    The shipped config, a 40 deg step for the arm, no tilt for the plate; ``out`` gets the
-    params file the nodes would read.
+    The shipped config, a 40 deg step for the arm (open-loop: the shipped voltage
+    programme), no tilt for the plate; ``out`` gets the params file the nodes would read.
     """
     from sma_levitation_ros.engine import plate_ros, sma_ros
     from sma_levitation_ros.levitation.config import load_plate_config
@@ -153,7 +153,9 @@ def runner_spec(system: str, controller: str, lockstep: bool, duration: float, o
     monkeypatch.setattr(engine, 'run_loop', capture)
     try:
         if system == 'sma':
-            sma_ros.run_sma_ros(load_sma_config(), 'step:40', controller, duration, out,
+            cfg = load_sma_config()
+            spec = cfg.excitation.programme if controller == 'open-loop' else 'step:40'
+            sma_ros.run_sma_ros(cfg, spec, controller, duration, out,
                                 realtime=not lockstep)
         else:
             plate_ros.run_plate_ros(load_plate_config(), controller, None, duration, out,

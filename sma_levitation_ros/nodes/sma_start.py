@@ -87,7 +87,7 @@ def _start(opts: argparse.Namespace, ros_argv: list[str]) -> int:
         settled = time.monotonic() + settle
         while time.monotonic() < settled:
             executor.spin_once(timeout_sec=0.05)
-        for target in started_nodes(opts.system, opts.lockstep):
+        for target in started_nodes(opts.system, opts.lockstep, opts.controller):
             call_start(node, executor, target, start_timeout)
             log.info(f'started {target}')
         return 0

@@ -32,6 +32,9 @@ from .resources import config_file, PACKAGE
 __all__ = ['launch_arguments', 'loop_actions', 'loop_launch_description']
 
 _BOOLEAN = ['true', 'false']
+#: default seconds the loop may take to come up: the first launch after a build compiles
+#: the kernels of sma_arm_sim and sma_ekf (about 20 s, more on a loaded machine)
+TIMEOUT_S = 60.0
 
 #: system -> what each controller runs
 _CONTROLLER_HELP = {
@@ -65,6 +68,11 @@ def launch_arguments(system: str) -> list[DeclareLaunchArgument]:
             'record', default_value='false', choices=_BOOLEAN,
             description="true: also record the loop's topics with sma_record"),
         DeclareLaunchArgument(
+            'timeout', default_value=f'{TIMEOUT_S:g}',
+            description='seconds the nodes may take to come up (the first launch after a '
+                        'build compiles the kernels) before sma_start, and with '
+                        'record:=true sma_record, give up (0: never)'),
+        DeclareLaunchArgument(
             'bag', default_value='',
             description='bag directory of record:=true, must not exist (default: '
                         'NAMESPACE_YYYY_MM_DD-HH_MM_SS in the current directory)'),
@@ -78,6 +86,9 @@ def loop_actions(context: LaunchContext, system: str) -> list[Any]:
 
     controller, namespace, params_file = arg('controller'), arg('namespace'), arg('params_file')
     lockstep, record = arg('lockstep') == 'true', arg('record') == 'true'
+    timeout = arg('timeout')
+    if not _seconds(timeout):
+        raise ValueError(f"timeout: '{timeout}' is not a number of seconds >= 0")
     actions: list[Any] = []
     # Composed mode (#19): once the package has its composed executable, a `composed`
     # argument belongs here: the same nodes and parameters in one process.
@@ -91,18 +102,27 @@ def loop_actions(context: LaunchContext, system: str) -> list[Any]:
             output='screen'))
     actions.append(Node(
         package=PACKAGE, executable='sma_start', namespace=namespace,
-        arguments=[system, controller, *(['--lockstep'] if lockstep else []),
+        arguments=[system, controller, '--timeout', timeout,
+                   *(['--lockstep'] if lockstep else []),
                    *(['--recorder'] if record else [])],
         output='screen'))
-    if record:
+    if record:     # waits for the loop's publishers as long as sma_start waits for it
         bag = arg('bag') or (namespace.strip('/').replace('/', '_') or system) + '_' + (
             time.strftime('%Y_%m_%d-%H_%M_%S'))
         actions.append(Node(
             package=PACKAGE, executable='sma_record', namespace=namespace,
-            arguments=['-o', bag, *(['--use-sim-time'] if lockstep else []),
+            arguments=['-o', bag, '--wait', timeout,
+                       *(['--use-sim-time'] if lockstep else []),
                        '--topics', *recorded_topics(system, controller, lockstep)],
             output='screen'))
     return actions
+
+
+def _seconds(text: str) -> bool:
+    try:
+        return 0 <= float(text) < float('inf')
+    except ValueError:
+        return False
 
 
 def loop_launch_description(system: str) -> LaunchDescription:

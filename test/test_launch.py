@@ -42,6 +42,7 @@ try:
     from launch.launch_description_sources import PythonLaunchDescriptionSource
     from launch.utilities import perform_substitutions
     from launch_ros.actions import Node, PushRosNamespace, SetRemap
+    from sma_levitation_ros.launching import TIMEOUT_S
 except ImportError as exc:
     pytest.skip(f'launch_ros cannot be imported ({exc}): launch, launch_ros and '
                 'composition_interfaces are not on PyPI; use a ROS 2 install or build them '
@@ -158,7 +159,7 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     # the launch starts the loop as the runner does: the same graph, then the same starts
     argv = launched['sma_start']
     opts = sma_start._parser().parse_args(argv[:argv.index('--ros-args')])
-    assert loops.started_nodes(opts.system, opts.lockstep) == tuple(spec.start)
+    assert loops.started_nodes(opts.system, opts.lockstep, opts.controller) == tuple(spec.start)
     assert loops.graph_needs(opts.system, opts.controller, opts.lockstep,
                              recorder=opts.recorder) == dict(spec.need_sub)
     record = launched['sma_record']
@@ -167,6 +168,8 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     assert set(topics) <= {name for name, _ in spec.topics}
     assert ('--use-sim-time' in record) is lockstep
     assert record[record.index('-o') + 1] == str(launch_tmp / 'bag')
+    # the recorder waits for the loop's publishers as long as sma_start waits for the loop
+    assert float(record[record.index('--wait') + 1]) == opts.timeout == TIMEOUT_S
 
 
 def test_defaults_and_refusals(launch_tmp):
@@ -180,6 +183,13 @@ def test_defaults_and_refusals(launch_tmp):
         _expand([_include('plate', {'controller': 'lqr'})])
     with pytest.raises(Exception, match='true'):
         _expand([_include('sma', {'lockstep': 'yes'})])
+    for bad in ('-1', 'soon', 'inf'):
+        with pytest.raises(ValueError, match=f"timeout: '{bad}' is not a number of seconds"):
+            _expand([_include('sma', {'timeout': bad})])
+    nodes = _expand([_include('sma', {'timeout': '150', 'record': 'true'})])
+    argv = {n.node_executable: a for n, a in nodes}
+    assert argv['sma_start'][argv['sma_start'].index('--timeout') + 1] == '150'
+    assert argv['sma_record'][argv['sma_record'].index('--wait') + 1] == '150'
 
 
 def test_included_under_a_namespace_with_remapped_topics(launch_tmp):

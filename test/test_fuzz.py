@@ -21,7 +21,6 @@ from typing import Any, Callable
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from rosgraph_msgs.msg import Clock
 from rostools import non_finite, RosHarness
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from sma_levitation_ros.nodes.plate_modal_lqr import PlateModalLqrNode
@@ -221,12 +220,6 @@ class Fuzzer:
             self._count('voltages far outside the limits')
         return m
 
-    def clock_msg(self) -> Clock:
-        """/clock tick, possibly back in time or far ahead."""
-        m = Clock()
-        self.stamp(m.clock)
-        return m
-
 
 # ------------------------------------------------------------------ the fuzz loop
 def fuzz(ros: RosHarness, node: Any, inputs: dict[str, Callable[[], Any]],
@@ -349,12 +342,13 @@ def test_voltage_command_nodes(ros, cls, lockstep):
 def test_setpoint(ros):
     node = ros.start(SmaSetpointNode, **{'loop.lockstep': True})
     f = Fuzzer(5, lambda: now_sec(node), False)
-    out = fuzz(ros, node, {'clock': f.clock_msg}, {
+    # lockstep: one set-point per sample (joint_states); only the stamp is read
+    out = fuzz(ros, node, {'joint_states': lambda: f.joint(('arm',), 0.1, effort=True)}, {
         'angle_setpoint': in_range(-math.pi / 2, math.pi / 2, lambda m: m.position)})
     assert node.rejected > 0 and out.counts['angle_setpoint'] > 0
     n = out.counts['angle_setpoint']
-    later = Clock()
-    later.clock.sec = 2**31 - 1                # past every fuzzed tick: published again
+    later = JointState()
+    later.header.stamp.sec = 2**31 - 1         # past every fuzzed sample: published again
     list(node.subscriptions)[0].callback(later)
     assert out.counts['angle_setpoint'] == n + 1
 

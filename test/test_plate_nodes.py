@@ -84,7 +84,7 @@ def test_lockstep_sim_advances_one_sample_per_command_like_the_core(ros):
     ros.spin_for(0.2)
     assert len(meas) == 6 and len(modal) == 6            # no command, no new sample
     assert [round(stamp(m) * 1000) for m in meas] == [0, 1, 2, 3, 4, 5]
-    assert clock[-1].clock.nanosec == 5_000_000
+    assert [c.clock.nanosec for c in clock] == [0]     # then every 10 ms (CLOCK_PERIOD_S)
     # refused: NaN, wrong length, wrong layout -- no step, counted
     bad_layout = coil_voltage_msg(np.zeros(5))
     bad_layout.layout.dim = [MultiArrayDimension(label='unit', size=5, stride=5)]

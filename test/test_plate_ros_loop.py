@@ -62,7 +62,9 @@ def test_every_message_is_recorded_and_nothing_is_skipped(run):
     assert set(stats.exit_codes.values()) == {0}, stats.exit_codes
     rec = stats.recorded
     assert rec['/plate/modal_state'] == N and rec['/plate/coil_voltage'] == N
-    assert rec['/clock'] == rec['/plate/gap_sensors'] == N + stats.resent_samples
+    assert rec['/plate/gap_sensors'] == N + stats.resent_samples
+    # /clock with the first sample, every 10 ms after it and with the last
+    assert rec['/clock'] == len({k for k in range(N) if k % 10 == 0} | {N - 1})
     bag = out / 'bag'
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert meta['version'] == 9 and meta['storage_identifier'] == 'mcap'

@@ -69,21 +69,26 @@ def test_lockstep_sim_advances_one_sample_per_command(ros):
     ros.spin_for(0.2)
     assert len(meas) == 6                       # no command, no new sample
     assert [round(stamp(m) * 1000) for m in meas] == [0, 1, 2, 3, 4, 5]
-    assert clock[-1].clock.nanosec == 5_000_000
+    # /clock: with the first sample, then every CLOCK_PERIOD_S (10 samples at 1 kHz)
+    for k in range(6, 11):
+        cmd.publish(Float64(data=8.0))
+        assert ros.spin_until(lambda: len(meas) == k + 1)
+    assert ros.spin_until(lambda: len(clock) == 2)
+    assert [c.clock.nanosec for c in clock] == [0, 10_000_000]
     assert sim.plant.voltage == 8.0
     cmd.publish(Float64(data=math.nan))         # refused: no step, counted
     assert ros.spin_until(lambda: sim.rejected == 1)
     ros.spin_for(0.1)
-    assert len(meas) == 6
+    assert len(meas) == 11
     cmd.publish(Float64(data=1e6))              # clamped to the amplifier limit
-    assert ros.spin_until(lambda: len(meas) == 7)
+    assert ros.spin_until(lambda: len(meas) == 12)
     assert sim.plant.voltage == 20.0
-    # each valid command answered the sample before it: six latencies, none negative
+    # each valid command answered the sample before it: eleven latencies, none negative
     sim.update_diag()
     v = sim.diag.values
-    assert v['samples_answered'] == 6 and v['samples'] == 7
+    assert v['samples_answered'] == 11 and v['samples'] == 12
     assert 0.0 <= v['command_latency_p50_ms'] <= v['command_latency_p99_ms'] < 60_000.0
-    assert 0 <= v['samples_answered_within_period'] <= 6
+    assert 0 <= v['samples_answered_within_period'] <= 11
 
 
 def test_sim_reports_the_voltage_its_amplifier_applied(ros):
@@ -324,16 +329,15 @@ def test_position_pid_node_is_the_core_pid_in_lockstep(ros):
     assert len(volts) == len(thetas) and node.published == len(thetas)
 
 
-def test_setpoint_publishes_analytic_derivatives_per_clock_tick(ros):
-    node = ros.start(SmaSetpointNode, reference='sine:30,10,2', use_sim_time=True,
-                     **{'loop.lockstep': True})
+def test_setpoint_publishes_analytic_derivatives_per_sample(ros):
+    node = ros.start(SmaSetpointNode, reference='sine:30,10,2', **{'loop.lockstep': True})
     sp = ros.listen(JointState, 'angle_setpoint')
-    clock = ros.probe.create_publisher(Clock, '/clock', 10)
-    ros.wait_matched([clock], ['angle_setpoint'])
+    samples = ros.publisher(JointState, 'joint_states')
+    ros.wait_matched([samples], ['angle_setpoint'])
     for k in range(3):
-        c = Clock()
-        c.clock.nanosec = 250_000_000 * k
-        clock.publish(c)
+        sample = JointState(name=['arm'], position=[0.1])
+        sample.header.stamp.nanosec = 250_000_000 * k
+        samples.publish(sample)
         assert ros.spin_until(lambda: len(sp) == k + 1)
     t = 0.5
     m = sp[-1]

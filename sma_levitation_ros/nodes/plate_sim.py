@@ -15,11 +15,11 @@ down about 0.1 s after its controller died) hands the plate to the amplifiers'
 ``fallback``: by default a local 1-DOF loop per unit on its own gap and current (the
 baseline design with default weights) that holds the plate until fresh commands return,
 with an ERROR diagnostic published at once; ``fallback: bias`` applies the bias currents
-only. Lockstep:
-publishes /clock and advances one sample per command (after lockstep_timeout of wall
-time it resends the same sample up to lockstep_resends times, then advances with the
-last command). A touchdown is an event: the plant stops advancing and an ERROR
-diagnostic says where and when; nothing is ever NaN.
+only. Lockstep: publishes /clock (every 10 ms of simulated time) and advances one
+sample per command (after lockstep_timeout of wall time it resends the same sample up to
+lockstep_resends times, then advances with the last command). A touchdown is an event:
+the plant stops advancing and an ERROR diagnostic says where and when; nothing is ever
+NaN.
 
 Per sample the order is the core engine's (:func:`..levitation.closed_loop.simulate`):
 publish the sample's measurement, wait for the command, step with it.
@@ -30,7 +30,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -108,7 +107,7 @@ class PlateSimNode(SimulatorNode):
     """Simulated plate, magnets, coils, amplifiers and sensors."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        """Declare parameters, build the plant, create topics and the clock."""
+        """Declare parameters, build the plant, create topics."""
         super().__init__('plate_sim', **node_kwargs)
         cfg: PlateSimConfig = self.params.value
         try:
@@ -120,12 +119,10 @@ class PlateSimNode(SimulatorNode):
         ep = self.endpoints
         self.pub_gaps = ep.publisher(JointState, 'gap_sensors')
         self.pub_modal = ep.publisher(JointState, 'modal_state')
-        self.pub_clock = ep.publisher(Clock, '/clock') if cfg.node.lockstep else None
         ep.subscription(Float64MultiArray, 'coil_voltage', self._on_command)
         self._w_gaps = _JointArray(GAP_NAMES, velocity=False, effort=True)
         # effort: the true dynamic coil currents of units 1..5 (not modal forces)
         self._w_modal = _JointArray(MODE_NAMES, velocity=True, effort=True)
-        self._clock_msg = Clock()
         self.command = np.zeros(N_UNITS)
         self.clamped = 0
         self.fallback: DiscreteLqg | None = None
@@ -193,16 +190,11 @@ class PlateSimNode(SimulatorNode):
                                       if self.fallback is not None else 'bias currents only'))
 
     def resend_sample(self) -> None:
-        """Publish the current sample's clock and measurement again, unchanged."""
-        if self.pub_clock is not None:
-            self.pub_clock.publish(self._clock_msg)
+        """Publish the current sample's measurement again, unchanged."""
         self.pub_gaps.publish(self._w_gaps.msg)
 
     def publish_sample(self, t: float) -> None:
-        """Clock, gap sensors (with currents) and ground truth (modes, true currents)."""
-        if self.pub_clock is not None:
-            sec_to_stamp(t, self._clock_msg.clock)
-            self.pub_clock.publish(self._clock_msg)
+        """Gap sensors (with currents), then the ground truth (modes, true currents)."""
         p = self.plant
         y = p.measure()                 # once per sample: the core engine's noise sequence
         self._y[:] = y
@@ -211,9 +203,10 @@ class PlateSimNode(SimulatorNode):
         truth = p.truth()               # [z, i, W - W_s]
         z = truth[:m]                   # (no temporary array per sample)
         self.max_abs_gap = max(self.max_abs_gap, float(z.max()), -float(z.min()))
+        # the controller's input first: the ground truth goes out while it computes
+        self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
         self.pub_modal.publish(self._w_modal.fill(t, truth[2 * m:], p.x[m:2 * m],
                                                   truth[m:2 * m]))
-        self.pub_gaps.publish(self._w_gaps.fill(t, y[:m], effort=y[m:]))
 
     def update_diag(self) -> None:
         """Time keeping, clamped commands and the touchdown."""

@@ -3,14 +3,15 @@
 """
 Time keeping shared by the simulator nodes: lockstep with resends, or real time.
 
-Lockstep: publishes /clock and the sample, and advances one sample when the command
-for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed deadline
-and publishes the same sample again (``lockstep_resends`` times) before advancing with
-the last command. Real time: a wall-clock timer steps the plant at its rate, catching up
-after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall is skipped and
-counted as an overrun), and from the first sample whose time is more than
-``command_timeout`` after the last command's arrival the plant's safe command holds
-(also inside a catch-up: a stall of the simulator does not stretch the timeout). A
+Lockstep: publishes the sample (and /clock, every CLOCK_PERIOD_S of simulated time), and
+advances one sample when the command for it has arrived; after ``lockstep_timeout`` of
+wall time it counts a missed deadline and publishes the same sample again
+(``lockstep_resends`` times) before advancing with the last command. Real time: a
+wall-clock timer steps the plant at its rate, catching up after late ticks (up to
+MAX_CATCH_UP samples per tick; a longer stall is skipped and counted as an overrun),
+and from the first sample whose time is more than ``command_timeout`` after the last
+command's arrival the plant's safe command holds (also inside a catch-up: a stall of
+the simulator does not stretch the timeout). A
 real-time sample is stamped with the time it represents, the start time plus k periods
 (ROS clock), not the time it happened to be published: an estimator integrating over
 stamp differences then integrates exactly the plant's time.
@@ -26,11 +27,13 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 from rclpy.timer import Timer
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from .diagnostics import ERROR, OK, ThrottledWarnings, WARN
 from .endpoints import Endpoints
 from .parameters import ParamBinding
+from .stamps import sec_to_stamp
 from .. import interfaces
 from ..sma.params import SimNodeParams
 
@@ -40,6 +43,11 @@ __all__ = ['SimulatorNode']
 MAX_CATCH_UP = 100
 #: command latency percentiles are over this many most recent samples
 LATENCY_WINDOW = 16384
+#: lockstep: /clock goes out with the first sample and then once per this much simulated
+#: time (s). The other nodes' clocks drive only their diagnostics timers and the check
+#: that a stamp is not ahead of the clock (by 1 s), so they need no tick per sample;
+#: each /clock costs every sim-time node a message and a callback.
+CLOCK_PERIOD_S = 0.01
 
 
 class SimulatorNode(Node):
@@ -89,6 +97,10 @@ class SimulatorNode(Node):
         self.stale_since = 0.0      # ROS time (s) the latest stale spell began; 0: none yet
         self.command_stale = False
         self._timer: Timer | None = None
+        self._pub_clock = (self.endpoints.publisher(Clock, '/clock') if node_cfg.lockstep
+                           else None)
+        self._clock_msg = Clock()
+        self._clock_every = 1
         self.create_service(Trigger, '~/start', self._on_start)
 
     def keep_time(self, dt: float) -> None:
@@ -98,6 +110,7 @@ class SimulatorNode(Node):
         Call at the end of the subclass's ``__init__``, when plant and publishers exist.
         """
         self.dt = dt
+        self._clock_every = max(1, int(round(CLOCK_PERIOD_S / dt)))
         if self.node_cfg.lockstep:
             self._timer = self.endpoints.timer(min(0.05, self.node_cfg.lockstep_timeout / 4),
                                                self._lockstep_watchdog)
@@ -204,6 +217,7 @@ class SimulatorNode(Node):
             self._publish()
             self.diag.report(OK, f'finished at {self.sim_time:.3f} s')
             self.update_diag()
+            self.diag.publish()             # the final counts now, not at the next tick
             return
         self._publish()
 
@@ -278,6 +292,10 @@ class SimulatorNode(Node):
     def _publish(self) -> None:
         t = self.sim_time if self.node_cfg.lockstep else self._t0_ros + self.sim_time
         self.samples += 1
+        if self._pub_clock is not None and (self.k % self._clock_every == 0
+                                            or self.finished):
+            sec_to_stamp(t, self._clock_msg.clock)
+            self._pub_clock.publish(self._clock_msg)
         self.publish_sample(t)
         self._waiting_since = time.monotonic()
         self._answered_this = False

@@ -16,7 +16,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState, Temperature
 from std_msgs.msg import Float64
 
@@ -24,7 +23,6 @@ from .diagnostics import ERROR, WARN
 from .messages import JointWriter, ScalarWriter
 from .runtime import run_node
 from .simulator import SimulatorNode
-from .stamps import sec_to_stamp
 from ..sma.params import SmaSimConfig
 from ..sma.plant import SmaArmPlant
 
@@ -35,7 +33,7 @@ class SmaArmSim(SimulatorNode):
     """Simulated arm, wire and angle sensor."""
 
     def __init__(self, **node_kwargs: Any) -> None:
-        """Declare parameters, build the plant, create topics and the clock."""
+        """Declare parameters, build the plant, create topics."""
         super().__init__('sma_arm_sim', **node_kwargs)
         cfg: SmaSimConfig = self.params.value
         self.plant = SmaArmPlant(cfg.model, cfg.sensor)
@@ -45,7 +43,6 @@ class SmaArmSim(SimulatorNode):
         self.pub_stress = ep.publisher(FluidPressure, 'true_stress')
         self.pub_temp = ep.publisher(Temperature, 'true_temperature')
         self.pub_xi = ep.publisher(Float64, 'true_martensite_fraction')
-        self.pub_clock = ep.publisher(Clock, '/clock') if cfg.node.lockstep else None
         ep.subscription(Float64, 'wire_voltage', self._on_command)
         self._w_meas = JointWriter(cfg.joint_name, velocity=False, effort=True)
         self._applied_sum = 0.0     # applied voltages of the steps since the last sample
@@ -54,7 +51,6 @@ class SmaArmSim(SimulatorNode):
         self._w_stress = ScalarWriter(FluidPressure)
         self._w_temp = ScalarWriter(Temperature)
         self._xi_msg = Float64()
-        self._clock_msg = Clock()
         self.command = 0.0
         self.clamped = 0
         self.keep_time(1.0 / cfg.sample_rate)
@@ -88,16 +84,11 @@ class SmaArmSim(SimulatorNode):
         self.get_logger().error('wire_voltage stale: 0 V')
 
     def resend_sample(self) -> None:
-        """Publish the current sample's clock and measurement again, unchanged."""
-        if self.pub_clock is not None:
-            self.pub_clock.publish(self._clock_msg)
+        """Publish the current sample's measurement again, unchanged."""
         self.pub_joint.publish(self._w_meas.msg)
 
     def publish_sample(self, t: float) -> None:
-        """Clock, measured angle and ground truth of the current sample."""
-        if self.pub_clock is not None:
-            sec_to_stamp(t, self._clock_msg.clock)
-            self.pub_clock.publish(self._clock_msg)
+        """Measured angle, then the ground truth of the current sample."""
         th, om, sg, tp = self.plant.x
         # effort: the voltage the amplifier applied since the last sample (the mean over
         # a real-time catch-up), as a rig's DAQ samples its amplifier's output monitor

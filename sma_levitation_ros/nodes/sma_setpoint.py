@@ -6,8 +6,9 @@ sma_setpoint: publishes the angle set-point trajectory (angle_setpoint).
 JointState of the arm joint: position = theta_d (rad), velocity = dtheta_d/dt (rad/s),
 effort = d2theta_d/dt2 (rad/s^2, the acceleration feed-forward; JointState has no
 acceleration field). Time starts at the first publication after start (``autostart``, or a call of
-``~/start``). Real time: a timer at ``rate``. Lockstep (use_sim_time): one set-point per
-/clock tick, stamped with it (a /clock that goes back in time is ignored and counted).
+``~/start``). Real time: a timer at ``rate``. Lockstep: one set-point per sample, stamped
+with the sample's ``joint_states`` stamp (a sample sent again gets the same set-point; a
+stamp that goes back in time is ignored and counted).
 The reference is live: ``ros2 param set /sma_arm/sma_setpoint reference step:30``.
 """
 
@@ -17,7 +18,6 @@ import math
 from typing import Any
 
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -56,7 +56,7 @@ class SmaSetpointNode(Node):
         self.diag = self.endpoints.diagnostics('set-point', self._update_diag)
         self.warn = ThrottledWarnings(self)
         if cfg.loop.lockstep:
-            self.endpoints.subscription(Clock, '/clock', self._on_clock)
+            self.endpoints.subscription(JointState, 'joint_states', self._on_sample)
         else:
             self.endpoints.timer(1.0 / cfg.rate, self._on_timer)
 
@@ -70,17 +70,17 @@ class SmaSetpointNode(Node):
         self.running = True
         return response
 
-    def _on_clock(self, msg: Clock) -> None:
+    def _on_sample(self, msg: JointState) -> None:
         try:
-            t = read_stamp(msg.clock)
+            t = read_stamp(msg.header.stamp)
         except InputError as exc:
             self.rejected += 1
-            self.warn('/clock', f'/clock refused: {exc}')
+            self.warn('joint_states', f'joint_states refused: {exc}')
             return
         if t < self.t_last:         # a repeat (a resent sample) passes: the same set-point
             self.rejected += 1
-            self.warn('/clock', f'/clock went back in time ({t:.6f} s after '
-                      f'{self.t_last:.6f} s): ignored')
+            self.warn('joint_states', f'joint_states stamp went back in time ({t:.6f} s '
+                      f'after {self.t_last:.6f} s): ignored')
             return
         self.t_last = t
         self._publish(t)

@@ -12,7 +12,7 @@ import numpy as np
 import rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sma_levitation_ros.nodes.lifecycle import ManagedNode
 
 
@@ -61,8 +61,10 @@ class RosHarness:
         return node
 
     def publisher(self, msg_type: Any, topic: str) -> Any:
-        """Create a probe publisher: reliable, depth 10."""
-        return self.probe.create_publisher(msg_type, topic, qos_reliable(10))
+        """Create a probe publisher: reliable, transient-local (as the nodes'), depth 10."""
+        qos = qos_reliable(10)
+        qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        return self.probe.create_publisher(msg_type, topic, qos)
 
     def listen(self, msg_type: Any, topic: str) -> list[Any]:
         """Collect every message received on ``topic`` from now on."""

@@ -31,6 +31,9 @@ class RosRunStats:
     wall_time_s: float = 0.0
     run_wall_s: float = 0.0
     simulated_s: float = 0.0
+    #: ``time.monotonic()`` (system-wide) at the start call and at the last sample
+    started_monotonic_s: float = 0.0
+    last_sample_monotonic_s: float = 0.0
     recorded: dict[str, int] = field(default_factory=dict)
     exit_codes: dict[str, int] = field(default_factory=dict)
 
@@ -45,6 +48,8 @@ class RosRunStats:
                 'missed_deadlines': self.missed_deadlines,
                 'resent_samples': self.resent_samples, 'wall_time_s': self.wall_time_s,
                 'run_wall_s': self.run_wall_s, 'simulated_s': self.simulated_s,
+                'started_monotonic_s': self.started_monotonic_s,
+                'last_sample_monotonic_s': self.last_sample_monotonic_s,
                 'real_time_factor': self.simulated_s / max(self.run_wall_s, 1e-9),
                 'recorded_messages': self.recorded, 'exit_codes': self.exit_codes}
 

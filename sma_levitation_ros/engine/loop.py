@@ -22,21 +22,28 @@ from std_srvs.srv import Trigger
 from .common import RosRunError, RosRunStats
 from .processes import NodeProcess, Placement
 
-__all__ = ['LoopSpec', 'run_loop', 'free_domain_id', 'history_args', 'call_start',
+__all__ = ['LoopSpec', 'COMPOSED', 'run_loop', 'free_domain_id', 'history_params', 'call_start',
            'check_alive', 'wait_for_graph', 'GRAPH_SETTLE_S']
 
 
-def history_args(topics: Sequence[str], namespace: str, depth: int) -> list[str]:
+def history_params(publishes: Mapping[str, Sequence[str]], namespace: str,
+                   depth: int) -> str:
     """
-    ``-p`` arguments giving a node's publishers a history of ``depth`` samples.
+    Params-file text giving each node's publishers a history of ``depth`` samples.
 
-    The runner sets it to the run's length, so its recorder can lose nothing.
+    One section per node (``publishes``: node name -> its topics), so that the nodes of
+    one process (a composition) each get only their own publishers' keys. The runner
+    sets it to the run's length, so its recorder can lose nothing.
     """
-    args = []
-    for topic in topics:
-        full = topic if topic.startswith('/') else f'{namespace}/{topic}'
-        args += ['-p', f'qos_overrides.{full}.publisher.depth:={depth}']
-    return args
+    lines = []
+    for node, topics in publishes.items():
+        if not topics:
+            continue
+        lines += [f'/**/{node}:', '  ros__parameters:', '    qos_overrides:']
+        for topic in topics:
+            full = topic if topic.startswith('/') else f'{namespace}/{topic}'
+            lines += [f'      {full}:', '        publisher:', f'          depth: {depth}']
+    return '\n'.join(lines) + '\n'
 
 
 def free_domain_id() -> int:
@@ -86,21 +93,24 @@ def wait_for_graph(node: Node, executor: Any, procs: Sequence[NodeProcess],
             raise RosRunError(f'graph incomplete after {timeout:g} s: waiting for {missing}')
 
 
-#: wall time (s) between a complete graph and the start, for the DDS matching to finish:
-#: a complete graph (every topic has its publishers and subscribers) does not mean every
-#: writer has matched every reader, and a lockstep sample lost to a reader still matching
-#: is lost for good (nodes do not answer a resent sample). Measured on 2 cores at load
-#: 4-10: 1 s lost the first command in 3 of 6 two-host runs and 1 of 3 on one host, 4 s
-#: in none of 6; an idle machine never lost it at 1 s.
-GRAPH_SETTLE_S = 3.0
+#: wall time (s) between a complete graph and the start, real time: a complete graph
+#: (every topic has its publishers and subscribers) does not mean every writer has
+#: matched every reader. Nothing waits for a lost real-time sample (its inputs are best
+#: effort); this only spares the first samples. In lockstep no wait is needed: its
+#: control inputs are transient-local readers of writers that keep the run, so a sample
+#: published before a reader matched reaches it when it matches (interfaces.QOS
+#: 'control'); before that choice a fixed wait (1 s lost the first command in 3 of 6
+#: two-host runs on a loaded machine) stood in for it.
+GRAPH_SETTLE_S = {True: 0.0, False: 0.5}
 #: the run is drained when no message has arrived for this long (s), or after the max
-QUIET_S = 0.5
+QUIET_S = 0.3
 QUIET_MAX_S = 20.0
 #: after the nodes exit, what they sent on the way out is taken in until this quiet (s)
 EXIT_QUIET_S = 0.2
 EXIT_QUIET_MAX_S = 1.0
-#: real time: the recorder runs this much nicer than the nodes (it may lag, the
-#: publishers keep the whole run for it; the loop may not)
+#: the recorder runs this much nicer than the nodes (it may lag, the publishers keep the
+#: whole run for it; the loop may not): in real time it takes no deadline from them, in
+#: lockstep it runs in the time the chain of nodes leaves a core idle
 RECORDER_NICENESS = 10
 
 
@@ -168,10 +178,28 @@ class LoopSpec:
     #: into another network namespace with its own discovery settings); nodes not named
     #: start as the runner's children in its environment
     placement: Mapping[str, Placement] = field(default_factory=dict)
-    #: wall time (s) between a complete graph and the start: the nodes' endpoints match
-    #: each other later than the runner sees them, more so on a loaded machine or across
-    #: hosts (:data:`GRAPH_SETTLE_S`)
-    graph_settle_s: float = GRAPH_SETTLE_S
+    #: wall time (s) between a complete graph and the start; None: by the mode
+    #: (:data:`GRAPH_SETTLE_S`)
+    graph_settle_s: float | None = None
+    #: nodes of ``nodes`` that run together in one :data:`COMPOSED` process (one
+    #: executor, separate Node objects on the same topics); empty: every node its own
+    compose: Sequence[str] = ()
+
+
+#: the executable that runs several nodes in one process (nodes/sma_composed.py)
+COMPOSED = 'sma_composed'
+
+
+def _processes(spec: LoopSpec) -> list[tuple[str, list[str], list[str]]]:
+    """(process name, its own arguments, its nodes) of every process of ``spec``, in order."""
+    out: list[tuple[str, list[str], list[str]]] = []
+    for name in spec.nodes:
+        if name not in spec.compose:
+            out.append((name, [], [name]))
+        elif not any(p[0] == COMPOSED for p in out):
+            members = [n for n in spec.nodes if n in spec.compose]
+            out.append((COMPOSED, ['--nodes', ','.join(members)], members))
+    return out
 
 
 def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
@@ -188,9 +216,12 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
     nodes, domain, n_samples = spec.nodes, spec.domain, spec.n_samples
     start_timeout = spec.start_timeout
     placement = dict(spec.placement)
-    unknown = sorted(set(placement) - set(nodes))
+    processes = _processes(spec)
+    unknown = sorted(set(placement) - {p[0] for p in processes})
     if unknown:
         raise RosRunError(f'placement for nodes not in this run: {unknown}')
+    if sim in spec.compose or set(spec.compose) - set(nodes):
+        raise RosRunError(f'compose {list(spec.compose)}: only nodes of the run, not {sim}')
     from ..nodes.runtime import make_executor
     from .processes import ros_env, stop_all
     from .recorder import BagRecorder
@@ -213,17 +244,19 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
     old_priority = None
     t_wall = time.monotonic()
     try:
-        for name in nodes:
-            extra = ['-p', 'use_sim_time:=true'] if lockstep and name != sim else []
-            # /clock exists in lockstep only (an override of an absent endpoint is refused)
-            extra += history_args([t for t in spec.publishes[name]
-                                   if lockstep or t != '/clock'],
-                                  namespace, n_samples + 100)
+        # /clock exists in lockstep only (an override of an absent endpoint is refused)
+        history = out / 'history.yaml'
+        history.write_text(history_params(
+            {n: [t for t in spec.publishes[n] if lockstep or t != '/clock'] for n in nodes},
+            namespace, n_samples + 100))
+        common += ['--params-file', str(history)]
+        for name, args, members in processes:
+            extra = ['-p', 'use_sim_time:=true'] if lockstep and sim not in members else []
             where = placement.get(name, Placement())
             procs.append(NodeProcess(name, common + extra, {**env, **where.env}, logs,
-                                     prefix=where.prefix))
-        if not lockstep:      # after the nodes started: they keep the normal priority
-            old_priority = _lower_priority(RECORDER_NICENESS)
+                                     prefix=where.prefix, args=args))
+        # after the nodes started: they keep the normal priority
+        old_priority = _lower_priority(RECORDER_NICENESS)
         node = Node(f'{sim}_recorder', namespace=namespace, context=context,
                     parameter_overrides=[Parameter('use_sim_time', value=lockstep)])
         recorder = BagRecorder(node, out / 'bag', spec.topics, depth=n_samples + 100)
@@ -231,17 +264,16 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
         executor = make_executor(context)
         executor.add_node(node)
         wait_for_graph(node, executor, procs, spec.need_sub, start_timeout)
-        # Endpoints are seen before every writer has matched its readers; a sample
-        # published before a reliable volatile reader matched is lost to it. Let the
-        # matching finish before the first sample.
-        settled = time.monotonic() + spec.graph_settle_s
+        settle = GRAPH_SETTLE_S[lockstep] if spec.graph_settle_s is None \
+            else spec.graph_settle_s
+        settled = time.monotonic() + settle
         while time.monotonic() < settled:
             executor.spin_once(timeout_sec=0.05)
             check_alive(procs)
         for target in spec.start:
             call_start(node, executor, target, start_timeout)
         counted = node.resolve_topic_name(spec.sample_topic)
-        t_started = time.monotonic()
+        t_started = stats.started_monotonic_s = time.monotonic()
 
         def finished() -> bool:
             if stop_early is not None and stop_early():
@@ -265,12 +297,12 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
             elif now - last_progress > stall_limit:
                 raise RosRunError(f'run stalled: no sample for {stall_limit:g} s at '
                                   f'{count} of {n_samples} samples')
-        # drain: until nothing new arrives for a while (a loaded recorder lags), at least
-        # one diagnostics period in lockstep, at most QUIET_MAX_S. In lockstep also until
-        # every per-sample topic has the whole run: a sample a slow recorder dropped is
+        # drain: until nothing new arrives for a while (a loaded recorder lags), at most
+        # QUIET_MAX_S (the simulator publishes its final status as it stops). In lockstep
+        # also until every per-sample topic has the whole run: a sample a slow recorder dropped is
         # repaired only at the writer's next heartbeat, seconds later (measured: a run
         # recorded under coverage ended with 473 of 1001 joint_states).
-        t_end = time.monotonic()
+        t_end = stats.last_sample_monotonic_s = time.monotonic()
         stats.run_wall_s = t_end - t_started
 
         def complete() -> bool:
@@ -278,9 +310,8 @@ def run_loop(spec: LoopSpec, stats: RosRunStats) -> None:
                 return True
             have = recorder.counts[counted]      # samples the simulator published
             return not any(0 < c < have - 1 for t, c in recorder.counts.items()
-                           if not t.endswith('/diagnostics'))
-        _drain(executor, recorder, QUIET_S, QUIET_MAX_S, at_least=1.2 if lockstep else 0.2,
-               ready=complete)
+                           if t not in ('/diagnostics', '/clock'))
+        _drain(executor, recorder, QUIET_S, QUIET_MAX_S, at_least=0.2, ready=complete)
         stats.wall_time_s = time.monotonic() - t_wall
     finally:
         # the recorder takes what the nodes send on their way out (0 V, final

@@ -34,7 +34,8 @@ from ..sma.params import (PositionPidParams, SmaEkfConfig, SmaSetpointConfig, Sm
 __all__ = [
     'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME', 'QosProfile', 'QOS',
     'QOS_POLICIES', 'SYSTEMS', 'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service',
-    'Executable', 'EXECUTABLES', 'Tool', 'TOOLS', 'BUILTIN_PARAMETERS',
+    'Executable', 'EXECUTABLES', 'Tool', 'TOOLS', 'Composition', 'COMPOSITIONS',
+    'BUILTIN_PARAMETERS',
     'LIFECYCLE_PARAMETER', 'LIFECYCLE_SERVICES', 'executable', 'resolve', 'endpoints',
     'endpoint_qos', 'message_class', 'topic_classes', 'published_topics',
     'qos_override_key', 'qos_override_keys', 'parameter_names', 'lifecycle_parameter_names',
@@ -96,15 +97,14 @@ QOS: dict[str, QosProfile] = {
         'every data publisher: a reader that is slow or matched late (a recorder) still '
         'gets every sample; volatile and best-effort readers match it too'),
     'control': QosProfile(
-        'reliable', 'volatile', 'keep_last', 1, True,
-        'control inputs in lockstep: a node acts on the newest sample, none is lost'),
+        'reliable', 'transient_local', 'keep_last', 1, True,
+        'control inputs in lockstep: a node acts on the newest sample, none is lost, not '
+        "even one published before this reader matched its writer (the package's writers "
+        'keep it; a volatile writer does not match)'),
     'control_rt': QosProfile(
         'best_effort', 'volatile', 'keep_last', 1, True,
         'control inputs in real time: a reliable reader would hold every later sample back '
         'until a lost one is repaired (measured: set-points 2 s late after a stall)'),
-    'clock': QosProfile(
-        'reliable', 'volatile', 'keep_last', 10, True,
-        "sma_setpoint's own /clock input: one set-point per simulated sample"),
     'diagnostics': QosProfile(
         'reliable', 'volatile', 'keep_last', 10, False,
         'one status per node and period'),
@@ -227,7 +227,8 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('true_stress', _FP, 'true σ (Pa)'),
         TopicInfo('true_temperature', _TEMP, 'true T (°C)'),
         TopicInfo('true_martensite_fraction', _F64, 'true ξ (0…1)'),
-        TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
+        TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only): with the first '
+                  'sample, then every 10 ms of simulated time'),
         TopicInfo('/diagnostics', _DIAG,
                   'per node: counters, stale inputs (ERROR), rejected inputs (WARN), '
                   'deadline misses, filter health'),
@@ -245,7 +246,8 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('modal_state', _JS,
                   'names `mode_1`…`mode_5`: position W_i (m), velocity Ẇ_i (m/s), '
                   'effort = true dynamic coil current of unit i (A); ground truth'),
-        TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only)'),
+        TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only): with the first '
+                  'sample, then every 10 ms of simulated time'),
         TopicInfo('/diagnostics', _DIAG,
                   'per node: counters, stale inputs, rejected inputs, deadline misses; a '
                   'touchdown is an ERROR event (the simulator stops)'),
@@ -331,7 +333,7 @@ EXECUTABLES: tuple[Executable, ...] = (
          live=('pid.',), deactivate=_ZERO_VOLT),
     _exe('sma_setpoint', 'sma', 'sma_setpoint', 'SmaSetpointNode', SmaSetpointConfig,
          'step / repeating step / ramp / sine with analytic derivatives',
-         _pubs('angle_setpoint') + (_DIAG_PUB, Endpoint('/clock', SUB, 'clock', LOCKSTEP)),
+         _pubs('angle_setpoint') + (_DIAG_PUB, Endpoint('joint_states', SUB, 'control', LOCKSTEP)),
          live=('reference',), services=(_START_SETPOINT,)),
     _exe('sma_position_pid', 'sma', 'sma_position_pid', 'SmaPositionPidNode',
          PositionPidParams,
@@ -365,6 +367,31 @@ TOOLS: tuple[Tool, ...] = (
          "graph; no parameters besides rclpy's (`--use-sim-time` sets `use_sim_time`), "
          'no services besides the parameter services; `sma_record --help` lists the '
          'options'),
+)
+
+
+@dataclass(frozen=True)
+class Composition:
+    """A console script that runs several node executables in one process."""
+
+    name: str
+    module: str
+    #: the executables it may hold, and those it holds by default (``--nodes``)
+    composable: tuple[str, ...]
+    default: tuple[str, ...]
+    role: str
+
+
+#: console scripts that compose nodes: each node keeps its name, parameters and topics
+COMPOSITIONS: tuple[Composition, ...] = (
+    Composition('sma_composed', 'sma_levitation_ros.nodes.sma_composed',
+                ('sma_setpoint', 'sma_ekf', 'sma_sliding_mode', 'sma_stress_pid',
+                 'sma_position_pid'),
+                ('sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'),
+                'the SMA estimator and controllers in one process (one context, one '
+                'executor; `--nodes NAME,...` chooses them): the same Node objects, names, '
+                'parameters (their params-file sections) and topics as their own '
+                'executables; `sma-levitation run sma --engine ros --compose` uses it'),
 )
 
 

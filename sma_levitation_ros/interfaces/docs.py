@@ -18,9 +18,9 @@ import re
 import sys
 from typing import Any, Sequence
 
-from . import (ALWAYS, BUILTIN_PARAMETERS, Executable, EXECUTABLES, LIFECYCLE_PARAMETER,
-               LOCKSTEP, NAMESPACES, PUB, QOS, QOS_POLICIES, REALTIME, resolve, SIM_TIME, SUB,
-               SYSTEMS, TOOLS, topic, TopicInfo, TOPICS)
+from . import (ALWAYS, BUILTIN_PARAMETERS, COMPOSITIONS, Executable, EXECUTABLES,
+               LIFECYCLE_PARAMETER, LOCKSTEP, NAMESPACES, PUB, QOS, QOS_POLICIES, REALTIME,
+               resolve, SIM_TIME, SUB, SYSTEMS, TOOLS, topic, TopicInfo, TOPICS)
 from ..params import ParamSpec, specs
 
 __all__ = ['InterfacesError', 'REGENERATE', 'qos_yaml_example', 'render_interfaces',
@@ -276,6 +276,11 @@ def render_interfaces() -> str:
     out += ['', 'Tools (console scripts whose topics are chosen on the command line):', '']
     out += _table(('executable', 'node', 'role', 'interfaces'),
                   [(_code(t.name), _code(t.node_name), t.role, t.interfaces) for t in TOOLS])
+    out += ['', 'Compositions (several of the nodes above in one process):', '']
+    out += _table(('executable', 'nodes (default first)', 'role'),
+                  [(_code(c.name), ', '.join(_code(n) for n in c.default) + '; also '
+                    + ', '.join(_code(n) for n in c.composable if n not in c.default),
+                    c.role) for c in COMPOSITIONS])
     out += ['', '## Topics', '']
     for system, (title, ns, _) in SYSTEMS.items():
         out += [f'### {title} (namespace `{ns}`)', '', render_readme_block(f'topics {system}')]

@@ -54,6 +54,7 @@ setup(
             'plate_modal_lqr = sma_levitation_ros.nodes.plate_modal_lqr:main',
             'plate_one_dof = sma_levitation_ros.nodes.plate_one_dof:main',
             'sma_record = sma_levitation_ros.nodes.sma_record:main',
+            'sma_composed = sma_levitation_ros.nodes.sma_composed:main',
         ],
     },
 )

@@ -61,6 +61,9 @@ def _parser() -> _Parser:
                           'its own process over DDS, recorded to DIR/bag')
     sma.add_argument('--realtime', action='store_true',
                      help='ros engine: wall-clock timers instead of lockstep')
+    sma.add_argument('--compose', action='store_true',
+                     help='ros engine: the EKF and the controllers in one process '
+                          '(sma_composed: one executor, the same nodes and topics)')
     sma.add_argument('--reference', required=True, metavar='SPEC',
                      help='step:DEG | steps:DEG1,DEG2@PERIOD_S | '
                           'ramp:DEG0,DEG1@SLOPE_DEG_PER_S | sine:MEAN_DEG,AMP_DEG,OMEGA_RAD_PER_S')
@@ -128,8 +131,8 @@ def _common(p: argparse.ArgumentParser, config: str = 'sma_arm.yaml') -> None:
 
 
 def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
-             meta: dict[str, Any], engine: str = 'core', realtime: bool = False
-             ) -> dict[str, Any]:
+             meta: dict[str, Any], engine: str = 'core', realtime: bool = False,
+             compose: bool = False) -> dict[str, Any]:
     """
     Run, then write timeseries.csv, report.json and run.png into ``out``.
 
@@ -145,8 +148,9 @@ def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
         if (out / 'bag').exists():
             raise UsageError(f'{out / "bag"} exists: choose another --out')
         data, stats = run_sma_ros(cfg, reference.spec, controller, duration, out,
-                                  realtime=realtime)
-        meta = dict(meta, ros=stats.as_dict(), mode='realtime' if realtime else 'lockstep')
+                                  realtime=realtime, compose=compose)
+        meta = dict(meta, ros=stats.as_dict(), mode='realtime' if realtime else 'lockstep',
+                    composed=compose)
     else:
         from .sma.closed_loop import simulate
         data = simulate(cfg, reference, controller, duration)
@@ -165,10 +169,11 @@ def _cmd_run(args: argparse.Namespace, cfg: Any) -> int:
     parse_reference(spec, min_deg=0.0, max_deg=max_deg)  # refuse before writing anything
     meta = {'engine': args.engine, 'overrides': args.set,
             'params_file': str(args.params) if args.params else 'config/sma_arm.yaml'}
-    if args.realtime and args.engine != 'ros':
-        raise UsageError('--realtime needs --engine ros')
+    for flag in ('realtime', 'compose'):
+        if getattr(args, flag) and args.engine != 'ros':
+            raise UsageError(f'--{flag} needs --engine ros')
     report = _run_sma(cfg, spec, args.controller, args.duration, args.out, meta,
-                      engine=args.engine, realtime=args.realtime)
+                      engine=args.engine, realtime=args.realtime, compose=args.compose)
     _print_summary(spec, args.controller, report)
     return 0
 

@@ -92,7 +92,7 @@ def test_cli_check_and_write(tmp_path, capsys):
 def test_executables_are_the_console_scripts():
     text = (ROOT / 'setup.py').read_text(encoding='utf-8')
     scripts = dict(re.findall(r"'(\w+) = (sma_levitation_ros\.nodes\.\w+):main'", text))
-    documented = {e.name: e.module for e in itf.EXECUTABLES + itf.TOOLS}
+    documented = {e.name: e.module for e in itf.EXECUTABLES + itf.TOOLS + itf.COMPOSITIONS}
     assert scripts == documented, 'setup.py console_scripts differ from the interface table'
     for exe in itf.EXECUTABLES:
         module = importlib.import_module(exe.module)
@@ -101,6 +101,12 @@ def test_executables_are_the_console_scripts():
         module = importlib.import_module(tool.module)
         assert callable(module.main)
         assert f"Node('{tool.node_name}'" in Path(module.__file__).read_text(), tool.name
+    for comp in itf.COMPOSITIONS:
+        module = importlib.import_module(comp.module)
+        assert callable(module.main)
+        assert set(comp.default) <= set(comp.composable) <= {e.name for e in itf.EXECUTABLES}
+        assert [c.__name__ for c in module.factories(comp.composable)] == [
+            itf.executable(n).node_class for n in comp.composable]
 
 
 def test_every_topic_is_used_and_every_endpoint_documented():
@@ -223,12 +229,13 @@ def test_qos_override_parameter_changes_the_publisher(ros):
     assert not refused.successful                       # read once, at creation
 
 
-def test_setpoint_clock_subscription_is_overridable(ros):
+def test_setpoint_sample_subscription_is_overridable(ros):
     from sma_levitation_ros.nodes.sma_setpoint import SmaSetpointNode
-    node = ros.start(SmaSetpointNode, **{'loop.lockstep': True,
-                                         'qos_overrides./clock.subscription.depth': 3})
-    depths = sorted(s.qos_profile.depth for s in node.subscriptions if s.topic_name == '/clock')
-    assert depths == [3]        # no use_sim_time here: only the node's own subscription
+    node = ros.start(SmaSetpointNode, **{
+        'loop.lockstep': True, f'qos_overrides.{NS}/joint_states.subscription.depth': 3})
+    depths = [s.qos_profile.depth for s in node.subscriptions
+              if s.topic_name == f'{NS}/joint_states']
+    assert depths == [3]
 
 
 def test_documented_qos_yaml_example_works(ros, tmp_path):

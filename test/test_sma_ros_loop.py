@@ -105,6 +105,31 @@ def test_step_targets_hold_through_the_nodes(tmp_path, deg):
     assert stats.missed_deadlines == stats.resent_samples
 
 
+def test_composed_loop_is_the_separate_one(tmp_path):
+    """--compose: EKF, sliding mode and stress PID in one process, the same samples."""
+    out = tmp_path / 'run'
+    assert main(['run', 'sma', '--engine', 'ros', '--compose', '--reference', 'step:40',
+                 '--duration', '1.0', '--out', str(out)]) == 0
+    report = json.loads((out / 'report.json').read_text())
+    stats = report['ros']
+    assert report['composed'] and set(stats['exit_codes']) == {
+        'sma_arm_sim', 'sma_setpoint', 'sma_composed'}
+    assert set(stats['exit_codes'].values()) == {0}, stats['exit_codes']
+    assert stats['missed_deadlines'] == stats['resent_samples']
+    ros = read_csv(out / 'timeseries.csv')
+    core = simulate(SmaConfig(), parse_reference('step:40'), 'smc', 1.0)
+    assert len(ros['t']) == len(core['t']) == 1001
+    assert np.abs(ros['V'] - core['V']).max() < 1e-3
+    assert math.degrees(float(np.abs(ros['theta'] - core['theta']).max())) < 0.5
+    for topic, n in stats['recorded_messages'].items():
+        if topic.rsplit('/', 1)[-1] in CONTRACT and topic != '/sma_arm/wire_voltage':
+            assert n == 1001, topic
+    assert stats['recorded_messages']['/sma_arm/wire_voltage'] == 1002   # and the last 0 V
+    # each node read its own params-file section: the EKF's history override is its own
+    logs = (out / 'logs' / 'sma_composed.log').read_text()
+    assert 'unknown' not in logs and 'error' not in logs.lower(), logs
+
+
 def test_position_pid_baseline_runs_over_dds(tmp_path):
     table, stats = run_sma_ros(SmaConfig(), 'step:40', 'pid', 1.0, tmp_path / 'run')
     core = simulate(SmaConfig(), parse_reference('step:40'), 'pid', 1.0)

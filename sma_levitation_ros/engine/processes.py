@@ -58,16 +58,18 @@ class NodeProcess:
     """One node executable (``python -m sma_levitation_ros.nodes.NAME``) and its log."""
 
     def __init__(self, name: str, ros_args: Sequence[str], env: dict[str, str],
-                 log_dir: Path, prefix: Sequence[str] = ()) -> None:
+                 log_dir: Path, prefix: Sequence[str] = (), args: Sequence[str] = ()
+                 ) -> None:
         """
         Start the node; its stdout and stderr go to ``log_dir/NAME.log``.
 
         :param prefix: command words put before the interpreter (see :class:`Placement`).
+        :param args: the executable's own arguments, before ``--ros-args``.
         """
         self.name = name
         self.log_path = Path(log_dir) / f'{name}.log'
         self._log = open(self.log_path, 'wb')
-        cmd = [*prefix, sys.executable, '-m', f'sma_levitation_ros.nodes.{name}',
+        cmd = [*prefix, sys.executable, '-m', f'sma_levitation_ros.nodes.{name}', *args,
                '--ros-args', *ros_args]
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True,

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .common import fill_stats, read_bag, RosRunError, RosRunStats, stamp_ns, unique_samples
-from .loop import free_domain_id, GRAPH_SETTLE_S, LoopSpec, run_loop
+from .loop import free_domain_id, LoopSpec, run_loop
 from .processes import Placement
 from ..interfaces import NAMESPACES, published_topics, topic_classes
 from ..params import format_params_yaml, replace_flat
@@ -54,7 +54,7 @@ def _node_sections(cfg: SmaConfig, spec: str, duration: float, lockstep: bool
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
                 realtime: bool = False, domain_id: int | None = None,
                 start_timeout: float = 30.0, placement: Mapping[str, Placement] | None = None,
-                graph_settle_s: float = GRAPH_SETTLE_S
+                graph_settle_s: float | None = None, compose: bool = False
                 ) -> tuple[dict[str, np.ndarray], RosRunStats]:
     """
     Run the loop as ROS processes, record ``out/bag``, return the table and stats.
@@ -70,8 +70,10 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     :param placement: where node processes run, per node name (see
         :class:`~sma_levitation_ros.engine.loop.LoopSpec`); the runner and its recorder
         stay in this process.
-    :param graph_settle_s: wall time (s) from a complete graph to the start (longer across
-        hosts; see :class:`~sma_levitation_ros.engine.loop.LoopSpec`).
+    :param graph_settle_s: wall time (s) from a complete graph to the start (None: by the
+        mode; see :class:`~sma_levitation_ros.engine.loop.LoopSpec`).
+    :param compose: the estimator and the controllers in one ``sma_composed`` process
+        (one executor, the same nodes and topics) instead of one process each.
 
     :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
@@ -83,8 +85,9 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
     names = ['sma_arm_sim', 'sma_setpoint']
-    names += ['sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'] if controller == 'smc' \
-        else ['sma_ekf', 'sma_position_pid']
+    control = (['sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'] if controller == 'smc'
+               else ['sma_ekf', 'sma_position_pid'])
+    names += control
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = RosRunStats()
     # real time: the trajectory's t = 0 is the simulator's start; true_state is published
@@ -95,7 +98,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
                       start=('sma_arm_sim',) + (() if lockstep else ('sma_setpoint',)),
                       sample_topic='true_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
-                      placement=dict(placement or {}), graph_settle_s=graph_settle_s),
+                      placement=dict(placement or {}), graph_settle_s=graph_settle_s,
+                      compose=control if compose else ()),
              stats)
     table, diags = bag_to_table(out / 'bag', lockstep=lockstep,
                                 n_samples=n_samples if lockstep else None)
@@ -110,8 +114,9 @@ def _graph_needs(controller: str, lockstep: bool, n_procs: int) -> dict[str, int
             'state_estimate': 2 if smc else 1}
     if smc:
         need.update({'stress_setpoint': 2, 'stress_estimate': 2})
-    if lockstep:   # every sim-time node's clock, sma_setpoint's own, and the recorder's two
-        need['/clock'] = n_procs + 2
+    if lockstep:   # every sim-time node's clock and the recorder's two
+        need['/clock'] = n_procs + 1
+        need['joint_states'] += 1          # sma_setpoint: one set-point per sample
     return need
 
 

@@ -17,7 +17,7 @@ from rclpy.signals import SignalHandlerOptions
 from .lifecycle import ManagedNode
 from .parameters import check_qos_overrides, StartupError
 
-__all__ = ['StopSignals', 'make_executor', 'spin', 'close', 'run_node']
+__all__ = ['StopSignals', 'make_executor', 'spin', 'close', 'run_node', 'run_nodes']
 
 
 class StopSignals:
@@ -90,12 +90,13 @@ def spin(executor: Any, context: Any = None, stop: StopSignals | None = None) ->
             break
 
 
-def close(executor: Any, node: Node | None, context: Any = None) -> None:
-    """Shut the executor down (if any), destroy the node (if any), then the context."""
+def close(executor: Any, *nodes: Node | None, context: Any = None) -> None:
+    """Shut the executor down (if any), destroy the nodes (None skipped), then the context."""
     if executor is not None:
         executor.shutdown()
-    if node is not None:
-        node.destroy_node()
+    for node in nodes:
+        if node is not None:
+            node.destroy_node()
     rclpy.try_shutdown(context=context)
 
 
@@ -110,20 +111,36 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     lifecycle node takes the shutdown transition while the context still works, so an
     active controller commands its safe output once (:meth:`.lifecycle.ManagedNode.shut_down`).
     """
+    return run_nodes([factory], args)
+
+
+def run_nodes(factories: Sequence[Callable[[], Node]],
+              args: Sequence[str] | None = None) -> int:
+    """
+    Run several nodes in one process: one context, one executor (a composition).
+
+    Each node is built, started and shut down as :func:`run_node` does for one, in the
+    order given (shut down in reverse); they keep their own names, parameters (their
+    sections of the params file) and endpoints, on the same topics as separate
+    processes would use.
+    """
     code = 0
     with StopSignals() as stop:
         rclpy.init(args=list(args) if args is not None else None,
                    signal_handler_options=SignalHandlerOptions.NO)
-        node = None
+        nodes: list[Node] = []
         executor = None
         try:
-            node = factory()
-            if isinstance(node, ManagedNode):
-                node.autostart()
-            else:
-                check_qos_overrides(node)
+            for factory in factories:
+                node = factory()
+                nodes.append(node)
+                if isinstance(node, ManagedNode):
+                    node.autostart()
+                else:
+                    check_qos_overrides(node)
             executor = make_executor()
-            executor.add_node(node)
+            for node in nodes:
+                executor.add_node(node)
             spin(executor, stop=stop)
         except StartupError as exc:
             print(f'error: {exc}', file=sys.stderr)
@@ -131,10 +148,11 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         finally:
-            if code == 0 and isinstance(node, ManagedNode) and rclpy.ok():
-                try:
-                    node.shut_down(stop.name or 'exit')
-                except Exception as exc:  # noqa: BLE001 - still destroy and shut down
-                    print(f'error: shutdown transition failed: {exc!r}', file=sys.stderr)
-            close(executor, node)
+            for node in reversed(nodes):
+                if code == 0 and isinstance(node, ManagedNode) and rclpy.ok():
+                    try:
+                        node.shut_down(stop.name or 'exit')
+                    except Exception as exc:  # noqa: BLE001 - still destroy and shut down
+                        print(f'error: shutdown transition failed: {exc!r}', file=sys.stderr)
+            close(executor, *reversed(nodes))
     return code

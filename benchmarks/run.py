@@ -11,7 +11,14 @@ DIR/benchmarks.json (default out/benchmarks). Sections:
   2 kHz (the plate's), real time and lockstep.
 - ``sma``: sma_arm_sim, sma_ekf, sma_sliding_mode, sma_stress_pid (and sma_setpoint at
   100 Hz) at 1 kHz real time; ``plate``: plate_sim and plate_modal_lqr at 1 and 2 kHz.
-- ``lockstep``: both loops in lockstep over DDS (simulated seconds per wall second).
+- ``lockstep``: both loops in lockstep over DDS (simulated seconds per wall second),
+  without a recorder (as the floor) and through the runner with its recorder
+  (``*_recorded``, what ``sma-levitation run --engine ros`` does).
+- ``compose``: the SMA cascade with the EKF and both controllers in one ``sma_composed``
+  process, at 1 kHz real time and in lockstep through the runner.
+- ``startup``: ``sma-levitation run sma --engine ros`` as a command: seconds from the
+  command to the first sample and from the last sample to its exit (table, CSV and
+  figure written), separate processes and composed.
 - ``core``: the core engines (SMA with EKF at 1 kHz, plate at 10 kHz) and the same SMA
   loop written as python-control NonlinearIOSystems (``input_output_response``).
 
@@ -134,7 +141,8 @@ class LoopRun:
     """Package nodes as processes, started by their ~/start services, watched by a node."""
 
     def __init__(self, sections: dict[str, Any], namespace: str, start: Sequence[str],
-                 lockstep: bool, sim: str) -> None:
+                 lockstep: bool, sim: str, compose: Sequence[str] = ()) -> None:
+        from sma_levitation_ros.engine.loop import COMPOSED
         from sma_levitation_ros.engine.processes import NodeProcess
         from sma_levitation_ros.params import format_params_yaml
 
@@ -146,9 +154,12 @@ class LoopRun:
         self.namespace, self.start_names, self.lockstep, self.sim = (
             namespace, start, lockstep, sim)
         args = ['-r', f'__ns:={namespace}', '--params-file', str(params)]
-        self.procs = [NodeProcess(name, args + (['-p', 'use_sim_time:=true']
-                                                if lockstep and name != sim else []),
-                                  self.env, tmp) for name in sections]
+        sim_time = ['-p', 'use_sim_time:=true'] if lockstep else []
+        self.procs = [NodeProcess(name, args + (sim_time if name != sim else []), self.env,
+                                  tmp) for name in sections if name not in compose]
+        if compose:
+            self.procs.append(NodeProcess(COMPOSED, args + sim_time, self.env, tmp,
+                                          args=['--nodes', ','.join(compose)]))
 
     def run(self, duration: float, need_sub: dict[str, int]) -> dict[str, Any]:
         """Start, wait until the simulator reports the stop time, return its figures."""
@@ -229,8 +240,12 @@ def _sim_figures(res: dict[str, Any], period: float, duration: float) -> dict[st
     return out
 
 
-def sma_loop(duration: float, lockstep: bool) -> dict[str, Any]:
-    """Run the SMA cascade (smc) on a 40 deg step."""
+#: the nodes ``sma_composed`` runs in the composed rows
+COMPOSED_NODES = ('sma_ekf', 'sma_sliding_mode', 'sma_stress_pid')
+
+
+def sma_loop(duration: float, lockstep: bool, compose: bool = False) -> dict[str, Any]:
+    """Run the SMA cascade (smc) on a 40 deg step (``compose``: in one sma_composed)."""
     from sma_levitation_ros.engine.sma_ros import NAMESPACE, _graph_needs, _node_sections
     from sma_levitation_ros.sma.config import load_sma_config
 
@@ -243,8 +258,48 @@ def sma_loop(duration: float, lockstep: bool) -> dict[str, Any]:
     if lockstep:
         need['/clock'] = len(names) - 1 + 1                # the nodes' clocks and ours
     run = LoopRun(sections, NAMESPACE, ('sma_arm_sim',) if lockstep
-                  else ('sma_arm_sim', 'sma_setpoint'), lockstep, 'sma_arm_sim')
+                  else ('sma_arm_sim', 'sma_setpoint'), lockstep, 'sma_arm_sim',
+                  compose=COMPOSED_NODES if compose else ())
     return _sim_figures(run.run(duration, need), 1.0 / cfg.sim.sample_rate, duration)
+
+
+def recorded_lockstep(system: str, duration: float, compose: bool = False) -> dict[str, Any]:
+    """Lockstep through the runner, recorded to a bag: simulated s per wall s of the run."""
+    with tempfile.TemporaryDirectory() as tmp:
+        if system == 'sma':
+            from sma_levitation_ros.engine.sma_ros import run_sma_ros
+            from sma_levitation_ros.sma.config import load_sma_config
+            _, stats = run_sma_ros(load_sma_config(), 'step:40', 'smc', duration,
+                                   Path(tmp) / 'run', compose=compose)
+        else:
+            from sma_levitation_ros.engine.plate_ros import run_plate_ros
+            from sma_levitation_ros.levitation.config import load_plate_config
+            _, stats = run_plate_ros(load_plate_config(), 'modal-lqr', None, duration,
+                                     Path(tmp) / 'run')
+    d = stats.as_dict()
+    return {'sim_s_per_wall_s': d['real_time_factor'], 'samples': d['samples'],
+            'missed_deadlines': d['missed_deadlines'], 'run_wall_s': d['run_wall_s'],
+            'wall_time_s': d['wall_time_s']}
+
+
+def startup(duration: float, compose: bool = False) -> dict[str, Any]:
+    """``sma-levitation run sma --engine ros`` as a command: where its wall time goes."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / 'run'
+        cmd = [sys.executable, '-m', 'sma_levitation_ros.cli', 'run', 'sma', '--engine',
+               'ros', '--reference', 'step:40', '--duration', f'{duration:g}', '--out',
+               str(out)] + (['--compose'] if compose else [])
+        t0 = time.monotonic()
+        done = subprocess.run(cmd, env=domain_env(), capture_output=True, text=True,
+                              timeout=300, check=False)
+        t1 = time.monotonic()
+        if done.returncode != 0:
+            raise RuntimeError(f'exit {done.returncode}: {done.stderr.strip()[-300:]}')
+        ros = json.loads((out / 'report.json').read_text())['ros']
+    return {'command_to_first_sample_s': ros['started_monotonic_s'] - t0,
+            'last_sample_to_exit_s': t1 - ros['last_sample_monotonic_s'],
+            'run_wall_s': ros['run_wall_s'], 'total_s': t1 - t0,
+            'sim_s_per_wall_s': ros['real_time_factor']}
 
 
 def plate_loop(duration: float, rate: float, lockstep: bool) -> dict[str, Any]:
@@ -304,7 +359,7 @@ def python_control_sma(duration: float) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------------- main
-SECTIONS = ('floor', 'sma', 'plate', 'lockstep', 'core')
+SECTIONS = ('floor', 'sma', 'plate', 'lockstep', 'compose', 'startup', 'core')
 
 
 def run(duration: float, only: Sequence[str]) -> dict[str, Any]:
@@ -333,6 +388,16 @@ def run(duration: float, only: Sequence[str]) -> dict[str, Any]:
     if 'lockstep' in only:
         step('sma_lockstep', sma_loop, min(duration, 2.0), True)
         step('plate_lockstep', plate_loop, min(duration, 2.0), 1000.0, True)
+        step('sma_lockstep_recorded', recorded_lockstep, 'sma', min(duration, 4.0))
+        step('plate_lockstep_recorded', recorded_lockstep, 'plate', min(duration, 4.0))
+    if 'compose' in only:
+        step('sma_1kHz_composed', sma_loop, duration, False, True)
+        step('sma_lockstep_composed', sma_loop, min(duration, 2.0), True, True)
+        step('sma_lockstep_composed_recorded', recorded_lockstep, 'sma', min(duration, 4.0),
+             True)
+    if 'startup' in only:
+        step('startup_sma_2s', startup, 2.0)
+        step('startup_sma_2s_composed', startup, 2.0, True)
     if 'core' in only:
         step('core_sma_1kHz', core_sma, 5.0)
         step('core_plate_10kHz', core_plate, 2.0)
@@ -345,7 +410,12 @@ def ratios(res: dict[str, Any]) -> dict[str, float]:
     """Package figures over their floors (same invocation)."""
     pairs = {'sma_1kHz': 'floor_ring4_1kHz', 'plate_1kHz': 'floor_ring2_1kHz',
              'plate_2kHz': 'floor_ring2_2kHz', 'sma_lockstep': 'floor_ring4_lockstep',
-             'plate_lockstep': 'floor_ring2_lockstep'}
+             'plate_lockstep': 'floor_ring2_lockstep',
+             'sma_1kHz_composed': 'floor_ring4_1kHz',
+             'sma_lockstep_composed': 'floor_ring4_lockstep',
+             'sma_lockstep_recorded': 'floor_ring4_lockstep',
+             'plate_lockstep_recorded': 'floor_ring2_lockstep',
+             'sma_lockstep_composed_recorded': 'floor_ring4_lockstep'}
     out = {}
     for pkg, floor in pairs.items():
         a, b = res.get(pkg, {}), res.get(floor, {})
@@ -356,14 +426,21 @@ def ratios(res: dict[str, Any]) -> dict[str, float]:
     return out
 
 
-#: (key, figure, target, higher is better)
+#: (key, figure, target, higher is better): issue #19's
 TARGETS = (
-    ('sma_1kHz', 'commands_per_tick', 0.99, True),
-    ('sma_1kHz', 'within_period', 0.97, True),
-    ('ratio:sma_1kHz.latency_p50_ms', '', 1.3, False),
+    ('ratio:sma_1kHz.commands_per_tick', '', 0.98, True),
+    ('ratio:sma_1kHz.within_period', '', 0.95, True),
+    ('sma_1kHz_composed', 'commands_per_tick', 0.99, True),
+    ('sma_1kHz_composed', 'within_period', 0.97, True),
+    ('sma_lockstep_recorded', 'sim_s_per_wall_s', 1.0, True),
+    ('plate_lockstep_recorded', 'sim_s_per_wall_s', 2.0, True),
+    ('sma_lockstep_composed_recorded', 'sim_s_per_wall_s', 3.0, True),
+    ('startup_sma_2s', 'command_to_first_sample_s', 5.0, False),
+    ('startup_sma_2s', 'last_sample_to_exit_s', 3.0, False),
+    ('startup_sma_2s_composed', 'command_to_first_sample_s', 5.0, False),
+    ('startup_sma_2s_composed', 'last_sample_to_exit_s', 3.0, False),
     ('plate_2kHz', 'commands_per_tick', 0.97, True),
-    ('sma_lockstep', 'sim_s_per_wall_s', 2.0, True),
-    ('core_sma_1kHz', 'sim_s_per_wall_s', 100.0, True),
+    ('core_sma_1kHz', 'sim_s_per_wall_s', 300.0, True),
     ('core_plate_10kHz', 'sim_s_per_wall_s', 20.0, True),
     ('python_control_sma', 'speedup', 10.0, True),
 )
@@ -371,32 +448,37 @@ TARGETS = (
 
 def table(res: dict[str, Any]) -> str:
     """Plain-text summary."""
-    rows = ['measurement               cmd/tick  within  p50 ms  p99 ms  sim s/wall s  CPU % '
-            'per process']
+    rows = ['measurement                      cmd/tick  within  p50 ms  p99 ms  sim s/wall s  '
+            'CPU % per process']
     for key, r in res.items():
         if not isinstance(r, dict) or key in ('ratios', 'targets'):
             continue
         if 'error' in r:
-            rows.append(f'{key:<25} error: {r["error"]}')
+            rows.append(f'{key:<32} error: {r["error"]}')
             continue
 
         def f(name: str, fmt: str) -> str:
             v = r.get(name)
             return format(v, fmt) if isinstance(v, (int, float)) else '-'
+        if 'command_to_first_sample_s' in r:
+            rows.append(f'{key:<32} command to first sample {r["command_to_first_sample_s"]:.2f}'
+                        f' s, last sample to exit {r["last_sample_to_exit_s"]:.2f} s, '
+                        f'total {r["total_s"]:.2f} s')
+            continue
         cpu = r.get('cpu_percent', {})
         cpu_text = ' '.join(f'{k.replace("sma_", "").replace("plate_", "")}:{v:.0f}'
                             for k, v in cpu.items())
-        rows.append(f'{key:<25} {f("commands_per_tick", "8.3f")}  {f("within_period", "6.3f")}'
+        rows.append(f'{key:<32} {f("commands_per_tick", "8.3f")}  {f("within_period", "6.3f")}'
                     f'  {f("latency_p50_ms", "6.3f")}  {f("latency_p99_ms", "6.2f")}'
                     f'  {f("sim_s_per_wall_s", "12.2f")}  {cpu_text}')
     rows.append('')
     rows.append('ratios to the floor (same run):')
     for k, v in res.get('ratios', {}).items():
-        rows.append(f'  {k:<40} {v:8.3f}')
+        rows.append(f'  {k:<48} {v:8.3f}')
     rows.append('')
     rows.append('targets:')
     for t in res.get('targets', []):
-        rows.append(f"  {t['figure']:<40} {t['value']:10.3f}  target {t['op']} {t['target']:g}"
+        rows.append(f"  {t['figure']:<48} {t['value']:10.3f}  target {t['op']} {t['target']:g}"
                     f"  {'met' if t['met'] else 'NOT met'}")
     return '\n'.join(rows)
 

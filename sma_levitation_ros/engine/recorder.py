@@ -7,6 +7,12 @@ Subscriptions are raw (serialized CDR), so messages go to the bag without being
 deserialized. The bag timestamp is the recorder's clock at reception (simulated time
 when the recorder uses sim time). Offered QoS profiles are stored per topic.
 
+Per message the recorder does no more than it must (it writes every message of a loop,
+a dozen per sample): the ROS time of a node without sim time is the system clock, read
+as ``time.time_ns()``; with sim time and /clock among the recorded topics, the time is
+the newest recorded /clock (what the node's clock would return, without building a Time
+per message).
+
 Crash safety. rosbags' MCAP writer keeps the open chunk (up to 1 MiB of messages, and
 the schema and channel records of the topics) in memory and writes the summary, the
 footer and ``metadata.yaml`` only when the bag is closed. :meth:`BagRecorder.flush`
@@ -20,6 +26,8 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+import struct
+import time
 from typing import Any, Callable, Sequence
 
 from rclpy.clock import Clock, ClockType
@@ -38,6 +46,9 @@ __all__ = ['BagRecorder', 'RecorderError', 'adapted_qos', 'qos_from_profile', 'r
 
 _TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _INF = QosTime(sec=9223372036, nsec=854775807)
+#: rosgraph_msgs/Clock in CDR after its 4-byte header (int32 sec, uint32 nanosec), by the
+#: header's byte order flag
+_CLOCK_CDR = {True: struct.Struct('<iI'), False: struct.Struct('>iI')}
 #: the MCAP writer members :meth:`BagRecorder.flush` uses (rosbags 0.11, pinned)
 _WRITER_MEMBERS = ('chunk', 'close_chunk', 'bio')
 
@@ -145,6 +156,8 @@ class BagRecorder:
         self.flushed = 0
         self._subs: list[Any] = []
         self._callbacks: list[Callable[[Any], None]] = []
+        #: the newest recorded /clock (ns), for a recorder on sim time; None before one
+        self._sim_now: list[int | None] = [None]
         self._dirty = True        # the MCAP header is still in the file's buffer
         self._open = True
         try:
@@ -199,10 +212,28 @@ class BagRecorder:
         clock = self._node.get_clock()
         write = self._writer.write
         counts = self.counts
+        sim_time = bool(self._node.get_parameter('use_sim_time').value)
+        sim_now = self._sim_now
 
-        def cb(data: bytes) -> None:
+        def now_ns() -> int:
+            if not sim_time:
+                return time.time_ns()          # ROS time without sim time: the system clock
+            t = sim_now[0]
+            return clock.now().nanoseconds if t is None else t
+
+        if topic == '/clock' and sim_time:
+            def cb(data: bytes) -> None:
+                if self._open:
+                    sec, nanosec = _CLOCK_CDR[bool(data[1] & 1)].unpack_from(data, 4)
+                    sim_now[0] = sec * 1_000_000_000 + nanosec
+                    write(conn, sim_now[0], data)
+                    counts[topic] += 1
+                    self._dirty = True
+            return cb
+
+        def cb(data: bytes) -> None:   # noqa: F811 - one of the two definitions is returned
             if self._open:
-                write(conn, clock.now().nanoseconds, data)
+                write(conn, now_ns(), data)
                 counts[topic] += 1
                 self._dirty = True
         return cb

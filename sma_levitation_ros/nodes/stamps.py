@@ -5,8 +5,10 @@
 from __future__ import annotations
 
 import math
+import time
 
 from builtin_interfaces.msg import Time as TimeMsg
+from rclpy.clock import ROSClock
 from rclpy.node import Node
 
 __all__ = ['stamp_to_sec', 'sec_to_stamp', 'now_sec']
@@ -19,7 +21,12 @@ def stamp_to_sec(stamp: TimeMsg) -> float:
 
 def now_sec(node: Node) -> float:
     """Return the node clock's time (s): ROS time, or simulated time with use_sim_time."""
-    return node.get_clock().now().nanoseconds * 1e-9
+    clock = node.get_clock()
+    if isinstance(clock, ROSClock) and not clock.ros_time_is_active:
+        # ROS time without sim time is the system clock: read it without building a Time
+        # (2 us instead of 12 us, on every input of every node)
+        return time.time_ns() * 1e-9
+    return clock.now().nanoseconds * 1e-9
 
 
 def sec_to_stamp(t: float, msg: TimeMsg | None = None) -> TimeMsg:

@@ -406,3 +406,62 @@ def test_bag_recorder_in_process_flushes_and_drains(tmp_path: Path) -> None:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def test_bag_time_is_the_recorders_clock(tmp_path: Path) -> None:
+    """Bag time: the system clock without sim time, the newest /clock with it."""
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    from sma_levitation_ros.nodes.runtime import make_executor
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=random.SystemRandom().randint(1, 101))
+    sim = Node('sim_recorder', namespace='/bt', context=context,
+               parameter_overrides=[Parameter('use_sim_time', value=True)])
+    wall = Node('wall_recorder', namespace='/bt', context=context)
+    executor = make_executor(context)
+    executor.add_node(sim)
+    executor.add_node(wall)
+    latched = _qos(DurabilityPolicy.TRANSIENT_LOCAL)
+    try:
+        rec_sim = BagRecorder(sim, tmp_path / 'sim', [('/clock', Clock), ('n', Int32)],
+                              flush_period=None)
+        rec_wall = BagRecorder(wall, tmp_path / 'wall', [('n', Int32)], flush_period=None)
+        clock = sim.create_publisher(Clock, '/clock', latched)
+        pub = sim.create_publisher(Int32, 'n', latched)
+        deadline = time.monotonic() + START_S
+        while (pub.get_subscription_count() < 2 or clock.get_subscription_count() < 2) \
+                and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        times = []
+        for k, (sec, nanosec) in enumerate(((5, 250), (5, 999_999_999), (7, 0))):
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = sec, nanosec
+            clock.publish(msg)
+            deadline = time.monotonic() + 10
+            while rec_sim.counts['/clock'] < k + 1 and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.02)
+            before = time.time_ns()
+            pub.publish(Int32(data=k))
+            while (rec_sim.counts['/bt/n'] < k + 1 or rec_wall.counts['/bt/n'] < k + 1) \
+                    and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.02)
+            times.append((sec * 1_000_000_000 + nanosec, before, time.time_ns()))
+            # the node's own clock comes to what the recorder wrote
+            while sim.get_clock().now().nanoseconds != times[-1][0] \
+                    and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.02)
+            assert sim.get_clock().now().nanoseconds == times[-1][0]
+        rec_sim.close()
+        rec_wall.close()
+        with AnyReader([tmp_path / 'sim']) as reader:
+            got = {c.topic: [t for _, t, _ in reader.messages([c])] for c in reader.connections}
+        assert got['/clock'] == got['/bt/n'] == [t for t, _, _ in times]
+        with AnyReader([tmp_path / 'wall']) as reader:
+            wall_t = [t for _, t, _ in reader.messages()]
+        assert all(lo <= t <= hi for t, (_, lo, hi) in zip(wall_t, times)) and len(wall_t) == 3
+    finally:
+        executor.shutdown()
+        sim.destroy_node()
+        wall.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -69,7 +69,7 @@ def read_joint(msg: JointState, name: str, *, need_velocity: bool = False,
         a non-finite value or one beyond ANGLE_BOUND, RATE_BOUND, ACCELERATION_BOUND.
     """
     try:
-        i = list(msg.name).index(name)
+        i = msg.name.index(name)           # a list (or tuple): no copy per message
     except ValueError:
         raise InputError(f'no joint {name!r} in {list(msg.name)}') from None
     n = len(msg.name)

@@ -33,7 +33,8 @@ import time
 from typing import Any
 
 HERE = Path(__file__).resolve().parent
-CLK_TCK = os.sysconf('SC_CLK_TCK')
+sys.path.insert(0, str(HERE))
+from run import cpu_seconds  # noqa: E402 - benchmarks/run.py, beside this script
 
 #: installed as sitecustomize.py in every process of the run
 SITECUSTOMIZE = """
@@ -54,15 +55,6 @@ if _dir:
                        'thread_s': time.thread_time()}, f)
     atexit.register(_dump)
 """
-
-
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process (s), 0 if it is gone."""
-    try:
-        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    except OSError:
-        return 0.0
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
 def children() -> list[int]:

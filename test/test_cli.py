@@ -52,6 +52,8 @@ def test_run_writes_timeseries_report_and_figure(tmp_path):
     (['--reference', 'step:40', '--duration', '-1'], 'argument --duration: -1 s is outside'),
     (['--reference', 'step:40', '--controller', 'lqr'], 'argument --controller: invalid'),
     (['--reference', 'step:40', '--params', 'missing.yaml'], 'missing.yaml'),
+    (['--reference', 'step:40', '--compose'], '--compose needs --engine ros'),
+    (['--reference', 'step:40', '--realtime'], '--realtime needs --engine ros'),
 ])
 def test_usage_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args, message):
     out = tmp_path / 'never'
@@ -90,3 +92,27 @@ def test_a_ros2_run_params_file_runs_with_a_note_per_node_level_key(tmp_path, ca
     assert err.count('note: ') == 1
     assert 'sma_ekf: autostart: false applies to ros2 run only; the runner sets it' in err
     assert (out / 'report.json').exists()
+
+
+@pytest.mark.parametrize('args, message', [
+    (['--nodes', 'sma_arm_sim'], "--nodes: 'sma_arm_sim' is not one of sma_setpoint"),
+    (['--nodes', 'sma_ekf,sma_ekf'], "--nodes: 'sma_ekf' named twice"),
+    (['--nodes', ','], '--nodes is empty'),
+    (['--verbose'], "unexpected argument '--verbose'"),
+])
+def test_sma_composed_usage_errors_exit_2_with_one_line(capsys, args, message):
+    from sma_levitation_ros.nodes import sma_composed
+    assert sma_composed.main(args + ['--ros-args', '-r', '__ns:=/x']) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and err.startswith('sma_composed: error: ')
+    assert message in err
+
+
+def test_sma_composed_holds_the_executables_node_classes(capsys):
+    from sma_levitation_ros.nodes import sma_composed
+    from sma_levitation_ros.nodes.sma_ekf import SmaEkfNode
+    from sma_levitation_ros.nodes.sma_position_pid import SmaPositionPidNode
+    assert sma_composed.factories(['sma_ekf', 'sma_position_pid']) == [
+        SmaEkfNode, SmaPositionPidNode]
+    assert sma_composed.main(['--help']) == 0
+    assert '--nodes' in capsys.readouterr().out

@@ -92,7 +92,7 @@ def test_run_loop_starts_placed_nodes_behind_their_prefix(tmp_path, monkeypatch)
     made: list[tuple[str, tuple[str, ...], dict[str, str]]] = []
 
     class FakeProcess:
-        def __init__(self, name, ros_args, env, log_dir, prefix=()):
+        def __init__(self, name, ros_args, env, log_dir, prefix=(), args=()):
             made.append((name, tuple(prefix), env))
             if len(made) == 2:
                 raise _Recorded

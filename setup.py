@@ -57,6 +57,7 @@ setup(
             'plate_one_dof = sma_levitation_ros.nodes.plate_one_dof:main',
             'sma_record = sma_levitation_ros.nodes.sma_record:main',
             'sma_start = sma_levitation_ros.nodes.sma_start:main',
+            'sma_composed = sma_levitation_ros.nodes.sma_composed:main',
         ],
     },
 )

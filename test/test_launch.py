@@ -143,8 +143,8 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     launched = {n.node_executable: argv for n, argv in nodes}
     spec = runner_spec(system, controller, lockstep, 2.0, launch_tmp / 'run', monkeypatch)
     runner = engine_loop.node_commands(spec)
-    assert [n.node_executable for n, _ in nodes] == [name for name, _ in runner] + list(TOOLS)
-    for name, ros_args in runner:
+    assert [n.node_executable for n, _ in nodes] == [name for name, _, _ in runner] + list(TOOLS)
+    for name, ros_args, _ in runner:
         default = itf.executable(name).node_name
         fqn, want = _resolved(['--ros-args', *ros_args], default)
         got_fqn, got = _resolved(launched[name], default)
@@ -158,7 +158,7 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     # the launch starts the loop as the runner does: the same graph, then the same starts
     argv = launched['sma_start']
     opts = sma_start._parser().parse_args(argv[:argv.index('--ros-args')])
-    assert loops.started_nodes(opts.system, opts.lockstep) == tuple(spec.start)
+    assert loops.started_nodes(opts.system, opts.lockstep, opts.controller) == tuple(spec.start)
     assert loops.graph_needs(opts.system, opts.controller, opts.lockstep,
                              recorder=opts.recorder) == dict(spec.need_sub)
     record = launched['sma_record']

@@ -71,7 +71,7 @@ def _start(opts: argparse.Namespace, ros_argv: list[str]) -> int:
 
     timeout = opts.timeout if opts.timeout > 0 else math.inf
     start_timeout = min(timeout, 60.0)      # the graph is complete: the services exist
-    settle = GRAPH_SETTLE_S if opts.settle is None else opts.settle
+    settle = GRAPH_SETTLE_S[opts.lockstep] if opts.settle is None else opts.settle
     need = graph_needs(opts.system, opts.controller, opts.lockstep, recorder=opts.recorder)
     rclpy.init(args=ros_argv)
     node = executor = None
@@ -87,7 +87,7 @@ def _start(opts: argparse.Namespace, ros_argv: list[str]) -> int:
         settled = time.monotonic() + settle
         while time.monotonic() < settled:
             executor.spin_once(timeout_sec=0.05)
-        for target in started_nodes(opts.system, opts.lockstep):
+        for target in started_nodes(opts.system, opts.lockstep, opts.controller):
             call_start(node, executor, target, start_timeout)
             log.info(f'started {target}')
         return 0

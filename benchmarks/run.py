@@ -408,19 +408,16 @@ def run(duration: float, only: Sequence[str]) -> dict[str, Any]:
 #: package measurement -> its floor
 RATIO_PAIRS = {'sma_1kHz': 'floor_ring4_1kHz', 'plate_1kHz': 'floor_ring2_1kHz',
                'plate_2kHz': 'floor_ring2_2kHz', 'sma_lockstep': 'floor_ring4_lockstep',
-               'plate_lockstep': 'floor_ring2_lockstep'}
+               'plate_lockstep': 'floor_ring2_lockstep',
+               'sma_1kHz_composed': 'floor_ring4_1kHz',
+               'sma_lockstep_composed': 'floor_ring4_lockstep',
+               'sma_lockstep_recorded': 'floor_ring4_lockstep',
+               'plate_lockstep_recorded': 'floor_ring2_lockstep',
+               'sma_lockstep_composed_recorded': 'floor_ring4_lockstep'}
 
 
 def ratios(res: dict[str, Any]) -> dict[str, float]:
     """Package figures over their floors (same invocation)."""
-    pairs = {'sma_1kHz': 'floor_ring4_1kHz', 'plate_1kHz': 'floor_ring2_1kHz',
-             'plate_2kHz': 'floor_ring2_2kHz', 'sma_lockstep': 'floor_ring4_lockstep',
-             'plate_lockstep': 'floor_ring2_lockstep',
-             'sma_1kHz_composed': 'floor_ring4_1kHz',
-             'sma_lockstep_composed': 'floor_ring4_lockstep',
-             'sma_lockstep_recorded': 'floor_ring4_lockstep',
-             'plate_lockstep_recorded': 'floor_ring2_lockstep',
-             'sma_lockstep_composed_recorded': 'floor_ring4_lockstep'}
     out = {}
     for pkg, floor in RATIO_PAIRS.items():
         a, b = res.get(pkg, {}), res.get(floor, {})

@@ -105,7 +105,7 @@ def _core_for_ros(monkeypatch):
     from sma_levitation_ros.engine.common import RosRunStats
     from sma_levitation_ros.sma.closed_loop import simulate
 
-    def run_core(cfg, spec, controller, duration, out, *, realtime=False):
+    def run_core(cfg, spec, controller, duration, out, *, realtime=False, **_):
         from sma_levitation_ros.control.setpoints import parse_reference
         return simulate(cfg, parse_reference(spec), controller, duration), RosRunStats()
     monkeypatch.setattr(sma_ros, 'run_sma_ros', run_core)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -26,27 +27,28 @@ def test_a_crashed_or_empty_measurement_is_not_met(bench):
     res = {'core_sma_1kHz': {'error': 'RuntimeError: kernels missing'},
            'core_plate_10kHz': {'sim_s_per_wall_s': 36.0},
            'python_control_sma': {'speedup': math.nan},
-           'sma_1kHz': {'commands_per_tick': 0.83, 'within_period': 0.66,
-                        'latency_p50_ms': 0.4}}
+           'sma_1kHz': {'commands_per_tick': 0.83, 'within_period': 0.66},
+           'sma_1kHz_composed': {'commands_per_tick': 0.995, 'within_period': 0.66}}
     res['ratios'] = bench.ratios(res)
     targets = {t['figure']: t for t in bench.check_targets(res)}
     assert targets['core_sma_1kHz.sim_s_per_wall_s'] == {
-        'figure': 'core_sma_1kHz.sim_s_per_wall_s', 'value': None, 'target': 100.0,
+        'figure': 'core_sma_1kHz.sim_s_per_wall_s', 'value': None, 'target': 300.0,
         'op': '>=', 'met': False, 'why': 'core_sma_1kHz: RuntimeError: kernels missing'}
     assert targets['core_plate_10kHz.sim_s_per_wall_s']['met'] is True
     assert targets['python_control_sma.speedup']['met'] is False
     assert 'no finite value' in targets['python_control_sma.speedup']['why']
     # a ratio needs its floor from the same run
-    ratio = targets['sma_1kHz.latency_p50_ms']
+    ratio = targets['sma_1kHz.commands_per_tick']
     assert ratio['met'] is False and ratio['why'] == 'floor_ring4_1kHz: not measured'
-    assert targets['sma_1kHz.within_period']['met'] is False       # measured: 0.66 < 0.97
-    assert 'why' not in targets['sma_1kHz.within_period']
+    assert targets['sma_1kHz_composed.commands_per_tick']['met'] is True    # 0.995 >= 0.99
+    assert targets['sma_1kHz_composed.within_period']['met'] is False       # 0.66 < 0.97
+    assert 'why' not in targets['sma_1kHz_composed.within_period']
     # measurements not run are not targets
     assert not any(name.startswith(('plate_', 'sma_lockstep')) for name in targets)
     res['targets'] = list(targets.values())
     text = bench.table(res)
-    assert ('core_sma_1kHz.sim_s_per_wall_s                    -  target >= 100  NOT met '
-            '(core_sma_1kHz: RuntimeError: kernels missing)') in text
+    assert re.search(r'^  core_sma_1kHz\.sim_s_per_wall_s +- +target >= 300  NOT met '
+                     r'\(core_sma_1kHz: RuntimeError: kernels missing\)$', text, re.M)
 
 
 def test_main_exits_1_when_a_measurement_crashed(bench, tmp_path, monkeypatch, capsys):

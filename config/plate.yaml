@@ -142,6 +142,8 @@
       lockstep: false
       # lockstep: wall time to wait for a command before counting a missed deadline and holding the last command [s]; range [0.001, 60]
       lockstep_timeout: 1.0
+      # lockstep: wall time the first sample waits for its command before lockstep_timeout applies (the nodes may still be matching their endpoints; the sample reaches each reader when it matches) [s]; range [0.001, 600]
+      lockstep_start_timeout: 10.0
       # lockstep: after a missed deadline, publish the same sample again this many times (a message lost while a node was still matching is recovered, and the run stays deterministic) before advancing with the last command; range [0, 1000]
       lockstep_resends: 3
       # start at once; false: wait for a call of the ~/start service (std_srvs/Trigger); range any

@@ -398,12 +398,28 @@ def test_hardware_limit_is_read_only_and_gains_are_checked_together(ros):
     assert node.pid.params.kp == 1e-6
 
 
+def test_lockstep_first_sample_waits_the_start_timeout_then_the_deadline_applies(ros):
+    """While the nodes may still be matching, the first sample is not resent early."""
+    t0 = time.monotonic()
+    sim = ros.start(SmaArmSim, **{'node.lockstep': True, 'node.lockstep_timeout': 0.02,
+                                  'node.lockstep_start_timeout': 0.5,
+                                  'node.lockstep_resends': 1, 'node.stop_time': 2e-3})
+    ros.spin_for(0.2)
+    assert sim.missed == 0 and sim.k == 0
+    assert ros.spin_until(lambda: sim.missed > 0, timeout=10.0)
+    assert time.monotonic() - t0 >= 0.5
+    assert ros.spin_until(lambda: sim.finished, timeout=10.0), 'the simulator hung'
+    # the first wait, its resend's, then the second sample's two at lockstep_timeout
+    assert sim.k == 2 and sim.missed == 4 and sim.resent == 2
+
+
 @pytest.mark.parametrize('cls', ['arm', 'plate'])
 def test_lockstep_sim_without_any_controller_counts_missed_deadlines_and_finishes(ros, cls):
     from sma_levitation_ros.nodes.plate_sim import PlateSimNode
     node_cls = SmaArmSim if cls == 'arm' else PlateSimNode
     resends, samples = 2, 10
     sim = ros.start(node_cls, **{'node.lockstep': True, 'node.lockstep_timeout': 0.05,
+                                 'node.lockstep_start_timeout': 0.05,
                                  'node.lockstep_resends': resends,
                                  'node.stop_time': samples * 1e-3})
     diags = ros.listen(DiagnosticArray, '/diagnostics')

@@ -5,7 +5,8 @@ Time keeping shared by the simulator nodes: lockstep with resends, or real time.
 
 Lockstep: publishes the sample (and /clock, every CLOCK_PERIOD_S of simulated time), and
 advances one sample when the command for it has arrived; after ``lockstep_timeout`` of
-wall time it counts a missed deadline and publishes the same sample again
+wall time (the first sample: ``lockstep_start_timeout``, while the loop's endpoints may
+still be matching) it counts a missed deadline and publishes the same sample again
 (``lockstep_resends`` times) before advancing with the last command. Real time: a
 wall-clock timer steps the plant at its rate, catching up after late ticks (up to
 MAX_CATCH_UP samples per tick; a longer stall is skipped and counted as an overrun),
@@ -230,10 +231,17 @@ class SimulatorNode(Node):
     def _lockstep_watchdog(self) -> None:
         if not self.running or self.finished:
             return
-        if time.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
+        cfg = self.node_cfg
+        timeout, first = cfg.lockstep_timeout, cfg.lockstep_start_timeout
+        if self.k == 0 and not self.answered and not self._resends:
+            # the first sample: the nodes may still be matching their endpoints; it
+            # reaches each reader when it matches (transient-local), a resend would
+            # only repeat it
+            timeout = first
+        if time.monotonic() - self._waiting_since > timeout:
             self.missed += 1
             self.diag.report(WARN, f'missed deadline at t={self.sim_time:.3f} s')
-            if self._resends < self.node_cfg.lockstep_resends:
+            if self._resends < cfg.lockstep_resends:
                 self._resends += 1
                 self.resent += 1
                 self.resend_sample()

@@ -41,6 +41,10 @@ class SimNodeParams(Params):
     lockstep_timeout: float = param(1.0, unit='s', lo=1e-3, hi=60.0, description=(
         'lockstep: wall time to wait for a command before counting a missed deadline '
         'and holding the last command'))
+    lockstep_start_timeout: float = param(10.0, unit='s', lo=1e-3, hi=600.0, description=(
+        'lockstep: wall time the first sample waits for its command before lockstep_timeout '
+        'applies (the nodes may still be matching their endpoints; the sample reaches '
+        'each reader when it matches)'))
     lockstep_resends: int = param(3, unit='', lo=0, hi=1000, description=(
         'lockstep: after a missed deadline, publish the same sample again this many times '
         '(a message lost while a node was still matching is recovered, and the run stays '

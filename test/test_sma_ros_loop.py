@@ -128,8 +128,11 @@ def test_composed_loop_is_the_separate_one(tmp_path):
     ros = read_csv(out / 'timeseries.csv')
     core = simulate(SmaConfig(), parse_reference('step:40'), 'smc', 1.0)
     assert len(ros['t']) == len(core['t']) == 1001
-    assert np.abs(ros['V'] - core['V']).max() < 1e-3
-    assert math.degrees(float(np.abs(ros['theta'] - core['theta']).max())) < 0.5
+    # as deterministic as the separate loop (only rounding differs)
+    assert np.abs(ros['V_cmd'] - core['V_cmd']).max() < 1e-6
+    assert np.abs(ros['V'][:-1] - core['V'][:-1]).max() < 1e-6    # the last: after the run
+    assert np.isnan(ros['V'][-1])
+    assert math.degrees(float(np.abs(ros['theta'] - core['theta']).max())) < 1e-5
     for topic, n in stats['recorded_messages'].items():
         if topic.rsplit('/', 1)[-1] in CONTRACT and topic != '/sma_arm/wire_voltage':
             assert n == 1001, topic

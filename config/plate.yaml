@@ -229,8 +229,10 @@
     loop:
       # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # real time: while the gap input is older than this the node stops commanding (the amplifiers' command timeout takes over, plate_sim: its fallback) and raises an ERROR diagnostic; lockstep: a jump of the sample stamps by more than this restarts the estimator [s]; range [0.0001, 10]
+      # real time: while no fresh gap input has arrived for this long (by this node's clock) the node stops commanding (the amplifiers' command timeout takes over, plate_sim: its fallback) and raises an ERROR diagnostic; a sample that took this much longer to come than its stream's fastest is late and not computed; lockstep: a jump of the sample stamps by more than this restarts the estimator [s]; range [0.0001, 10]
       input_timeout: 0.01
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0
 
 /**/plate_one_dof:
   ros__parameters:
@@ -306,5 +308,7 @@
     loop:
       # wait for the sample of every sensor before computing (deterministic with a lockstep simulator); range any
       lockstep: false
-      # real time: while the gap input is older than this the node stops commanding (the amplifiers' command timeout takes over, plate_sim: its fallback) and raises an ERROR diagnostic; lockstep: a jump of the sample stamps by more than this restarts the estimator [s]; range [0.0001, 10]
+      # real time: while no fresh gap input has arrived for this long (by this node's clock) the node stops commanding (the amplifiers' command timeout takes over, plate_sim: its fallback) and raises an ERROR diagnostic; a sample that took this much longer to come than its stream's fastest is late and not computed; lockstep: a jump of the sample stamps by more than this restarts the estimator [s]; range [0.0001, 10]
       input_timeout: 0.01
+      # an input stamped more than this ahead of this node's clock is refused (ERROR diagnostic and log line naming the offset): the clocks disagree, or the node is on sim time without /clock; ages are judged on arrival and need no synchronised clocks [s]; range [0.01, 1e+06]
+      max_clock_offset: 5.0

@@ -33,7 +33,8 @@ from ..sma.params import (PositionPidParams, SmaEkfConfig, SmaExcitationConfig,
                           StressPidParams)
 
 __all__ = [
-    'PUB', 'SUB', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME', 'QosProfile', 'QOS',
+    'PUB', 'SUB', 'DROPPED_SHARE_ERROR', 'ALWAYS', 'LOCKSTEP', 'REALTIME', 'SIM_TIME',
+    'QosProfile', 'QOS',
     'QOS_POLICIES', 'SYSTEMS', 'TopicInfo', 'TOPICS', 'NAMESPACES', 'Endpoint', 'Service',
     'Executable', 'EXECUTABLES', 'Tool', 'TOOLS', 'Composition', 'COMPOSITIONS',
     'BUILTIN_PARAMETERS',
@@ -58,6 +59,11 @@ QOS_POLICIES = ('history', 'depth', 'reliability')
 
 #: parameters rclpy declares on every node, besides the Params class's and the QoS ones
 BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+#: a node that dropped more than this share of the inputs it received within one
+#: diagnostics period (late, refused, out of order) reports ERROR on /diagnostics
+DROPPED_SHARE_ERROR = 0.05
+_DROPPED = f'{DROPPED_SHARE_ERROR:.0%}'.replace('%', ' %')
 
 
 @dataclass(frozen=True)
@@ -242,8 +248,10 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only): with the first '
                   'sample, then every 10 ms of simulated time'),
         TopicInfo('/diagnostics', _DIAG,
-                  'per node: counters, stale inputs (ERROR), rejected inputs (WARN), '
-                  'deadline misses, filter health'),
+                  'per node: counters; ERROR on stale inputs, on stamps more than '
+                  '`loop.max_clock_offset` ahead of its clock (naming the offset) or on more '
+                  f'than {_DROPPED} of its inputs dropped in a period, WARN on fewer; deadline '
+                  'misses, filter health'),
     ),
     'plate': (
         TopicInfo('gap_sensors', _JS,
@@ -262,8 +270,10 @@ TOPICS: dict[str, tuple[TopicInfo, ...]] = {
         TopicInfo('/clock', _CLOCK, 'simulated time (lockstep only): with the first '
                   'sample, then every 10 ms of simulated time'),
         TopicInfo('/diagnostics', _DIAG,
-                  'per node: counters, stale inputs, rejected inputs, deadline misses; a '
-                  'touchdown is an ERROR event (the simulator stops)'),
+                  'per node: counters; ERROR on stale inputs, on stamps more than '
+                  f'`loop.max_clock_offset` ahead of its clock or on more than {_DROPPED} of its '
+                  'inputs dropped in a period, WARN on fewer; deadline misses; a touchdown '
+                  'is an ERROR event (the simulator stops)'),
     ),
 }
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import math
 
 from ..params import group, param, ParamError, Params
-from ..sma.params import SimNodeParams
+from ..sma.params import max_clock_offset_param, SimNodeParams
 
 __all__ = [
     'PlateGeometryParams', 'PlateParams', 'PlantModelParams', 'UnitsParams', 'MagnetParams',
@@ -226,10 +226,12 @@ class PlateLoopParams(Params):
         'wait for the sample of every sensor before computing (deterministic with a '
         'lockstep simulator)'))
     input_timeout: float = param(0.01, unit='s', lo=1e-4, hi=10.0, description=(
-        'real time: while the gap input is older than this the node stops commanding '
-        "(the amplifiers' command timeout takes over, plate_sim: its fallback) and "
-        'raises an ERROR diagnostic; lockstep: a jump of the sample stamps by more than '
-        'this restarts the estimator'))
+        "real time: while no fresh gap input has arrived for this long (by this node's "
+        "clock) the node stops commanding (the amplifiers' command timeout takes over, "
+        'plate_sim: its fallback) and raises an ERROR diagnostic; a sample that took this '
+        "much longer to come than its stream's fastest is late and not computed; "
+        'lockstep: a jump of the sample stamps by more than this restarts the estimator'))
+    max_clock_offset: float = max_clock_offset_param()
 
 
 @dataclass(frozen=True)

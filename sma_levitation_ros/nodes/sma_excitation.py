@@ -10,7 +10,9 @@ sample gets one command: the programme's voltage, or 0 V while a safety stop hol
 ``temperature_estimate`` above ``max_temperature``), clamped to ``[0, max_voltage]``;
 after the programme 0 V. Real time: the latest ``temperature_estimate`` younger than
 ``loop.input_timeout`` is used (none: no temperature stop), and a watchdog commands 0 V
-while ``joint_states`` is older than ``loop.input_timeout``. Lockstep: each sample's
+while no ``joint_states`` has arrived for ``loop.input_timeout`` (ages by arrival on the
+node's monotonic clock, programme time from the stamps bridged over a step of the
+sensor's clock: :mod:`.timing`). Lockstep: each sample's
 command waits for that sample's ``temperature_estimate`` (``sma_ekf`` runs beside it), as
 the core engine's open-loop run (:mod:`..sma.open_loop`) computes it. Deactivate,
 SIGINT and SIGTERM command 0 V once; activating again restarts the programme.
@@ -28,10 +30,11 @@ from std_msgs.msg import Float64
 from .diagnostics import ThrottledWarnings
 from .endpoints import Endpoints
 from .lifecycle import ManagedNode
-from .messages import check_stamp, InputError, read_joint, read_scalar
+from .messages import ClockOffsetError, InputError, read_joint, read_scalar
 from .runtime import run_node
 from .stamps import now_sec
 from .sync import InputPair
+from .timing import InputClock, LeadCheck
 from .voltage_command import safe_voltage
 from ..sma.excitation import Excitation
 from ..sma.params import SmaExcitationConfig
@@ -48,13 +51,17 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
         self.cfg = SmaExcitationConfig()
         self.guard: Excitation | None = None
         self.pub: Publisher | None = None
-        self.inputs = InputPair(True)
+        self.lead = LeadCheck(math.inf)
+        self.inputs = InputPair(True, self.lead)
+        #: real time: joint_states' stamps and arrivals
+        self.clock = InputClock()
         self.warn = ThrottledWarnings(self)
         self._out = Float64()
         self.t0: float | None = None
         self.t_last = -math.inf          # stamp of the latest sample acted on
-        self.t_measured = -math.inf      # node clock at the latest good joint_states
-        self.temperature: tuple[float, float] | None = None   # (node clock, degC), real time
+        self.t_measured = -math.inf      # arrival (monotonic s) of the latest joint_states
+        #: real time: (arrival, monotonic s; degC) of the latest temperature_estimate
+        self.temperature: tuple[float, float] | None = None
         self.published = self.rejected = self.stale = 0
         self.safe = False
         self.ended = False
@@ -66,6 +73,7 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
         self.input_stats.expected_rate = None if loop.lockstep else loop.expected_rate or None
         self.input_stats.checked = ('joint_states',)
         self.guard = cfg.excitation()
+        self.lead = LeadCheck(loop.max_clock_offset)
         self.pub = endpoints.publisher(Float64, 'wire_voltage')
         self.published = self.rejected = self.stale = 0
         endpoints.gated_subscription(JointState, 'joint_states', self._on_measurement)
@@ -76,10 +84,11 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
     def activate_node(self) -> None:
         """Start the programme afresh at the next sample."""
         self.guard = self.cfg.excitation()
-        self.inputs = InputPair(True)
+        self.inputs = InputPair(True, self.lead)
+        self.clock = InputClock()
         self.t0 = None
         self.t_last = -math.inf
-        self.t_measured = now_sec(self)      # the watchdog waits input_timeout for a sample
+        self.t_measured = self.monotonic()   # the watchdog waits input_timeout for a sample
         self.temperature = None
         self.safe = False
         self.ended = False
@@ -93,33 +102,36 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
     def _on_measurement(self, msg: JointState) -> None:
         try:
             t, theta, _, _ = read_joint(msg, self.cfg.loop.joint_name)
-            now = now_sec(self)
+            now, arrival = now_sec(self), self.monotonic()
             if self.cfg.loop.lockstep:
-                if self.inputs.set_primary(t, theta, now):
+                if self.inputs.set_primary(t, theta, now, arrival):
                     self._run()
                 return
-            check_stamp(t, self.t_last, now)
+            self.lead(t, now)
+            t = self.clock.accept(t, arrival)
         except InputError as exc:
-            return self.reject(f'joint_states: {exc}')
-        if t == self.t_last:
-            return                  # a resent sample: already commanded
-        self.t_measured = now
+            return self.reject(f'joint_states: {exc}', clock=isinstance(exc, ClockOffsetError))
+        if self.clock.stepped:
+            self.warn('step', f"joint_states: the sensor's clock stepped "
+                      f'{self.clock.stepped:+.3g} s: bridged by the arrival time')
+        self.t_measured = arrival
         temp = self.temperature
-        fresh = temp is not None and now - temp[0] <= self.cfg.loop.input_timeout
+        fresh = temp is not None and arrival - temp[0] <= self.cfg.loop.input_timeout
         self.step(t, theta, temp[1] if fresh and temp is not None else None)
 
     def _on_temperature(self, msg: Temperature) -> None:
         try:
             t, temperature = read_scalar(msg)
-            now = now_sec(self)
+            now, arrival = now_sec(self), self.monotonic()
             if self.cfg.loop.lockstep:
-                if self.inputs.set_secondary(t, temperature, now):
+                if self.inputs.set_secondary(t, temperature, now, arrival):
                     self._run()
                 return
-            check_stamp(t, -math.inf, now)
+            self.lead(t, now)
         except InputError as exc:
-            return self.reject(f'temperature_estimate: {exc}')
-        self.temperature = (now, temperature)
+            return self.reject(f'temperature_estimate: {exc}',
+                               clock=isinstance(exc, ClockOffsetError))
+        self.temperature = (arrival, temperature)
 
     def _run(self) -> None:
         pair = self.inputs
@@ -127,7 +139,11 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
         self.step(pair.t_primary, pair.primary, pair.secondary)
 
     def step(self, t: float, theta: float, temperature: float | None) -> None:
-        """Command the voltage for the sample stamped ``t`` (s), angle ``theta`` (rad)."""
+        """
+        Command the voltage for the sample at ``t`` (s), angle ``theta`` (rad).
+
+        :param t: the sample's stamp (real time: on joint_states' continuous timeline).
+        """
         guard = self.guard
         assert guard is not None
         if self.t0 is None:
@@ -156,17 +172,17 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
     def _watchdog(self) -> None:
         if not self.active:
             return
-        if now_sec(self) - self.t_measured > self.cfg.loop.input_timeout:
+        if self.monotonic() - self.t_measured > self.cfg.loop.input_timeout:
             if not self.safe and self.published:
                 self.get_logger().error('joint_states stale: commanding 0 V')
             self.safe = True
             self.stale += 1
             self.publish(0.0)
 
-    def reject(self, reason: str) -> None:
-        """Count and log a refused input."""
+    def reject(self, reason: str, *, clock: bool = False) -> None:
+        """Count and log a refused input (``clock``: its stamp is too far ahead: an error)."""
         self.rejected += 1
-        self.warn('rejected', f'rejected input: {reason}')
+        self.warn('clock' if clock else 'rejected', f'rejected input: {reason}', error=clock)
 
     def update_diagnostics(self) -> None:
         """Refresh the diagnostics values from the node's counters."""
@@ -174,6 +190,8 @@ class SmaExcitationNode(ManagedNode[SmaExcitationConfig]):
         guard = self.guard
         self.diag.update_counts(
             published=self.published, rejected_inputs=self.rejected, stale_inputs=self.stale,
+            clock=self.lead, dropped={'rejected': self.rejected - self.lead.refused},
+            clock_steps=self.clock.steps,
             voltage_V=self._out.data, safe_output=self.safe,
             programme=guard.programme.spec if guard else '',
             programme_time_s=(self.t_last - self.t0) if self.t0 is not None else 0.0,

@@ -21,7 +21,6 @@ from sensor_msgs.msg import FluidPressure, JointState
 from .endpoints import Endpoints
 from .messages import InputError, read_named, read_scalar, VOLTAGE_LIMIT_NAMES
 from .runtime import run_node
-from .stamps import now_sec
 from .sync import Attached
 from .voltage_command import VoltageCommandNode
 from ..sma.params import StressPidParams
@@ -60,29 +59,21 @@ class SmaStressPidNode(VoltageCommandNode[StressPidParams]):
         self._primary(self._setpoint.attachment(t, limit))
 
     def _primary(self, joined: tuple[float, float, float | None] | None) -> None:
-        if joined is None:
-            return
-        t, sigma_d, limit = joined
-        try:
-            ready = self.inputs.set_primary(t, (sigma_d, limit), now_sec(self))
-        except InputError as exc:
-            return self.reject(f'stress set-point: {exc}')
-        if ready:
-            self._run()
+        if joined is not None:
+            t, sigma_d, limit = joined
+            self.store(True, t, (sigma_d, limit), 'stress set-point')
 
     def _on_estimate(self, msg: FluidPressure) -> None:
         try:
             t, sigma = read_scalar(msg)
-            ready = self.inputs.set_secondary(t, sigma, now_sec(self))
         except InputError as exc:
             return self.reject(f'stress estimate: {exc}')
-        if ready:
-            self._run()
+        self.store(False, t, sigma, 'stress estimate')
 
-    def _run(self) -> None:
-        pair = self.inputs
-        sigma_d, limit = pair.primary
-        self.command(pair.t_primary, sigma_d, pair.secondary, out_max=limit)
+    def run_pair(self) -> None:
+        """Stress set-point (primary) against the stress estimate."""
+        sigma_d, limit = self.inputs.primary
+        self.command(sigma_d, self.inputs.secondary, out_max=limit)
 
 
 def main(args: list[str] | None = None) -> int:

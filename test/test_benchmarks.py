@@ -7,8 +7,8 @@ from __future__ import annotations
 import importlib.util
 import json
 import math
-import re
 from pathlib import Path
+import re
 
 import pytest
 

@@ -103,11 +103,12 @@ def test_lockstep_sim_advances_one_sample_per_command_like_the_core(ros):
 
 
 def test_touchdown_is_an_event_that_stops_the_sim(ros):
-    sim = ros.start(PlateSimNode, **{'node.lockstep': True})
+    sim = ros.start(PlateSimNode, **{'node.lockstep': True, 'node.autostart': False})
     meas = ros.listen(JointState, 'gap_sensors')
     diags = ros.listen(DiagnosticArray, '/diagnostics')
     cmd = ros.publisher(Float64MultiArray, 'coil_voltage')
     ros.wait_matched([cmd], ['gap_sensors'])
+    assert sim.start()              # once the probe listens: it sees the first sample
     assert ros.spin_until(lambda: len(meas) >= 1)
     pull = coil_voltage_msg(np.full(5, 100.0))           # full voltage: the plate is pulled up
     for _ in range(2000):

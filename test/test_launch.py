@@ -144,8 +144,8 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     launched = {n.node_executable: argv for n, argv in nodes}
     spec = runner_spec(system, controller, lockstep, 2.0, launch_tmp / 'run', monkeypatch)
     runner = engine_loop.node_commands(spec)
-    assert [n.node_executable for n, _ in nodes] == [name for name, _ in runner] + list(TOOLS)
-    for name, ros_args in runner:
+    assert [n.node_executable for n, _ in nodes] == [name for name, _, _ in runner] + list(TOOLS)
+    for name, ros_args, _ in runner:
         default = itf.executable(name).node_name
         fqn, want = _resolved(['--ros-args', *ros_args], default)
         got_fqn, got = _resolved(launched[name], default)

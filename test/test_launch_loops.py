@@ -141,8 +141,8 @@ def test_sma_start_starts_the_runners_held_loop(tmp_path, monkeypatch):
     spec = runner_spec('plate', 'modal-lqr', True, 0.5, tmp_path, monkeypatch)
     domain = engine_loop.free_domain_id()
     env = ros_env(domain)
-    procs = [NodeProcess(name, args, env, tmp_path) for name, args in
-             engine_loop.node_commands(spec)]
+    procs = [NodeProcess(name, ros_args, env, tmp_path, args=args) for name, ros_args, args in
+             engine_loop.node_commands(spec, tmp_path / 'history.yaml')]
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain)
     node = Node('probe', namespace=spec.namespace, context=context)

@@ -83,7 +83,7 @@ def test_lockstep_sim_advances_one_sample_per_command_like_the_core(ros):
     ros.spin_for(0.2)
     assert len(meas) == 6 and len(modal) == 6            # no command, no new sample
     assert [round(stamp(m) * 1000) for m in meas] == [0, 1, 2, 3, 4, 5]
-    assert clock[-1].clock.nanosec == 5_000_000
+    assert [c.clock.nanosec for c in clock] == [0]     # then every 10 ms (CLOCK_PERIOD_S)
     # refused: NaN, wrong length, wrong layout -- no step, counted
     bad_layout = coil_voltage_msg(np.zeros(5))
     bad_layout.layout.dim = [MultiArrayDimension(label='unit', size=5, stride=5)]
@@ -103,11 +103,12 @@ def test_lockstep_sim_advances_one_sample_per_command_like_the_core(ros):
 
 
 def test_touchdown_is_an_event_that_stops_the_sim(ros):
-    sim = ros.start(PlateSimNode, **{'node.lockstep': True})
+    sim = ros.start(PlateSimNode, **{'node.lockstep': True, 'node.autostart': False})
     meas = ros.listen(JointState, 'gap_sensors')
     diags = ros.listen(DiagnosticArray, '/diagnostics')
     cmd = ros.publisher(Float64MultiArray, 'coil_voltage')
     ros.wait_matched([cmd], ['gap_sensors'])
+    assert sim.start()              # once the probe listens: it sees the first sample
     assert ros.spin_until(lambda: len(meas) >= 1)
     pull = coil_voltage_msg(np.full(5, 100.0))           # full voltage: the plate is pulled up
     for _ in range(2000):

@@ -16,7 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .common import fill_stats, read_bag, RosRunError, RosRunStats, stamp_ns, unique_samples
-from .loop import free_domain_id, GRAPH_SETTLE_S, LoopSpec, run_loop
+from .loop import free_domain_id, LoopSpec, run_loop
 from .processes import Placement
 from ..interfaces import NAMESPACES, published_topics, topic_classes
 from ..interfaces.loops import graph_needs, loop_nodes, node_settings, started_nodes
@@ -59,7 +59,7 @@ def _node_sections(cfg: SmaConfig, spec: str, controller: str, duration: float,
 def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out: Path, *,
                 realtime: bool = False, domain_id: int | None = None,
                 start_timeout: float = 30.0, placement: Mapping[str, Placement] | None = None,
-                graph_settle_s: float = GRAPH_SETTLE_S
+                graph_settle_s: float | None = None, compose: bool = False
                 ) -> tuple[dict[str, np.ndarray], RosRunStats]:
     """
     Run the loop as ROS processes, record ``out/bag``, return the table and stats.
@@ -77,8 +77,10 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     :param placement: where node processes run, per node name (see
         :class:`~sma_levitation_ros.engine.loop.LoopSpec`); the runner and its recorder
         stay in this process.
-    :param graph_settle_s: wall time (s) from a complete graph to the start (longer across
-        hosts; see :class:`~sma_levitation_ros.engine.loop.LoopSpec`).
+    :param graph_settle_s: wall time (s) from a complete graph to the start (None: by the
+        mode; see :class:`~sma_levitation_ros.engine.loop.LoopSpec`).
+    :param compose: the estimator and the controllers in one ``sma_composed`` process
+        (one executor, the same nodes and topics) instead of one process each.
 
     :raises ValueError: unknown controller.
     :raises RosRunError: a node died, the graph did not form, or the run did not finish.
@@ -91,6 +93,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
     names = loop_nodes('sma', controller)
+    control = [n for n in names if n not in ('sma_arm_sim', 'sma_setpoint')]
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = RosRunStats()
     # real time: the trajectory's t = 0 is the simulator's start; true_state is published
@@ -101,7 +104,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
                       start=started_nodes('sma', lockstep, controller),
                       sample_topic='true_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
-                      placement=dict(placement or {}), graph_settle_s=graph_settle_s),
+                      placement=dict(placement or {}), graph_settle_s=graph_settle_s,
+                      compose=control if compose else ()),
              stats)
     table, diags = bag_to_table(out / 'bag', lockstep=lockstep,
                                 n_samples=n_samples if lockstep else None)

@@ -3,14 +3,16 @@
 """
 Time keeping shared by the simulator nodes: lockstep with resends, or real time.
 
-Lockstep: publishes /clock and the sample, and advances one sample when the command
-for it has arrived; after ``lockstep_timeout`` of wall time it counts a missed deadline
-and publishes the same sample again (``lockstep_resends`` times) before advancing with
-the last command. Real time: a timer on the monotonic clock steps the plant at its
-rate, catching up after late ticks (up to MAX_CATCH_UP samples per tick; a longer stall
-is skipped and counted as an overrun), and from the first sample whose time is more than
-``command_timeout`` after the last command's arrival the plant's safe command holds
-(also inside a catch-up: a stall of the simulator does not stretch the timeout).
+Lockstep: publishes the sample (and /clock, every CLOCK_PERIOD_S of simulated time), and
+advances one sample when the command for it has arrived; after ``lockstep_timeout`` of
+wall time (the first sample: ``lockstep_start_timeout``, while the loop's endpoints may
+still be matching) it counts a missed deadline and publishes the same sample again
+(``lockstep_resends`` times) before advancing with the last command. Real time: a timer
+on the monotonic clock steps the plant at its rate, catching up after late ticks (up to
+MAX_CATCH_UP samples per tick; a longer stall is skipped and counted as an overrun), and
+from the first sample whose time is more than ``command_timeout`` after the last
+command's arrival the plant's safe command holds (also inside a catch-up: a stall of the
+simulator does not stretch the timeout).
 
 A real-time sample is stamped as a DAQ stamps it, with the ROS clock's time of the
 instant it represents (not of its publication): the sample's monotonic time plus the
@@ -31,11 +33,13 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 from rclpy.timer import Timer
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from .diagnostics import ERROR, OK, ThrottledWarnings, too_many_dropped, WARN
 from .endpoints import Endpoints
 from .parameters import ParamBinding
+from .stamps import sec_to_stamp
 from .. import interfaces
 from ..sma.params import SimNodeParams
 
@@ -45,6 +49,11 @@ __all__ = ['SimulatorNode']
 MAX_CATCH_UP = 100
 #: command latency percentiles are over this many most recent samples
 LATENCY_WINDOW = 16384
+#: lockstep: /clock goes out with the first sample and then once per this much simulated
+#: time (s). The other nodes' clocks drive only their diagnostics timers and the check
+#: that a stamp is not ahead of the clock (by 1 s), so they need no tick per sample;
+#: each /clock costs every sim-time node a message and a callback.
+CLOCK_PERIOD_S = 0.01
 #: real time: a change of the ROS clock's offset from the monotonic clock of more than
 #: this (s) is a step of the ROS clock: the stamps follow it at once
 STAMP_STEP_S = 1e-3
@@ -109,6 +118,10 @@ class SimulatorNode(Node):
         self.stale_since = 0.0      # ROS time (s) the latest stale spell began; 0: none yet
         self.command_stale = False
         self._timer: Timer | None = None
+        self._pub_clock = (self.endpoints.publisher(Clock, '/clock') if node_cfg.lockstep
+                           else None)
+        self._clock_msg = Clock()
+        self._clock_every = 1
         self.create_service(Trigger, '~/start', self._on_start)
 
     def timing_summary(self) -> str:
@@ -125,6 +138,7 @@ class SimulatorNode(Node):
         Call at the end of the subclass's ``__init__``, when plant and publishers exist.
         """
         self.dt = dt
+        self._clock_every = max(1, int(round(CLOCK_PERIOD_S / dt)))
         if self.node_cfg.lockstep:
             self._timer = self.endpoints.timer(min(0.05, self.node_cfg.lockstep_timeout / 4),
                                                self._lockstep_watchdog)
@@ -245,6 +259,7 @@ class SimulatorNode(Node):
             self._publish()
             self.diag.report(OK, f'finished at {self.sim_time:.3f} s')
             self.update_diag()
+            self.diag.publish()             # the final counts now, not at the next tick
             return
         self._publish()
 
@@ -257,10 +272,17 @@ class SimulatorNode(Node):
     def _lockstep_watchdog(self) -> None:
         if not self.running or self.finished:
             return
-        if self.monotonic() - self._waiting_since > self.node_cfg.lockstep_timeout:
+        cfg = self.node_cfg
+        timeout, first = cfg.lockstep_timeout, cfg.lockstep_start_timeout
+        if self.k == 0 and not self.answered and not self._resends:
+            # the first sample: the nodes may still be matching their endpoints; it
+            # reaches each reader when it matches (transient-local), a resend would
+            # only repeat it
+            timeout = first
+        if self.monotonic() - self._waiting_since > timeout:
             self.missed += 1
             self.diag.report(WARN, f'missed deadline at t={self.sim_time:.3f} s')
-            if self._resends < self.node_cfg.lockstep_resends:
+            if self._resends < cfg.lockstep_resends:
                 self._resends += 1
                 self.resent += 1
                 self.resend_sample()
@@ -319,6 +341,10 @@ class SimulatorNode(Node):
     def _publish(self) -> None:
         t = self.sim_time if self.node_cfg.lockstep else self._stamp()
         self.samples += 1
+        if self._pub_clock is not None and (self.k % self._clock_every == 0
+                                            or self.finished):
+            sec_to_stamp(t, self._clock_msg.clock)
+            self._pub_clock.publish(self._clock_msg)
         self.publish_sample(t)
         self._waiting_since = self.monotonic()
         self._answered_this = False

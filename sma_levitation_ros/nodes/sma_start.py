@@ -71,7 +71,7 @@ def _start(opts: argparse.Namespace, ros_argv: list[str]) -> int:
 
     timeout = opts.timeout if opts.timeout > 0 else math.inf
     start_timeout = min(timeout, 60.0)      # the graph is complete: the services exist
-    settle = GRAPH_SETTLE_S if opts.settle is None else opts.settle
+    settle = GRAPH_SETTLE_S[opts.lockstep] if opts.settle is None else opts.settle
     need = graph_needs(opts.system, opts.controller, opts.lockstep, recorder=opts.recorder)
     rclpy.init(args=ros_argv)
     node = executor = None

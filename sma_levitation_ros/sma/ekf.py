@@ -170,6 +170,23 @@ class SmaEkf:
         return bool(m[kernels.M_HEATING] != 0.0 and m[kernels.M_XI_M] >= 1.0
                     and m[kernels.M_CAP] >= 1.0)
 
+    def heating_curve_temperature(self, xi: float | None = None) -> float:
+        """
+        Temperature (degC) where the active heating curve gives xi at the estimated stress.
+
+        :param xi: martensite fraction; the estimate's when None. At the curve's top (xi
+            at or above its starting fraction) this is where the band starts,
+            A_s + sigma / C_A.
+        """
+        x, c = self.x, self.model.c
+        start = c[kernels.C_A_S] + float(x[2]) / c[kernels.C_C_A]
+        xi_m = self.mem.array[kernels.M_XI_M]
+        if xi_m <= 1e-9:            # nothing left to transform
+            return start
+        xi = float(x[4]) if xi is None else xi
+        arg = min(max(2.0 * xi / xi_m - 1.0, -1.0), 1.0)
+        return start + math.acos(arg) / c[kernels.C_AA]
+
     def _onset(self) -> None:
         """
         Place T on the heating curve when the wire transforms while the model says it cannot.
@@ -181,14 +198,13 @@ class SmaEkf:
         temperature for that xi, with variance onset_std^2; its correlation with the
         ambient offset (the wire started at ambient) corrects that too.
         """
-        x, c = self.x, self.model.c
+        x = self.x
         if not self.on_virgin_curve:
             return
-        xi = float(x[4])
-        start = c[kernels.C_A_S] + x[2] / c[kernels.C_C_A]
-        if xi > 1.0 - self.params.onset_fraction or x[3] >= start:
+        if (float(x[4]) > 1.0 - self.params.onset_fraction
+                or x[3] >= self.heating_curve_temperature(1.0)):
             return                  # no motion yet, or the model transforms too
-        target = start + math.acos(min(max(2.0 * xi - 1.0, -1.0), 1.0)) / c[kernels.C_AA]
+        target = self.heating_curve_temperature()
         p = self.P
         r = self.params.onset_std ** 2
         k = p[:, 3] / (p[3, 3] + r)

@@ -56,20 +56,18 @@ class HeatingGovernor:
     def limits(self, ekf: SmaEkf) -> HeatingLimits:
         """Compute the approach and hold caps of the next voltage, in V."""
         p = self.params
-        x, c, m = ekf.x, ekf.model.c, ekf.mem.array
+        x, c = ekf.x, ekf.model.c
         temp = float(x[3])
         kin = p.kinetics_std if ekf.on_virgin_curve else p.calibrated_std
         std = math.sqrt(max(float(ekf.P[3, 3]), 0.0) + kin ** 2)
-        start = c[kernels.C_A_S] + float(x[2]) / c[kernels.C_C_A]
-        xi_m = m[kernels.M_XI_M]
-        if xi_m > 1e-9:              # where the heating curve gives the estimated xi
-            arg = min(max(2.0 * float(x[4]) / xi_m - 1.0, -1.0), 1.0)
-            start += math.acos(arg) / c[kernels.C_AA]
-        h = (1.0 + float(x[5])) * (c[kernels.C_H0] + c[kernels.C_H2] * temp * temp)
-        loss = h * c[kernels.C_LATERAL_AREA] * (temp - c[kernels.C_T_AMB] - float(x[6]))
+        start = ekf.heating_curve_temperature()
+        # the estimator's heat balance: T' = (V^2 / R - loss) / C_heat, so C_heat T'(0 V)
+        # is minus the loss
+        cooling = kernels.derivatives_xi(c, ekf.mem.array, *(float(v) for v in x[:5]), 0.0,
+                                         float(x[5]), float(x[6]))[3]
 
         def voltage(rate: float) -> float:
-            power = loss + c[kernels.C_HEAT_CAPACITY] * rate
+            power = c[kernels.C_HEAT_CAPACITY] * (rate - cooling)
             return min(self.max_voltage,
                        math.sqrt(max(power, 0.0) * c[kernels.C_RESISTANCE]))
 

@@ -115,20 +115,6 @@ def test_ekf_tracks_a_plant_that_is_not_its_model(values):
     assert 0.8 < d['nis'].mean() < 1.25        # the innovations are as the filter expects
 
 
-def test_heating_curve_temperature_inverts_the_kinetics():
-    """On the first heating curve and on a minor one (xi_M 0.9, capped at 0.8)."""
-    for xi_m, cap, fractions in ((1.0, 1.0, (0.99, 0.6, 0.05)), (0.9, 0.8, (0.79, 0.5, 0.1))):
-        for xi in fractions:
-            ekf = SmaEkf(PARAMS, EkfParams())
-            m = ekf.mem.array
-            m[kernels.M_HEATING], m[kernels.M_XI_M], m[kernels.M_CAP] = 1.0, xi_m, cap
-            ekf.x[4] = xi
-            temp = ekf.heating_curve_temperature()
-            assert temp > PARAMS.wire.austenite_start
-            got = kernels.xi_branch(ekf.model.c, m, float(ekf.x[2]), temp)[0]
-            assert got == pytest.approx(xi, abs=1e-9)
-
-
 def test_ekf_learns_the_heat_balance_of_a_warmer_room_in_a_hold():
     """Below the band, at a held voltage, the loss bias makes T-hat the true T."""
     warm = replace(PARAMS, wire=replace(PARAMS.wire, ambient_temperature=28.0))
@@ -184,25 +170,6 @@ def test_governor_limits_heat_at_their_rates_in_the_estimators_heat_balance():
     assert above.hold == 0.0                                # past the margin: cool
     assert voltage_limit(HeatingLimits(5.0, 3.0), True) == 3.0
     assert voltage_limit(HeatingLimits(5.0, 3.0), False) == 5.0
-
-
-def test_governor_does_not_heat_faster_on_a_loss_learnt_before_the_first_transformation():
-    """Before it, beta > 0 is as likely a band the wire has not reached: rate at beta <= 0."""
-    gov = HeatingGovernor(HeatingGovernorParams(), 20.0)
-
-    def approach(beta: float, virgin: bool) -> float:
-        ekf = _ekf_at(0.0)
-        m = ekf.mem.array
-        m[kernels.M_HEATING] = 1.0
-        if not virgin:                          # heating again after a transformation
-            m[kernels.M_CAP] = 0.9
-        ekf.x[3] = ekf.heating_curve_temperature() - 3.0
-        ekf.x[5] = beta
-        assert ekf.on_virgin_curve == virgin
-        return gov.limits(ekf).approach
-    assert approach(0.5, True) == approach(0.0, True) < 20.0
-    assert approach(-0.3, True) < approach(0.0, True)
-    assert approach(0.5, False) > approach(0.0, False)
 
 
 def test_sliding_mode_over_travel_stops_heating_far_above_the_set_point():

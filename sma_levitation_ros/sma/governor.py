@@ -10,9 +10,7 @@ influence move that band by several degC. Two limits, the smaller applies:
 - approach: once T-hat plus ``margin_std`` combined standard deviations (the estimate's
   variance of T plus ``kinetics_std`` before the first transformation, ``calibrated_std``
   after it) reaches the heating curve at the estimated xi, heat at most at ``rate`` in the
-  estimator's heat balance (before the first transformation with the loss-scale error
-  beta taken as at most 0: there T is seen only through the heat balance, and a beta
-  above 0 may as well be a band the wire has not reached yet);
+  estimator's heat balance;
 - hold: while the arm holds its set-point (:meth:`.sliding_mode.SlidingModeController.holding`),
   bring T-hat back to ``hold_margin`` below that curve within ``hold_time``, so that
   holding never transforms the wire further.
@@ -65,9 +63,8 @@ class HeatingGovernor:
         start = ekf.heating_curve_temperature()
         # the estimator's heat balance: T' = (V^2 / R - loss) / C_heat, so C_heat T'(0 V)
         # is minus the loss
-        beta = min(float(x[5]), 0.0) if ekf.on_virgin_curve else float(x[5])
         cooling = kernels.derivatives_xi(c, ekf.mem.array, *(float(v) for v in x[:5]), 0.0,
-                                         beta, float(x[6]))[3]
+                                         float(x[5]), float(x[6]))[3]
 
         def voltage(rate: float) -> float:
             power = c[kernels.C_HEAT_CAPACITY] * (rate - cooling)

@@ -115,6 +115,20 @@ def test_ekf_tracks_a_plant_that_is_not_its_model(values):
     assert 0.8 < d['nis'].mean() < 1.25        # the innovations are as the filter expects
 
 
+def test_heating_curve_temperature_inverts_the_kinetics():
+    """On the first heating curve and on a minor one (xi_M 0.9, capped at 0.8)."""
+    for xi_m, cap, fractions in ((1.0, 1.0, (0.99, 0.6, 0.05)), (0.9, 0.8, (0.79, 0.5, 0.1))):
+        for xi in fractions:
+            ekf = SmaEkf(PARAMS, EkfParams())
+            m = ekf.mem.array
+            m[kernels.M_HEATING], m[kernels.M_XI_M], m[kernels.M_CAP] = 1.0, xi_m, cap
+            ekf.x[4] = xi
+            temp = ekf.heating_curve_temperature()
+            assert temp > PARAMS.wire.austenite_start
+            got = kernels.xi_branch(ekf.model.c, m, float(ekf.x[2]), temp)[0]
+            assert got == pytest.approx(xi, abs=1e-9)
+
+
 def test_ekf_learns_the_heat_balance_of_a_warmer_room_in_a_hold():
     """Below the band, at a held voltage, the loss bias makes T-hat the true T."""
     warm = replace(PARAMS, wire=replace(PARAMS.wire, ambient_temperature=28.0))

@@ -252,6 +252,9 @@ def _cmd_open_loop(args: argparse.Namespace, cfg: Any, programme: str | None) ->
 
     if args.realtime and args.engine != 'ros':
         raise UsageError('--realtime needs --engine ros')
+    if args.compose:
+        raise UsageError('--compose: the open loop has no controllers to compose '
+                         '(sma_excitation keeps its own process)')
     # the params file's sma_excitation section, with the programme of --reference if given
     excitation = replace_flat(cfg.excitation, {} if programme is None
                               else {'programme': programme})   # ParamError: bad programme

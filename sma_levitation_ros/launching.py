@@ -6,8 +6,10 @@ The launch descriptions of the closed loops, for ``ros2 launch``.
 ``launch/sma_arm.launch.py`` and ``launch/plate.launch.py`` return
 :func:`loop_launch_description` of their system. Which nodes run, what each mode sets on
 them and how the loop is started come from :mod:`.interfaces.loops`, the table the runner
-(``sma-levitation run --engine ros``) reads too: every node its own process, the
-simulator held until ``sma_start`` has seen the whole loop in the graph.
+(``sma-levitation run --engine ros``) reads too: every node its own process (with
+``compose:=true``, as ``--compose``, the SMA estimator and controllers in one
+``sma_composed`` process), the simulator held until ``sma_start`` has seen the whole
+loop in the graph.
 
 Needs ``launch`` and ``launch_ros`` (a ROS 2 installation); nothing else in the package
 imports this module.
@@ -25,8 +27,8 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
 
 from .interfaces import executable, SYSTEMS
-from .interfaces.loops import (controllers, loop_nodes, node_settings, recorded_topics,
-                               uses_sim_time)
+from .interfaces.loops import (composition, controllers, loop_nodes, node_settings,
+                               recorded_topics, uses_sim_time)
 from .resources import config_file, PACKAGE
 
 __all__ = ['launch_arguments', 'loop_actions', 'loop_launch_description']
@@ -45,9 +47,25 @@ _CONTROLLER_HELP = {
 }
 
 
+def composes(system: str) -> bool:
+    """Return whether ``system`` has a composed mode (``compose:=true``)."""
+    for controller in controllers(system):
+        try:
+            composition(system, controller)
+        except ValueError:
+            continue
+        return True
+    return False
+
+
 def launch_arguments(system: str) -> list[DeclareLaunchArgument]:
     """Return the launch arguments of ``system``'s loop, with their defaults."""
     _, namespace, params = SYSTEMS[system]
+    compose = DeclareLaunchArgument(
+        'compose', default_value='false', choices=_BOOLEAN if composes(system) else ['false'],
+        description='true: the estimator and the controllers in one process (one executor, '
+                    'the same nodes, parameters and topics)' if composes(system) else
+                    'false only: the loop has no composed mode (its controller is one node)')
     return [
         DeclareLaunchArgument(
             'namespace', default_value=namespace.lstrip('/'),
@@ -67,6 +85,7 @@ def launch_arguments(system: str) -> list[DeclareLaunchArgument]:
         DeclareLaunchArgument(
             'record', default_value='false', choices=_BOOLEAN,
             description="true: also record the loop's topics with sma_record"),
+        compose,
         DeclareLaunchArgument(
             'timeout', default_value=f'{TIMEOUT_S:g}',
             description='seconds the nodes may take to come up (the first launch after a '
@@ -89,10 +108,15 @@ def loop_actions(context: LaunchContext, system: str) -> list[Any]:
     timeout = arg('timeout')
     if not _seconds(timeout):
         raise ValueError(f"timeout: '{timeout}' is not a number of seconds >= 0")
+    composed, members = (composition(system, controller) if arg('compose') == 'true'
+                         else ('', ()))
     actions: list[Any] = []
-    # Composed mode (#19): once the package has its composed executable, a `composed`
-    # argument belongs here: the same nodes and parameters in one process.
     for name in loop_nodes(system, controller):
+        if name in members:         # the composition takes the place of its first node
+            if name == members[0]:
+                actions.append(_composed_node(system, composed, members, namespace,
+                                              params_file, lockstep))
+            continue
         exe = executable(name)
         node = LifecycleNode if exe.lifecycle else Node
         actions.append(node(
@@ -116,6 +140,25 @@ def loop_actions(context: LaunchContext, system: str) -> list[Any]:
                        '--topics', *recorded_topics(system, controller, lockstep)],
             output='screen'))
     return actions
+
+
+def _composed_node(system: str, composed: str, members: tuple[str, ...], namespace: str,
+                   params_file: str, lockstep: bool) -> Any:
+    """
+    Return the one process that runs ``members``.
+
+    It gets no ``name`` (a ``__node`` remap would rename every node in it) and one
+    dictionary of the mode's settings, which its nodes share.
+    """
+    settings: dict[str, Any] = {}
+    for name in members:
+        for key, value in {**node_settings(system, name, lockstep),
+                           'use_sim_time': uses_sim_time(name, lockstep)}.items():
+            if settings.setdefault(key, value) != value:
+                raise ValueError(f'{composed}: {key} differs between its nodes')
+    return Node(package=PACKAGE, executable=composed, namespace=namespace,
+                arguments=['--nodes', ','.join(members)],
+                parameters=[params_file, settings], output='screen')
 
 
 def _seconds(text: str) -> bool:

@@ -148,7 +148,7 @@ def non_finite(value: Any, path: str, bad: list[str]) -> None:
 
 
 def runner_spec(system: str, controller: str, lockstep: bool, duration: float, out: Any,
-                monkeypatch: Any) -> Any:
+                monkeypatch: Any, compose: bool = False) -> Any:
     """
     Return the LoopSpec ``sma-levitation run SYSTEM --engine ros`` builds; nothing runs.
 
@@ -174,7 +174,7 @@ def runner_spec(system: str, controller: str, lockstep: bool, duration: float, o
             cfg = load_sma_config()
             spec = cfg.excitation.programme if controller == 'open-loop' else 'step:40'
             sma_ros.run_sma_ros(cfg, spec, controller, duration, out,
-                                realtime=not lockstep)
+                                realtime=not lockstep, compose=compose)
         else:
             plate_ros.run_plate_ros(load_plate_config(), controller, None, duration, out,
                                     realtime=not lockstep)

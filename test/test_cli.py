@@ -54,6 +54,8 @@ def test_run_writes_timeseries_report_and_figure(tmp_path):
     (['--reference', 'step:40', '--params', 'missing.yaml'], 'missing.yaml'),
     (['--reference', 'step:40', '--compose'], '--compose needs --engine ros'),
     (['--reference', 'step:40', '--realtime'], '--realtime needs --engine ros'),
+    (['--reference', 'voltage', '--controller', 'open-loop', '--engine', 'ros', '--compose'],
+     '--compose: the open loop has no controllers to compose'),
 ])
 def test_usage_errors_are_one_line_exit_2_and_write_nothing(tmp_path, capsys, args, message):
     out = tmp_path / 'never'

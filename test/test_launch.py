@@ -145,17 +145,7 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     spec = runner_spec(system, controller, lockstep, 2.0, launch_tmp / 'run', monkeypatch)
     runner = engine_loop.node_commands(spec)
     assert [n.node_executable for n, _ in nodes] == [name for name, _, _ in runner] + list(TOOLS)
-    for name, ros_args, _ in runner:
-        default = itf.executable(name).node_name
-        fqn, want = _resolved(['--ros-args', *ros_args], default)
-        got_fqn, got = _resolved(launched[name], default)
-        assert got_fqn == fqn == f'{itf.NAMESPACES[system]}/{default}'
-        runner_only = {k for k in want if k in RUNNER_ONLY or k.startswith('qos_overrides.')}
-        assert runner_only >= set(want) ^ set(got), name
-        differ = {k: (want[k], got[k]) for k in set(want) & set(got) - runner_only
-                  if want[k] != got[k]}
-        assert not differ, f'{name}: runner vs launch {differ}'
-        assert got['use_sim_time'] is (lockstep and name != spec.sim)
+    _assert_same_nodes(runner, launched, system, spec)
     # the launch starts the loop as the runner does: the same graph, then the same starts
     argv = launched['sma_start']
     opts = sma_start._parser().parse_args(argv[:argv.index('--ros-args')])
@@ -172,6 +162,45 @@ def test_launch_starts_the_runners_nodes_with_its_parameters(system, controller,
     assert float(record[record.index('--wait') + 1]) == opts.timeout == TIMEOUT_S
 
 
+def _assert_same_nodes(runner, launched, system, spec):
+    """Each node the runner starts has the launch's name, arguments and parameters."""
+    for name, ros_args, args in runner:
+        argv = launched[name]
+        assert argv[:argv.index('--ros-args')] == args, name        # sma_composed --nodes
+        for member in (args[1].split(',') if args else [name]):
+            default = itf.executable(member).node_name
+            fqn, want = _resolved(['--ros-args', *ros_args], default)
+            got_fqn, got = _resolved(argv, default)
+            assert got_fqn == fqn == f'{itf.NAMESPACES[system]}/{default}'
+            runner_only = {k for k in want
+                           if k in RUNNER_ONLY or k.startswith('qos_overrides.')}
+            assert runner_only >= set(want) ^ set(got), member
+            differ = {k: (want[k], got[k]) for k in set(want) & set(got) - runner_only
+                      if want[k] != got[k]}
+            assert not differ, f'{member}: runner vs launch {differ}'
+            assert got['use_sim_time'] is (spec.lockstep and member != spec.sim)
+
+
+@pytest.mark.parametrize('controller', ['smc', 'pid'])
+@pytest.mark.parametrize('lockstep', [True, False])
+def test_compose_starts_the_runners_composition(controller, lockstep, launch_tmp,
+                                                monkeypatch):
+    """compose:=true is --compose: one sma_composed process, the same nodes and parameters."""
+    nodes = _expand([_include('sma', {
+        'controller': controller, 'lockstep': str(lockstep).lower(), 'compose': 'true',
+        'params_file': str(ROOT / itf.SYSTEMS['sma'][2])})])
+    launched = {n.node_executable: argv for n, argv in nodes}
+    spec = runner_spec('sma', controller, lockstep, 2.0, launch_tmp / 'run', monkeypatch,
+                       compose=True)
+    runner = engine_loop.node_commands(spec)
+    assert [n.node_executable for n, _ in nodes] == [name for name, _, _ in runner] + [
+        'sma_start']
+    assert 'sma_composed' in launched and 'sma_ekf' not in launched
+    _assert_same_nodes(runner, launched, 'sma', spec)
+    # no __node remap: it would rename every node of the process
+    assert not any(a.startswith('__node:=') for a in launched['sma_composed'])
+
+
 def test_defaults_and_refusals(launch_tmp):
     nodes = _expand([_include('plate', {})])
     assert [n.node_executable for n, _ in nodes] == ['plate_sim', 'plate_modal_lqr',
@@ -183,6 +212,10 @@ def test_defaults_and_refusals(launch_tmp):
         _expand([_include('plate', {'controller': 'lqr'})])
     with pytest.raises(Exception, match='true'):
         _expand([_include('sma', {'lockstep': 'yes'})])
+    with pytest.raises(ValueError, match='sma_excitation cannot be composed'):
+        _expand([_include('sma', {'controller': 'open-loop', 'compose': 'true'})])
+    with pytest.raises(Exception, match='compose'):      # the plate has no composed mode
+        _expand([_include('plate', {'compose': 'true'})])
     for bad in ('-1', 'soon', 'inf'):
         with pytest.raises(ValueError, match=f"timeout: '{bad}' is not a number of seconds"):
             _expand([_include('sma', {'timeout': bad})])
@@ -300,10 +333,10 @@ def _settled(samples, target, tol, t_from, t_to):
 
 
 @live
-@pytest.mark.parametrize('lockstep', [True, False])
-def test_launched_sma_loop_reaches_the_set_point(lockstep, tmp_path):
+@pytest.mark.parametrize('lockstep, compose', [(True, False), (False, False), (True, True)])
+def test_launched_sma_loop_reaches_the_set_point(lockstep, compose, tmp_path):
     run = _Launched('sma', tmp_path, lockstep=str(lockstep).lower(), record='true',
-                    bag=str(tmp_path / 'bag'))
+                    compose=str(compose).lower(), bag=str(tmp_path / 'bag'))
     try:
         theta = run.samples('/sma_arm/true_state')
         # the shipped reference is a 40 deg step; the 2 % band is 0.8 deg
@@ -317,6 +350,7 @@ def test_launched_sma_loop_reaches_the_set_point(lockstep, tmp_path):
     if lockstep:        # sma_start saw the whole loop first: no sample went unanswered
         assert sim['missed_deadlines'] == '0', sim
     assert 'sma_record: closed' in log and (tmp_path / 'bag' / 'metadata.yaml').is_file()
+    assert ('[sma_composed-' in log) is compose         # one process for the composed nodes
 
 
 @live

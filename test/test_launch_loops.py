@@ -100,6 +100,28 @@ def test_start_parameters_start_at_once_by_default():
         assert spec.default is True, name
 
 
+def test_composition_holds_the_estimator_and_controllers():
+    """--compose and compose:=true: one process for what is neither plant nor started."""
+    assert loops.composition('sma', 'smc') == (
+        'sma_composed', ('sma_ekf', 'sma_sliding_mode', 'sma_stress_pid'))
+    assert loops.composition('sma', 'pid') == ('sma_composed', ('sma_ekf', 'sma_position_pid'))
+    for system, controller in LOOPS:
+        nodes = loops.loop_nodes(system, controller)
+        try:
+            name, members = loops.composition(system, controller)
+        except ValueError as exc:
+            assert system == 'plate' or 'sma_excitation' in nodes, exc
+            continue
+        held = set(loops.started_nodes(system, False, controller))
+        assert set(members) == set(nodes) - held, (system, controller)
+        assert set(members) <= set(next(c for c in itf.COMPOSITIONS
+                                        if c.name == name).composable)
+    with pytest.raises(ValueError, match='sma_excitation cannot be composed'):
+        loops.composition('sma', 'open-loop')
+    with pytest.raises(ValueError, match='plate: no composed mode'):
+        loops.composition('plate', 'modal-lqr')
+
+
 def test_recorded_topics_have_a_publisher_in_the_mode():
     """sma_record --topics waits for each: pid has no stress set-point, real time no /clock."""
     smc = loops.recorded_topics('sma', 'smc', True)

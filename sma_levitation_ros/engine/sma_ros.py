@@ -19,7 +19,8 @@ from .common import fill_stats, read_bag, RosRunError, RosRunStats, stamp_ns, un
 from .loop import free_domain_id, LoopSpec, run_loop
 from .processes import Placement
 from ..interfaces import NAMESPACES, published_topics, topic_classes
-from ..interfaces.loops import graph_needs, loop_nodes, node_settings, started_nodes
+from ..interfaces.loops import (composition, graph_needs, loop_nodes, node_settings,
+                                started_nodes)
 from ..params import format_params_yaml, replace_flat
 from ..sma.closed_loop import COLUMNS
 from ..sma.config import SmaConfig
@@ -82,7 +83,8 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     :param compose: the estimator and the controllers in one ``sma_composed`` process
         (one executor, the same nodes and topics) instead of one process each.
 
-    :raises ValueError: unknown controller.
+    :raises ValueError: unknown controller, or ``compose`` with the open loop (its
+        ``sma_excitation`` keeps its own process).
     :raises RosRunError: a node died, the graph did not form, or the run did not finish.
     """
     lockstep = not realtime
@@ -93,7 +95,6 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
     params_file.write_text(format_params_yaml(sections, comments=False))
     domain = free_domain_id() if domain_id is None else domain_id
     names = loop_nodes('sma', controller)
-    control = [n for n in names if n not in ('sma_arm_sim', 'sma_setpoint')]
     n_samples = int(round(duration * cfg.sim.sample_rate)) + 1
     stats = RosRunStats()
     # real time: the trajectory's t = 0 is the simulator's start; true_state is published
@@ -105,7 +106,7 @@ def run_sma_ros(cfg: SmaConfig, spec: str, controller: str, duration: float, out
                       sample_topic='true_state', n_samples=n_samples, duration=duration,
                       lockstep=lockstep, domain=domain, start_timeout=start_timeout,
                       placement=dict(placement or {}), graph_settle_s=graph_settle_s,
-                      compose=control if compose else ()),
+                      compose=composition('sma', controller)[1] if compose else ()),
              stats)
     table, diags = bag_to_table(out / 'bag', lockstep=lockstep,
                                 n_samples=n_samples if lockstep else None)

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from . import endpoints, executable, PUB, SUB, TOPICS
+from . import COMPOSITIONS, endpoints, executable, PUB, SUB, TOPICS
 
 __all__ = ['LOOPS', 'START_PARAMETER', 'controllers', 'loop_nodes', 'simulator',
-           'started_nodes', 'node_settings', 'uses_sim_time', 'graph_needs',
+           'started_nodes', 'composition', 'node_settings', 'uses_sim_time', 'graph_needs',
            'recorded_topics']
 
 #: system -> controller -> the node executables of its loop, simulator first; the first
@@ -86,6 +86,28 @@ def started_nodes(system: str, lockstep: bool,
     sim = simulator(system)
     return (sim,) + (() if lockstep else
                      tuple(n for n in nodes if n in START_PARAMETER and n != sim))
+
+
+def composition(system: str, controller: str) -> tuple[str, tuple[str, ...]]:
+    """
+    Return the composed executable and the nodes it holds in ``controller``'s loop.
+
+    The loop's estimator and controllers: every node but the simulator and those started
+    through ``~/start`` (:data:`START_PARAMETER`), which keep their own processes.
+
+    :raises ValueError: the system has no composition, or a node of the loop cannot be
+        composed (the message names it).
+    """
+    nodes = [n for n in loop_nodes(system, controller) if n not in START_PARAMETER]
+    for comp in COMPOSITIONS:
+        if set(nodes) & set(comp.composable):
+            outside = [n for n in nodes if n not in comp.composable]
+            if outside:
+                raise ValueError(f'{system} {controller}: {", ".join(outside)} cannot be '
+                                 f'composed ({comp.name} holds {", ".join(comp.composable)})')
+            return comp.name, tuple(nodes)
+    raise ValueError(f'{system}: no composed mode (only '
+                     f'{", ".join(c.name for c in COMPOSITIONS)})')
 
 
 def uses_sim_time(node: str, lockstep: bool) -> bool:

@@ -150,6 +150,9 @@ def test_position_pid_baseline_runs_over_dds(tmp_path):
     assert commands < 1e-6                                   # measured 5e-14 V
     assert np.isnan(table['sigma_ref']).all()               # no stress loop in this one
     assert stats.missed_deadlines == stats.resent_samples
+    # no controller waits for the EKF here: it still fuses every sample, as the core does
+    assert stats.recorded['/sma_arm/temperature_estimate'] == len(core['t'])
+    assert np.abs(table['T_hat'] - core['T_hat']).max() < 1e-6
 
 
 def _write_realtime_bag(bag: Path, efforts: list[float | None], commands: list[float]

@@ -92,9 +92,13 @@ class QosProfile:
     overridable: bool
     why: str
 
+    def history_depth(self) -> str:
+        """Return e.g. ``keep_last 100``, or ``keep_all`` (its depth is not used)."""
+        return self.history if self.history == 'keep_all' else f'{self.history} {self.depth}'
+
     def summary(self) -> str:
         """Return e.g. ``reliable, transient_local, keep_last 100``."""
-        return f'{self.reliability}, {self.durability}, {self.history} {self.depth}'
+        return f'{self.reliability}, {self.durability}, {self.history_depth()}'
 
 
 #: every QoS profile of an endpoint: the nodes build theirs from these (nodes/qos.py)
@@ -108,6 +112,11 @@ QOS: dict[str, QosProfile] = {
         'control inputs in lockstep: a node acts on the newest sample, none is lost, not '
         "even one published before this reader matched its writer (the package's writers "
         'keep it; a volatile writer does not match)'),
+    'measurement': QosProfile(
+        'reliable', 'transient_local', 'keep_all', 1, True,
+        "the EKF's measurements in lockstep: it fuses every sample in order, also where no "
+        'controller waits for its estimate (the position-PID baseline), so it may lag the '
+        'loop but drops none'),
     'control_rt': QosProfile(
         'best_effort', 'volatile', 'keep_last', 1, True,
         'control inputs in real time: a reliable reader would hold every later sample back '
@@ -346,7 +355,9 @@ EXECUTABLES: tuple[Executable, ...] = (
          'voltage; heating governor',
          _pubs('state_estimate', 'stress_estimate', 'temperature_estimate',
                'heat_balance_estimate', 'heating_limit') + (_DIAG_PUB,)
-         + _subs('joint_states', 'wire_voltage'), deactivate=_STOP_OUTPUT),
+         + (Endpoint('joint_states', SUB, 'measurement', LOCKSTEP),
+            Endpoint('joint_states', SUB, 'control_rt', REALTIME))
+         + _subs('wire_voltage'), deactivate=_STOP_OUTPUT),
     _exe('sma_sliding_mode', 'sma', 'sma_sliding_mode', 'SmaSlidingModeNode',
          SmaSlidingModeConfig,
          'eq. 14: angle set-point + estimate → stress set-point; the heating limit that '

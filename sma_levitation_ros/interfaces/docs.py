@@ -290,7 +290,7 @@ def render_interfaces() -> str:
             'rclpy QoS parameters (see "Overriding QoS" below).', '']
     out += _table(('profile', 'reliability', 'durability', 'history, depth', 'overridable',
                    'what for'),
-                  [(_code(k), q.reliability, q.durability, f'{q.history} {q.depth}',
+                  [(_code(k), q.reliability, q.durability, q.history_depth(),
                     'yes' if q.overridable else 'no', q.why)
                    for k, q in QOS.items()])
     out += ['', '## Nodes', '',

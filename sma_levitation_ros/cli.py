@@ -113,6 +113,8 @@ def _parser() -> _Parser:
     fsma.add_argument('--out', required=True, type=Path, metavar='DIR')
     fsma.add_argument('--duration-scale', type=float, default=1.0,
                       help='shorten every run by this factor (default 1)')
+    fsma.add_argument('--jobs', type=_count, default=0, metavar='J',
+                      help='processes (default: one per core)')
     _common(fsma)
     fplate = fig_sys.add_parser('plate', help='Figs. 5-9 of the plate paper, the '
                                 "closed loops' elastic mode and what the tilt changes "
@@ -387,10 +389,12 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
 
 
 def _cmd_figures(args: argparse.Namespace, cfg: Any) -> int:
+    import os
     from .sma.figures import make_paper_figures
     if not (math.isfinite(args.duration_scale) and 0.05 <= args.duration_scale <= 10.0):
         raise UsageError(f'--duration-scale {args.duration_scale} is outside [0.05, 10]')
-    result = make_paper_figures(cfg, args.out, duration_scale=args.duration_scale)
+    result = make_paper_figures(cfg, args.out, duration_scale=args.duration_scale,
+                                jobs=args.jobs or os.cpu_count() or 1)
     print(f'{len(result)} figures in {args.out}')
     return 0
 

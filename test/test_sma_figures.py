@@ -34,7 +34,7 @@ def assert_png(path: Path) -> None:
 def figures(tmp_path_factory):
     """Every figure at full length: the README's numbers (the plots cost more than the runs)."""
     out = tmp_path_factory.mktemp('figures')
-    return out, make_paper_figures(SmaConfig(), out)
+    return out, make_paper_figures(SmaConfig(), out, jobs=2)
 
 
 def test_every_figure_is_written(figures):
@@ -153,6 +153,20 @@ def test_only_makes_the_named_figures(tmp_path):
     assert set(result) == {'fig02_static_stress'}
     with pytest.raises(ValueError, match="unknown figure 'fig99'"):
         make_paper_figures(SmaConfig(), tmp_path, only=['fig99'])
+
+
+def test_jobs_do_not_change_the_numbers(tmp_path):
+    """The figures built side by side in worker processes are the ones built in turn."""
+    names = ['fig05_smc_vs_pid', 'fig10_ramp']
+    alone = make_paper_figures(SmaConfig(), tmp_path / 'a', only=names, duration_scale=0.2)
+    pooled = make_paper_figures(SmaConfig(), tmp_path / 'b', only=names, duration_scale=0.2,
+                                jobs=2)
+    assert set(alone) == set(pooled) == set(names)
+    for name in names:
+        a, b = dict(alone[name]), dict(pooled[name])
+        assert a.pop('path') != b.pop('path')
+        assert a == b, name
+        assert_png(tmp_path / 'b' / f'{name}.png')
 
 
 def test_bad_duration_scale(tmp_path):

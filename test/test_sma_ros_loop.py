@@ -103,7 +103,7 @@ def test_bag_is_rosbag2_mcap_v9_with_the_contract_topics(ros_run):
     assert 150e6 < msgs[-1].fluid_pressure < 200e6
 
 
-@pytest.mark.parametrize('deg', [20.0, 60.0])
+@pytest.mark.parametrize('deg', [60.0])      # the hottest step (40 deg: ros_run)
 def test_step_targets_hold_through_the_nodes(tmp_path, deg):
     table, stats = run_sma_ros(SmaConfig(), f'step:{deg:g}', 'smc', 3.5, tmp_path / 'run')
     m = step_metrics(table['t'], table['theta'], math.radians(deg), 0.0, tail=0.5)

@@ -475,7 +475,7 @@ FIGURES = tuple(_BUILDERS)
 
 
 def make_paper_figures(cfg: SmaConfig, out_dir: Path, *, duration_scale: float = 1.0,
-                       only: Sequence[str] | None = None) -> dict[str, dict]:
+                       only: Sequence[str] | None = None, jobs: int = 1) -> dict[str, dict]:
     """
     Regenerate the paper's Figs. 2 and 4-16 in simulation.
 
@@ -489,6 +489,8 @@ def make_paper_figures(cfg: SmaConfig, out_dir: Path, *, duration_scale: float =
     :param duration_scale: factor on every closed-loop run's duration (> 0; e.g. 0.3 for
         a quick test). The open-loop runs of Fig. 4 always last 12 s.
     :param only: names of :data:`FIGURES` to make (default: all).
+    :param jobs: processes that build figures side by side (each run is deterministic,
+        so the numbers do not depend on it).
 
     :return: ``{name: {'path': str, ...key numbers}}``. Angles in deg, stresses in MPa,
         temperatures in degC, times in s; step metrics (2 % band) are
@@ -505,17 +507,30 @@ def make_paper_figures(cfg: SmaConfig, out_dir: Path, *, duration_scale: float =
     unknown = sorted(set(names) - set(FIGURES))
     if unknown:
         raise ValueError(f'unknown figure {unknown[0]!r}; known: {", ".join(FIGURES)}')
-    run = _Runner(cfg, duration_scale)
+    _Runner(cfg, duration_scale)                # refuses a bad duration_scale first
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    result: dict[str, dict] = {}
-    for name, build in _BUILDERS.items():
-        if name not in names:
-            continue
-        path = out_dir / f'{name}.png'
-        numbers = build(run, path)
-        result[name] = {'path': str(path), **numbers}
-    result = json_safe(result)
+    todo = [(cfg, duration_scale, name, out_dir) for name in FIGURES if name in names]
+    if jobs <= 1 or len(todo) <= 1:
+        run = _Runner(cfg, duration_scale)
+        built = [_build(name, path, run) for _, _, name, path in todo]
+    else:
+        import multiprocessing as mp
+        with mp.get_context('fork').Pool(min(jobs, len(todo))) as pool:
+            built = pool.starmap(_build_alone, todo, chunksize=1)
+    result = json_safe(dict(built))
     (out_dir / 'figures.json').write_text(json.dumps(result, indent=2, allow_nan=False)
                                           + '\n')
     return result
+
+
+def _build(name: str, out_dir: Path, run: _Runner) -> tuple[str, dict[str, Any]]:
+    """Build figure ``name`` into ``out_dir``; return its name and numbers."""
+    path = out_dir / f'{name}.png'
+    return name, {'path': str(path), **_BUILDERS[name](run, path)}
+
+
+def _build_alone(cfg: SmaConfig, duration_scale: float, name: str, out_dir: Path
+                 ) -> tuple[str, dict[str, Any]]:
+    """:func:`_build` with a runner of its own (in a worker process)."""
+    return _build(name, out_dir, _Runner(cfg, duration_scale))

@@ -37,6 +37,9 @@ from sma_levitation_ros.nodes.runtime import make_executor
 import yaml
 
 try:
+    # launch_ros first: the repository's launch/ folder is importable as a namespace
+    # package `launch`, whose error would not name what is missing
+    import launch_ros  # noqa: F401
     from launch import LaunchContext, LaunchDescription
     from launch.actions import GroupAction, IncludeLaunchDescription
     from launch.launch_description_sources import PythonLaunchDescriptionSource

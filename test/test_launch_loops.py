@@ -122,6 +122,27 @@ def test_composition_holds_the_estimator_and_controllers():
         loops.composition('plate', 'modal-lqr')
 
 
+def test_a_run_picks_a_domain_no_participant_here_holds(monkeypatch):
+    """Two runs side by side on one machine get different domains."""
+    held = engine_loop.free_domain_id()
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=held)
+    node = Node('holder', context=context)
+    try:
+        assert engine_loop.domain_in_use(held)
+        other = next(d for d in engine_loop.DOMAINS
+                     if d != held and not engine_loop.domain_in_use(d))
+        monkeypatch.setattr(engine_loop, 'DOMAINS', (held, other))
+        assert {engine_loop.free_domain_id() for _ in range(10)} == {other}
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    deadline = time.monotonic() + 5.0                     # free again once it is gone
+    while engine_loop.domain_in_use(held) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not engine_loop.domain_in_use(held)
+
+
 def test_recorded_topics_have_a_publisher_in_the_mode():
     """sma_record --topics waits for each: pid has no stress set-point, real time no /clock."""
     smc = loops.recorded_topics('sma', 'smc', True)

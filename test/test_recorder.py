@@ -12,7 +12,6 @@ ended, also when a test fails.
 from __future__ import annotations
 
 from pathlib import Path
-import random
 import shutil
 import signal
 import subprocess
@@ -29,6 +28,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability, QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+from sma_levitation_ros.engine.loop import free_domain_id
 from sma_levitation_ros.engine.processes import ros_env
 from sma_levitation_ros.engine.recorder import BagRecorder, RecorderError
 from sma_levitation_ros.engine.reindex import reindex, ReindexError
@@ -102,7 +102,7 @@ class Probe:
 
 @pytest.fixture
 def probe(tmp_path: Path) -> Iterator[Probe]:
-    p = Probe(random.SystemRandom().randint(1, 101), tmp_path)
+    p = Probe(free_domain_id(), tmp_path)
     try:
         yield p
     finally:
@@ -371,7 +371,7 @@ def test_bag_recorder_in_process_flushes_and_drains(tmp_path: Path) -> None:
     from sma_levitation_ros.nodes.runtime import make_executor
 
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=random.SystemRandom().randint(1, 101))
+    rclpy.init(context=context, domain_id=free_domain_id())
     node = Node('recorder', namespace='/ip', context=context)
     executor = make_executor(context)
     executor.add_node(node)
@@ -415,7 +415,7 @@ def test_bag_time_is_the_recorders_clock(tmp_path: Path) -> None:
     from sma_levitation_ros.nodes.runtime import make_executor
 
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=random.SystemRandom().randint(1, 101))
+    rclpy.init(context=context, domain_id=free_domain_id())
     sim = Node('sim_recorder', namespace='/bt', context=context,
                parameter_overrides=[Parameter('use_sim_time', value=True)])
     wall = Node('wall_recorder', namespace='/bt', context=context)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import os
 from pathlib import Path
 import random
+import socket
 import time
 from typing import Any, Callable, Mapping, Sequence
 
@@ -46,9 +47,35 @@ def history_params(publishes: Mapping[str, Sequence[str]], namespace: str,
     return '\n'.join(lines) + '\n'
 
 
+#: the domains runs choose from: clear of the default 0 and of the suite's own (120..230)
+DOMAINS = range(1, 102)
+
+
+def domain_in_use(domain: int) -> bool:
+    """
+    Return whether a DDS participant on this machine holds ``domain``.
+
+    The first participant of a domain binds its metatraffic unicast port (RTPS port
+    mapping: 7400 + 250 domain + 10) exclusively; a bind that fails means it is taken.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        try:
+            probe.bind(('', 7400 + 250 * domain + 10))
+        except OSError:
+            return True
+    return False
+
+
 def free_domain_id() -> int:
-    """Pick a domain for this run (tests run several; 1..101 stay clear of the default 0)."""
-    return random.Random(os.getpid() ^ time.monotonic_ns()).randint(1, 101)
+    """
+    Pick a domain for this run, at random among :data:`DOMAINS` not in use here.
+
+    Runs side by side on one machine (tests, studies) then do not see each other's nodes;
+    when every domain is taken, any one.
+    """
+    order = list(DOMAINS)
+    random.Random(os.getpid() ^ time.monotonic_ns()).shuffle(order)
+    return next((d for d in order if not domain_in_use(d)), order[0])
 
 
 def call_start(node: Node, executor: Any, target: str, timeout: float) -> None:

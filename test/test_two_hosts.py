@@ -52,10 +52,6 @@ DURATION_S = 3.5                     # settling <= 3 s stays checkable (0.5 s ta
 N_SAMPLES = 3501
 HOST_B_NODES = ('sma_setpoint', 'sma_ekf', 'sma_sliding_mode', 'sma_stress_pid')
 RUN_TIMEOUT_S = 120.0
-#: the nodes' endpoints match later than the runner sees them: with the engine's default
-#: 1 s the first sample's command was lost in 3 of 6 runs (2 cores at load 4-10), with 4 s
-#: in none of 6
-GRAPH_SETTLE_S = 4.0
 
 
 # ---------------------------------------------------------------- the hook, no root needed
@@ -382,8 +378,7 @@ def _runner_main(argv: list[str]) -> int:
     out, args = Path(argv[0]), json.loads(argv[1])
     where = Placement(tuple(args['prefix']), args['env'])
     table, stats = run_sma_ros(SmaConfig(), args['spec'], 'smc', args['duration'], out,
-                               placement={name: where for name in args['nodes']},
-                               graph_settle_s=GRAPH_SETTLE_S)
+                               placement={name: where for name in args['nodes']})
     np.savez(out / 'table.npz', **table)
     (out / 'stats.json').write_text(json.dumps(stats.as_dict()))
     return 0

@@ -13,6 +13,7 @@ from sma_levitation_ros.control.setpoints import parse_reference
 from sma_levitation_ros.sma.closed_loop import simulate
 from sma_levitation_ros.sma.config import SmaConfig
 from sma_levitation_ros.sma.figures import FIGURES, make_paper_figures, plot_timeseries
+from untraced import untraced
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 EXPECTED = (
@@ -34,7 +35,8 @@ def assert_png(path: Path) -> None:
 def figures(tmp_path_factory):
     """Every figure at full length: the README's numbers (the plots cost more than the runs)."""
     out = tmp_path_factory.mktemp('figures')
-    return out, make_paper_figures(SmaConfig(), out, jobs=2)
+    with untraced():
+        return out, make_paper_figures(SmaConfig(), out, jobs=2)
 
 
 def test_every_figure_is_written(figures):
@@ -157,7 +159,7 @@ def test_only_makes_the_named_figures(tmp_path):
 
 def test_jobs_do_not_change_the_numbers(tmp_path):
     """The figures built side by side in worker processes are the ones built in turn."""
-    names = ['fig05_smc_vs_pid', 'fig10_ramp']
+    names = ['fig02_static_stress', 'fig10_ramp']
     alone = make_paper_figures(SmaConfig(), tmp_path / 'a', only=names, duration_scale=0.2)
     pooled = make_paper_figures(SmaConfig(), tmp_path / 'b', only=names, duration_scale=0.2,
                                 jobs=2)

@@ -205,8 +205,10 @@
       initial_std_ambient: 0.0
       # the first transformation from fully martensitic measures T on the heating curve with this standard deviation (0: off) [degC]; range [0, 50]
       onset_std: 1.0
+      # process noise density on xi before the first transformation once T-hat is past the heating curve's start (the filter predicts no transformation until it sees one) [1/s]; range [0, 100]
+      onset_q_fraction: 0.0001
       # how far xi must fall below 1, unexplained by the model, to count as that first transformation; range [0.0001, 0.5]
-      onset_fraction: 0.003
+      onset_fraction: 0.005
       # largest correction of T by one measurement (the whole correction is scaled down to it); 0: unbounded [degC]; range [0, 100]
       max_temperature_step: 0.2
       # innovation gate in standard deviations; range [1, 1000]

@@ -153,6 +153,50 @@ def test_ekf_learns_the_heat_balance_of_a_warmer_room_in_a_hold():
     assert abs(temp - 20.0 - (true_t - 20.0)) < abs(true_t - 20.0)
 
 
+def test_ekf_in_a_colder_room_places_t_hat_on_the_curve_at_the_first_transformation():
+    """
+    A wire 10 degC colder than the model reaches the band later than T-hat does.
+
+    Before the first transformation the filter predicts none, so xi-hat and beta-hat stay
+    put while the wire does not move; when it moves, T-hat comes down onto the curve.
+    """
+    cold = replace(PARAMS, wire=replace(PARAMS.wire, ambient_temperature=10.0))
+    plant = SmaArmPlant(cold, SensorParams(seed=3))
+    ekf = SmaEkf(PARAMS, EkfParams())
+    volts, onset, worst = 11.0, None, 0.0          # about 50 degC/s through the band
+    for k in range(int(3.0 / DT)):
+        y = plant.measure()
+        if k:
+            ekf.predict(volts, DT)
+        ekf.update(y)
+        if onset is None and ekf.health.onset_corrections:
+            onset = (plant.x[3], float(ekf.x[3]), plant.xi)
+        if onset is None:                           # T-hat runs about 10 degC ahead
+            worst = max(worst, abs(float(ekf.x[5])), 1.0 - ekf.xi)
+        plant.step(volts, DT)
+        if plant.xi < 0.9:
+            break
+    assert onset is not None, 'the first transformation was not seen'
+    true_t, t_hat, xi = onset
+    print(f'onset at T {true_t:.2f} C, T-hat {t_hat:.2f} C, xi {xi:.4f}; '
+          f'largest |beta|, 1 - xi-hat before it: {worst:.3f}')
+    assert xi > 0.98                                # seen at the start of the motion
+    assert abs(t_hat - true_t) < 2.0                # not the 10 degC it ran ahead
+    assert worst < 0.1                              # main: beta-hat 0.8, xi-hat 0.98
+    assert ekf.health.onset_corrections == 1
+    assert abs(float(ekf.x[3]) - plant.x[3]) < 3.0  # and it keeps T-hat there
+
+
+def test_a_colder_room_at_a_small_step_meets_the_targets():
+    """Ambient 10 degC (model 20) at 20 deg: T-hat ahead of the wire must not heat past it."""
+    rows = run_cases(SmaConfig(), [c for c in corner_cases((20.0,))
+                                   if c.label == 'ambient_degC=10'], jobs=1)
+    r, = rows
+    print(f"settle {r['settling_time_s']:.2f} s, overshoot {r['overshoot_percent']:.2f} %")
+    assert r['passed']
+    assert r['overshoot_percent'] <= 5.0 and r['settling_time_s'] <= 4.0
+
+
 # ------------------------------------------------------------------ the governor
 
 def _ekf_at(temp: float, xi: float = 1.0) -> SmaEkf:

@@ -10,6 +10,7 @@ convective loss is scaled by 1 + beta and the ambient temperature offset by delt
 model, or a room warmer or colder, is learned from the motion instead of biasing T and
 sigma. The wire starts at the ambient temperature: the initial uncertainty of T and
 delta is one (fully correlated), so the first transformation also corrects the ambient.
+Until that first transformation is seen the filter predicts none (:meth:`SmaEkf._onset`).
 The martensite fraction xi *is* a filter state (with process
 noise): in the flat parts of the hysteresis (a minor loop retracing) the kinetics do
 not tie xi to (sigma, T), and a filter holding xi = f(sigma, T) then has no way to
@@ -95,6 +96,13 @@ class SmaEkf:
         self.last_innovation = 0.0
         self.last_nis = 0.0
         self._gated_run = 0
+        # Until the first transformation is seen (onset correction on) the filter predicts
+        # none: a transformation the model predicts but a colder wire does not make would
+        # be explained by xi and the loss (wrongly) instead of by T. Past the model's band
+        # start xi has the process noise onset_q_fraction, so it follows the first motion.
+        self._onset_seen = self.params.onset_std <= 0.0
+        self._c_no_onset = self.model.c.copy()
+        self._c_no_onset[kernels.C_A_S] = math.inf
 
     @property
     def xi(self) -> float:
@@ -118,8 +126,12 @@ class SmaEkf:
         if not (math.isfinite(voltage) and math.isfinite(dt)) or dt <= 0.0:
             self.health.rejected_inputs += 1
             return False
-        if kernels.ekf_predict(self.model.c, self.mem.array, self.x, self.P, self._q,
-                               self.params.q_fraction, float(voltage), float(dt), self.substeps,
+        c = self.model.c if self._onset_seen else self._c_no_onset
+        qf = self.params.q_fraction
+        if not self._onset_seen and self.x[3] >= self.heating_curve_temperature(1.0):
+            qf = self.params.onset_q_fraction   # the band may start here: xi follows fast
+        if kernels.ekf_predict(c, self.mem.array, self.x, self.P, self._q,
+                               qf, float(voltage), float(dt), self.substeps,
                                self._work):
             return True
         self.health.resets += 1
@@ -189,22 +201,24 @@ class SmaEkf:
 
     def _onset(self) -> None:
         """
-        Place T on the heating curve when the wire transforms while the model says it cannot.
+        Place T on the heating curve at the first transformation from fully martensitic.
 
-        On the virgin heating curve (fully martensitic, no transformation since), the
-        filter explains the first unexpected motion by xi; xi then lies below the curve's
-        value at the model's T, which is below the band: the wire must be hotter (or
-        transform earlier) than the model thought. T is measured as the curve's
-        temperature for that xi, with variance onset_std^2; its correlation with the
-        ambient offset (the wire started at ambient) corrects that too.
+        Until then the filter predicts no transformation, so on the virgin heating curve
+        (fully martensitic, no transformation since) the first motion is explained by xi
+        alone, wherever T-hat is: below the band (the wire is hotter, or transforms
+        earlier, than the model thought) or already inside it (a colder wire). T is
+        measured as the curve's temperature for that xi, with variance onset_std^2; its
+        correlation with the ambient offset (the wire started at ambient) corrects that
+        too. Afterwards the model's kinetics predict, and a T-hat on or past the curve's
+        start is no onset.
         """
         x = self.x
-        if not self.on_virgin_curve:
-            return
-        if (float(x[4]) > 1.0 - self.params.onset_fraction
-                or x[3] >= self.heating_curve_temperature(1.0)):
-            return                  # no motion yet, or the model transforms too
+        if not self.on_virgin_curve or float(x[4]) > 1.0 - self.params.onset_fraction:
+            return                  # no motion yet
         target = self.heating_curve_temperature()
+        if self._onset_seen and x[3] >= self.heating_curve_temperature(1.0):
+            return                  # the model transforms too
+        self._onset_seen = True
         p = self.P
         r = self.params.onset_std ** 2
         k = p[:, 3] / (p[3, 3] + r)

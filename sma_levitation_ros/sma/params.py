@@ -290,7 +290,10 @@ class EkfParams(Params):
     onset_std: float = param(1.0, unit='degC', lo=0.0, hi=50.0, description=(
         'the first transformation from fully martensitic measures T on the heating curve '
         'with this standard deviation (0: off)'))
-    onset_fraction: float = param(0.003, unit='', lo=1e-4, hi=0.5, description=(
+    onset_q_fraction: float = param(1e-4, unit='1/s', lo=0.0, hi=100.0, description=(
+        'process noise density on xi before the first transformation once T-hat is past '
+        "the heating curve's start (the filter predicts no transformation until it sees one)"))
+    onset_fraction: float = param(0.005, unit='', lo=1e-4, hi=0.5, description=(
         'how far xi must fall below 1, unexplained by the model, to count as that first '
         'transformation'))
     max_temperature_step: float = param(0.2, unit='degC', lo=0.0, hi=100.0, description=(

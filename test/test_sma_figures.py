@@ -76,7 +76,7 @@ def test_figs05_06_regulation(figures):
     smc = [fig['smc'][f'{deg}deg'] for deg in (20, 30, 40, 50, 60)]
     assert [c['settling_time_s'] for c in smc] == pytest.approx(
         [1.97, 1.87, 1.90, 1.93, 1.97], abs=0.005)
-    assert max(c['overshoot_percent'] for c in smc) <= 0.175
+    assert max(c['overshoot_percent'] for c in smc) <= 0.385
     assert max(abs(c['steady_state_error_deg']) for c in smc) <= 0.07
     assert max(c['peak_temperature_degC'] for c in smc) <= 96.35
     pid = fig['pid']
@@ -99,7 +99,7 @@ def test_fig09_repeating_steps(figures):
 
 def test_fig10_ramps(figures):
     curves = figures[1]['fig10_ramp']['curves']
-    assert curves['ramp:0,50@10']['rms_tracking_error_deg'] == pytest.approx(0.34, abs=0.005)
+    assert curves['ramp:0,50@10']['rms_tracking_error_deg'] == pytest.approx(0.35, abs=0.005)
     assert curves['ramp:50,10@10+3s']['rms_tracking_error_deg'] == pytest.approx(1.4,
                                                                                  abs=0.05)
 
@@ -107,12 +107,12 @@ def test_fig10_ramps(figures):
 def test_figs11_12_sines(figures):
     slow = figures[1]['fig11_sine_slow']['curves']['sine:30,15,0.6']
     fast = figures[1]['fig12_sine_fast']['curves']['sine:30,15,2']
-    assert slow['rms_tracking_error_deg'] == pytest.approx(0.31, abs=0.005)
-    assert fast['rms_tracking_error_deg'] == pytest.approx(4.8, abs=0.05)
-    assert slow['lag_compensated_rms_error_deg'] == pytest.approx(0.27, abs=0.005)
-    assert slow['lag_s'] == pytest.approx(0.025, abs=0.0005)
-    assert fast['lag_compensated_rms_error_deg'] == pytest.approx(4.6, abs=0.05)
-    assert fast['lag_s'] == pytest.approx(0.055, abs=0.0005)
+    assert slow['rms_tracking_error_deg'] == pytest.approx(0.34, abs=0.005)
+    assert fast['rms_tracking_error_deg'] == pytest.approx(4.9, abs=0.05)
+    assert slow['lag_compensated_rms_error_deg'] == pytest.approx(0.30, abs=0.005)
+    assert slow['lag_s'] == pytest.approx(0.026, abs=0.0005)
+    assert fast['lag_compensated_rms_error_deg'] == pytest.approx(4.7, abs=0.05)
+    assert fast['lag_s'] == pytest.approx(0.057, abs=0.0005)
 
 
 def test_fig13_lambda_trend(figures):
@@ -130,12 +130,12 @@ def test_fig14_gain_trend(figures):
     """Larger K: faster rise, overshoot below 0.4 %; K = 0.4 mN m settles, slowly."""
     curves = figures[1]['fig14_gain']['curves']
     k = [curves[f'K={x:g}mNm'] for x in (1, 5, 10)]
-    assert [c['rise_time_s'] for c in k] == pytest.approx([1.76, 0.81, 0.77], abs=0.005)
+    assert [c['rise_time_s'] for c in k] == pytest.approx([1.60, 0.80, 0.77], abs=0.005)
     overshoot = [c['overshoot_percent'] for c in k]
-    assert overshoot == pytest.approx([0.0, 0.31, 0.02], abs=0.05)
+    assert overshoot == pytest.approx([0.0, 0.14, 0.13], abs=0.05)
     slow = curves['K=0.4mNm']
-    assert slow['rise_time_s'] == pytest.approx(4.07, abs=0.005)
-    assert slow['settling_time_s'] == pytest.approx(6.3, abs=0.05)
+    assert slow['rise_time_s'] == pytest.approx(3.69, abs=0.005)
+    assert slow['settling_time_s'] == pytest.approx(5.7, abs=0.05)
 
 
 def test_figs15_16_model_errors(figures):

@@ -136,10 +136,12 @@ def one(case: str, k: int, seed: int, out: Path) -> dict[str, Any]:
         if name == 'transformation_shift':
             truth = true[TEMPS[0]] - prior[TEMPS[0]]
             errors[name] = {'error': e['value'] - truth, 'ci': e['ci95_halfwidth'],
-                            'unit': 'degC'}
+                            'ci_data': e['ci95_halfwidth_data_only'], 'unit': 'degC'}
         else:
             errors[name] = {'error': 100.0 * (e['value'] / true[name] - 1.0),
-                            'ci': 100.0 * e['ci95_halfwidth'] / true[name], 'unit': '%'}
+                            'ci': 100.0 * e['ci95_halfwidth'] / true[name],
+                            'ci_data': 100.0 * e['ci95_halfwidth_data_only'] / true[name],
+                            'unit': '%'}
     fitted_model = flatten(load_sma_config(folder / 'fit' / 'arm.yaml').ekf.model)
     temps = {t: fitted_model[t] - true[t] for t in TEMPS + ('wire.ambient_temperature',)}
     return {'case': case, 'draw': k, 'plant': d, 'status': status, 'identify_wall_s': wall,
@@ -158,7 +160,7 @@ def report(row: dict[str, Any]) -> str:
     for name, e in row['errors'].items():
         inside = 'in' if abs(e['error']) <= e['ci'] else 'OUT'
         lines.append(f'  {name:34s} error {e["error"]:+8.3f} {e["unit"]:4s} '
-                     f'ci {e["ci"]:7.3f} {inside}')
+                     f'ci {e["ci"]:7.3f} {inside} (data alone {e["ci_data"]:.3f})')
     worst_t = max(abs(v) for v in row['temperature_errors_degC'].values())
     lines.append(f'  temperatures (A_s..M_f, ambient) worst error {worst_t:.2f} degC')
     for label in ('fitted', 'shipped'):
@@ -173,11 +175,14 @@ def report(row: dict[str, Any]) -> str:
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Worst errors, interval coverage, closed-loop pass counts, identify time."""
     names = sorted({n for r in rows for n in r['errors']})
-    out: dict[str, Any] = {'draws': len(rows), 'worst_error': {}, 'inside_ci': {}}
+    out: dict[str, Any] = {'draws': len(rows), 'worst_error': {}, 'inside_ci': {},
+                           'inside_ci_data_alone': {}}
     for n in names:
         errs = [r['errors'][n] for r in rows if n in r['errors']]
         out['worst_error'][n] = max(abs(e['error']) for e in errs)
         out['inside_ci'][n] = sum(abs(e['error']) <= e['ci'] for e in errs) / len(errs)
+        out['inside_ci_data_alone'][n] = sum(abs(e['error']) <= e['ci_data']
+                                             for e in errs) / len(errs)
     out['worst_temperature_error_degC'] = max(
         abs(v) for r in rows for v in r['temperature_errors_degC'].values())
     for label in ('fitted', 'shipped'):

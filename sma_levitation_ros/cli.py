@@ -157,6 +157,10 @@ def _parser() -> _Parser:
                        help='params file with the priors and the held values (its sma_ekf '
                             'model; default: the shipped config/sma_arm.yaml); measure the '
                             'ambient temperature and set it here')
+    ident.add_argument('--spread', default=None, metavar='NAME=VALUE,...',
+                       help="95 %% spreads of held priors, which the intervals include: "
+                            "degC for a temperature, else a factor or a percentage "
+                            "(default: ambient_temperature=1,h2=x2; e.g. length=1%%)")
 
     demo = sub.add_parser('demo', help='the main job: closed loops, figures and a score')
     demo.add_argument('--out', type=Path, default=Path('out/demo'), metavar='DIR',
@@ -525,13 +529,17 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from .sma.bag import BagError, read_arm_bag
     from .sma.config import load_sma_config
     from .sma.identify import DEFAULT_FIT, identify, IdentifyError, resolve_fit_names, \
-        write_fit
+        resolve_spreads, write_fit
 
     notes: list[str] = []
     cfg = load_sma_config(args.fixed, (), notes)
     for note in notes:
         print(f'note: {note}', file=sys.stderr)
     names = resolve_fit_names(args.fit.split(',')) if args.fit is not None else DEFAULT_FIT
+    spreads = resolve_spreads(args.spread.split(',')) if args.spread is not None else {}
+    clash = [n for n in spreads if n in names]
+    if clash:
+        raise UsageError(f'--spread {clash[0]}: it is fitted; a spread is for a held prior')
     if args.out.exists() and args.out.is_dir():
         raise UsageError(f'--out {args.out} is a folder: name the params file to write')
     progress = _Progress()
@@ -542,7 +550,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             recs.append(read_arm_bag(bag, joint_name=cfg.ekf.loop.joint_name,
                                      max_voltage=cfg.ekf.max_voltage))
         result = identify(recs, cfg.ekf.model, names, substeps=cfg.sim.sensor.substeps,
-                          progress=progress)
+                          progress=progress, spreads=spreads)
     except (BagError, IdentifyError) as exc:
         progress.done()
         print(f'sma-levitation: refused: {exc}', file=sys.stderr)
@@ -550,8 +558,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     progress.done()
     folder = write_fit(result, cfg, recs, args.out)
     units = {n: result.as_dict()['fit'][n]['unit'] for n in result.names}
-    for n, v, p, c in zip(result.names, result.values, result.prior, result.ci95):
-        print(f'{n:34s} {v:12.6g} +- {c:8.2g} {units[n]:15s} (prior {p:.6g})')
+    for n, v, p, c, d in zip(result.names, result.values, result.prior, result.ci95,
+                             result.ci95_data):
+        print(f'{n:34s} {v:12.6g} +- {c:8.2g} {units[n]:15s} (data alone +- {d:.2g}; '
+              f'prior {p:.6g})')
     print(f'residual {result.rms_deg:.3f} deg RMS, sensor noise {result.noise_deg:.3f} deg, '
           f'{result.simulations} replays in {result.elapsed_s:.0f} s -> {args.out}, '
           f'{folder / "fit.json"}, {folder / "fit.png"}')

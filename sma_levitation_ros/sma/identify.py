@@ -44,8 +44,9 @@ from .params import SmaModelParams
 from ..control.metrics import json_safe
 from ..params import flatten, format_params_yaml, from_flat, ParamError, specs
 
-__all__ = ['DEFAULT_FIT', 'FitResult', 'IdentifyError', 'SHIFT', 'check_recordings',
-           'fitted_config', 'identify', 'resolve_fit_names', 'write_fit']
+__all__ = ['DEFAULT_FIT', 'FitResult', 'HELD_SPREAD', 'IdentifyError', 'SHIFT',
+           'check_recordings', 'fitted_config', 'identify', 'resolve_fit_names',
+           'resolve_spreads', 'write_fit']
 
 #: pseudo-parameter: degC added to A_s, A_f, M_s and M_f together
 SHIFT = 'transformation_shift'
@@ -63,8 +64,12 @@ INSEPARABLE = (
      'the heat balance and the phase kinetics depend on the temperatures relative to '
      'the ambient only (the term h2 T^2 aside)'),
     ('wire.h2', 'wire.h0',
-     'over the temperatures the wire goes through, h2 T^2 changes h(T) by under 1 %'),
+     'over the temperatures the wire goes through, h2 T^2 changes h(T) by under 1 %: the '
+     'open-loop replay has local minima deeper than what h2 changes'),
 )
+#: 95 % spread of a held parameter's prior unless ``--spread`` says otherwise: degC for a
+#: temperature (a thermometer's reading), else ln of the factor (h2 within x/ 2 of the prior)
+HELD_SPREAD = {'wire.ambient_temperature': 1.0, 'wire.h2': math.log(2.0)}
 _CM = 'wire.stress_influence_martensite'
 _TRANSFORMATION = ('wire.austenite_start', 'wire.austenite_finish',
                    'wire.martensite_start', 'wire.martensite_finish')
@@ -83,7 +88,9 @@ NOTE_CORRELATION = 0.99
 #: smallest singular value of the column-scaled Jacobian, relative to the largest, for
 #: the fitted parameters to count as separable
 SEPARABLE_SV = 1e-6
-WARN_RESIDUAL_RATIO = 1.5
+WARN_RESIDUAL_RATIO = 1.3
+#: stage 3 stops trying starts at a residual below this many times the sensor noise
+GOOD_RESIDUAL_RATIO = 1.5
 #: polish restarts near the fit (their spread widens the intervals) and their seed
 RESTARTS = 2
 RESTART_SEED = 15
@@ -91,6 +98,8 @@ RESTART_ALIKE = 1.02
 #: how far a held parameter is moved to see what the data say about it
 PROBE_AMBIENT = 5.0
 PROBE_H2 = 2.0
+#: evaluations of each probe's re-fit
+PROBE_NFEV = 2
 #: residuals of this many seconds are taken as correlated (confidence intervals)
 BLOCK_S = 2.0
 _ROBUST_SCALE_RAD = math.radians(1.0)
@@ -139,6 +148,50 @@ def resolve_fit_names(names: Sequence[str]) -> list[str]:
     return out
 
 
+def resolve_spreads(items: Sequence[str]) -> dict[str, float]:
+    """
+    95 % spreads of priors from ``--spread`` items ``NAME=VALUE``.
+
+    A temperature's VALUE is in degC (``ambient_temperature=2``); any other parameter's
+    is a factor (``h2=x2``: the truth within x/ 2 of the prior) or a percentage
+    (``length=1%``).
+
+    :return: full name -> the spread (degC, or ln of the factor).
+    :raises ParamError: an unknown name, a malformed or non-positive value, a repeat.
+    """
+    units = _units()
+    out: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.strip().partition('=')
+        if not sep:
+            raise ParamError(f'--spread {item!r}: give NAME=VALUE (e.g. h2=x2, '
+                             'ambient_temperature=1)')
+        (full,) = resolve_fit_names([name])
+        if full == SHIFT:
+            raise ParamError(f'--spread {item!r}: give the four temperatures\' spread '
+                             'by fitting the shift')
+        text = text.strip()
+        try:
+            if units[full] == 'degC':
+                value = float(text)
+            elif text.startswith('x'):
+                value = math.log(float(text[1:]))
+            elif text.endswith('%'):
+                value = math.log1p(float(text[:-1]) / 100.0)
+            else:
+                raise ValueError
+        except ValueError:
+            value = math.nan
+        if not (value > 0.0 and math.isfinite(value)):
+            kind = 'a positive degC value' if units[full] == 'degC' else \
+                'a factor above 1 (x2) or a positive percentage (5%)'
+            raise ParamError(f'--spread {item!r}: give {kind}')
+        if full in out:
+            raise ParamError(f'--spread {item!r}: named twice')
+        out[full] = value
+    return out
+
+
 @dataclass
 class Held:
     """
@@ -149,6 +202,10 @@ class Held:
     :ivar probe: how it was moved to see what the data say (e.g. ``+5 degC``).
     :ivar rms_deg: the residual after re-fitting every fitted parameter with it moved.
     :ivar moves: how far each estimate moved then (units of the estimate).
+    :ivar spread95: the prior's 95 % spread (degC, or ln of a factor), in the intervals.
+    :ivar effect95: how far each estimate moves when this parameter is off by its
+        spread (units of the estimate; the probe's moves scaled to the spread).
+    :ivar step: the probe's move (degC, or ln of the factor).
     """
 
     value: float
@@ -156,6 +213,9 @@ class Held:
     probe: str = ''
     rms_deg: float = math.nan
     moves: dict[str, float] = field(default_factory=dict)
+    spread95: float = math.nan
+    effect95: dict[str, float] = field(default_factory=dict)
+    step: float = math.nan
 
 
 @dataclass
@@ -166,7 +226,9 @@ class FitResult:
     :ivar model: the prior with the fitted values.
     :ivar names: fitted parameters (full names; :data:`SHIFT` in degC).
     :ivar values: fitted values; ``prior``: the starting values.
-    :ivar ci95: 95 % confidence half-widths (same units).
+    :ivar ci95: 95 % confidence half-widths (same units): the data's, and the held
+        parameters' prior spreads propagated through the fit.
+    :ivar ci95_data: the part the recording alone gives (noise, model misfit, restarts).
     :ivar correlation: correlation matrix of the estimates (order of ``names``).
     :ivar held: parameters held at their priors that a user might expect fitted.
     :ivar lumped: combinations the data determine better than their parts.
@@ -189,6 +251,7 @@ class FitResult:
     noise_deg: float
     bag_rms_deg: list[float]
     fitted: list[np.ndarray]
+    ci95_data: list[float]
     residual_lag1: float
     simulations: int
     elapsed_s: float
@@ -203,9 +266,13 @@ class FitResult:
             'status': 'warnings' if self.warnings else 'ok',
             'warnings': self.warnings,
             'notes': self.notes,
-            'fit': {n: {'value': v, 'prior': p, 'ci95_halfwidth': c, 'unit': units[n]}
-                    for n, v, p, c in zip(self.names, self.values, self.prior, self.ci95)},
+            'fit': {n: {'value': v, 'prior': p, 'ci95_halfwidth': c,
+                        'ci95_halfwidth_data_only': d, 'unit': units[n]}
+                    for n, v, p, c, d in zip(self.names, self.values, self.prior,
+                                             self.ci95, self.ci95_data)},
             'held': {n: {'value': h.value, 'unit': units[n], 'reason': h.reason,
+                         'prior_spread95': _spread_text(h.spread95, units[n]),
+                         'estimates_move_by_at_spread95': h.effect95,
                          'probe': h.probe, 'residual_rms_deg_after_refit': h.rms_deg,
                          'estimates_move_by': h.moves} for n, h in self.held.items()},
             'lumped': self.lumped,
@@ -218,6 +285,12 @@ class FitResult:
             'elapsed_s': self.elapsed_s,
             'stages': self.stages,
         }
+
+
+def _spread_text(spread: float, unit: str) -> str:
+    if not math.isfinite(spread):
+        return 'none'
+    return f'+-{spread:g} degC' if unit == 'degC' else f'x/ {math.exp(spread):.4g}'
 
 
 def noise_std(angle: np.ndarray) -> float:
@@ -421,7 +494,8 @@ def _stage1_windows(recs: Sequence[ArmRecording]) -> list[int]:
 def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
              fit: Sequence[str] = DEFAULT_FIT, *, substeps: int = 2,
              progress: Callable[[str], None] | None = None,
-             threads: int | None = None) -> FitResult:
+             threads: int | None = None,
+             spreads: dict[str, float] | None = None) -> FitResult:
     """
     Fit ``fit`` (full names) of ``prior`` to the recordings.
 
@@ -431,7 +505,11 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
     :param substeps: RK4 steps per sample interval (the simulator's ``sensor.substeps``).
     :param progress: called with one line per stage.
     :param threads: replays run side by side (default: the CPU count, at most 4).
+    :param spreads: 95 % spreads of held priors (:func:`resolve_spreads`), over
+        :data:`HELD_SPREAD`; a parameter named here is held and its spread enters the
+        intervals.
     :raises IdentifyError: see :func:`check_recordings`.
+    :raises ParamError: a spread for a fitted parameter.
     """
     started = time.perf_counter()
     say = progress or (lambda text: None)
@@ -450,6 +528,15 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
                             f'({why}): {hold} held at the prior {flat[hold]:g} from --fixed')
         held[hold] = Held(flat[hold], f'not separable from {other} ({why}); the prior '
                                       'from --fixed')
+    spreads = dict(spreads or {})
+    for name in spreads:
+        if name in names:
+            raise ParamError(f'--spread {name}: it is fitted; a spread is for a held prior')
+        if name not in held:
+            held[name] = Held(flat[name], 'held at the prior from --fixed, with the spread '
+                                          'from --spread')
+    for name, h in held.items():
+        h.spread95 = spreads.get(name, HELD_SPREAD.get(name, math.nan))
     space = _Space(prior, names)
     noise = float(np.median([noise_std(r.angle) for r in recs]))
     workers = threads or min(4, os.cpu_count() or 1)
@@ -519,7 +606,7 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
             if best is None or sol.cost < best.cost:
                 best, best_x = sol, x0.copy()
                 best_x[free] = sol.x
-            if _rms_deg(sol.fun) < WARN_RESIDUAL_RATIO * math.degrees(noise):
+            if _rms_deg(sol.fun) < GOOD_RESIDUAL_RATIO * math.degrees(noise):
                 break
         # polish, then again from RESTARTS points nearby: the replay is not smooth in the
         # parameters (a hysteresis branch switches at an integration step), so the
@@ -553,15 +640,29 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
     lag1 = float(np.dot(f[:-1], f[1:]) / max(np.dot(f, f), 1e-300))
     cov_x = _sandwich(jac, f, _blocks(recs), n_par)
     g = _value_jacobian(space, x)
-    cov = g @ cov_x @ g.T
+    cov_data = g @ cov_x @ g.T
+    # a consider covariance: each held prior's spread through the re-fit's response to it
+    cov = cov_data.copy()
+    for name, h in held.items():
+        if not (math.isfinite(h.spread95) and h.moves):
+            if math.isfinite(h.spread95):
+                notes.append(f'{name} could not be probed: its spread is not in the '
+                             'intervals')
+            continue
+        per_unit = np.array([h.moves[n] for n in names]) / h.step
+        h.effect95 = {n: float(v) for n, v in zip(names, per_unit * h.spread95)}
+        cov += np.outer(per_unit, per_unit) * (h.spread95 / 1.96) ** 2
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    sd_data = np.sqrt(np.maximum(np.diag(cov_data), 0.0))
     spread = np.max(np.abs(np.array([g @ d for d in spread_x])), axis=0)
     noise = math.sqrt(float(np.mean(np.diff(f) ** 2)) / 2.0)   # white part of the residual
     corr = _correlation(cov)
     corr_x = _correlation(cov_x)
     ci = [float(1.96 * a + b) for a, b in zip(sd, spread)]
+    ci_data = [float(1.96 * a + b) for a, b in zip(sd_data, spread)]
     units = _units()
-    for n, v, c in zip(names, est, ci):
+    # what the recording determines: the held priors' part is the user's to narrow
+    for n, v, c in zip(names, est, ci_data):
         if units[n] == 'degC':
             if c > WARN_TEMPERATURE_CI:
                 warnings.append(f'{n} is poorly determined: {v:+.2f} +- {c:.2f} degC '
@@ -630,7 +731,7 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
         bag_rms.append(_rms_deg(seg))
         start += len(r.t)
     return FitResult(model=model, names=names, values=[float(v) for v in est],
-                     prior=prior_vals, ci95=ci,
+                     prior=prior_vals, ci95=ci, ci95_data=ci_data,
                      correlation=corr, held=held, lumped=lumped, rms_deg=rms,
                      noise_deg=math.degrees(noise), bag_rms_deg=bag_rms, fitted=fitted,
                      residual_lag1=lag1, simulations=count,
@@ -689,24 +790,35 @@ def _profiles(recs: Sequence[ArmRecording], space: _Space, x: np.ndarray,
     Move each held parameter, re-fit everything from there, record what changes.
 
     The start of the re-fit carries the change the data cannot see (the temperatures with
-    the ambient; h0 keeping h(80 degC) with h2). Fills each :class:`Held`'s probe.
+    the ambient; h0 keeping h(80 degC) with h2); a parameter held by ``--spread`` is
+    moved by its spread. Fills each :class:`Held`'s probe, ``step`` and ``moves``.
 
     :return: the number of replays.
     """
     count = 0
     model = flatten(space.params(x))
     before = space.values(x)
+    units = _units()
     for name, h in held.items():
         changed = dict(model)
         if name == 'wire.ambient_temperature':
             changed[name] += PROBE_AMBIENT
             for n in _TRANSFORMATION:
                 changed[n] += PROBE_AMBIENT
-            h.probe = f'{PROBE_AMBIENT:+g} degC'
-        else:
+            h.step = PROBE_AMBIENT
+        elif name == 'wire.h2':
             changed['wire.h0'] -= changed[name] * (PROBE_H2 - 1.0) * 80.0 ** 2
             changed[name] *= PROBE_H2
-            h.probe = f'x{PROBE_H2:g}'
+            h.step = math.log(PROBE_H2)
+        elif math.isfinite(h.spread95):
+            h.step = h.spread95
+            if units[name] == 'degC':
+                changed[name] += h.step
+            else:
+                changed[name] *= math.exp(h.step)
+        else:
+            continue
+        h.probe = _spread_text(h.step, units[name]).replace('+-', '+').replace('x/ ', 'x')
         try:
             sub = _Space(from_flat(SmaModelParams, changed), space.names)
         except ParamError:
@@ -714,7 +826,7 @@ def _profiles(recs: Sequence[ArmRecording], space: _Space, x: np.ndarray,
             continue
         rep = _Replayer(recs, sub, substeps, pool)
         sol = _least_squares(rep, np.zeros(len(space.names)), sub.step_fine, robust=False,
-                             max_nfev=2, tol=1e-8)
+                             max_nfev=PROBE_NFEV, tol=1e-8)
         count += rep.count
         h.rms_deg = _rms_deg(sol.fun)
         after = sub.values(sol.x)

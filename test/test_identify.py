@@ -23,8 +23,9 @@ from sma_levitation_ros.params import flatten, ParamError
 from sma_levitation_ros.sma.bag import BagError, read_arm_bag, write_arm_bag
 from sma_levitation_ros.sma.closed_loop import simulate
 from sma_levitation_ros.sma.config import load_sma_config
-from sma_levitation_ros.sma.identify import (identify, IdentifyError, resolve_fit_names,
-                                             SHIFT, write_fit)
+from sma_levitation_ros.sma.identify import (HELD_SPREAD, identify, IdentifyError,
+                                             resolve_fit_names, resolve_spreads, SHIFT,
+                                             write_fit)
 from sma_levitation_ros.sma.open_loop import simulate_open_loop
 from sma_levitation_ros.sma.params import SmaExcitationConfig
 from sma_levitation_ros.sma.plant import SmaArmPlant
@@ -38,9 +39,9 @@ TRUTH = {'wire.h0': 132.0, 'arm.gravity_torque': 0.0604}
 FIT = ('h0', SHIFT, 'gravity_torque')
 
 
-def _truth_overrides():
+def _truth_overrides(**more):
     base = flatten(load_sma_config().sim.model)
-    out = [f'sma_arm_sim.{k}={v!r}' for k, v in TRUTH.items()]
+    out = [f'sma_arm_sim.{k}={v!r}' for k, v in {**TRUTH, **more}.items()]
     out += [f'sma_arm_sim.{k}={base[k] + SHIFT_TRUE!r}' for k in
             ('wire.austenite_start', 'wire.austenite_finish', 'wire.martensite_start',
              'wire.martensite_finish')]
@@ -214,6 +215,42 @@ def test_fit_names_are_resolved_and_bad_ones_refused():
         resolve_fit_names(['h0', 'wire.h0'])
 
 
+def test_spreads_are_resolved_and_bad_ones_refused():
+    got = resolve_spreads(['h2=x2', 'ambient_temperature=1.5', 'wire.length=1%'])
+    assert got == {'wire.h2': pytest.approx(math.log(2.0)),
+                   'wire.ambient_temperature': 1.5,
+                   'wire.length': pytest.approx(math.log(1.01))}
+    for bad, message in (('h2', 'give NAME=VALUE'), ('h2=2', 'a factor above 1'),
+                         ('h2=x0.5', 'a factor above 1'),
+                         ('ambient_temperature=-1', 'a positive degC value'),
+                         ('ambient_temperature=warm', 'a positive degC value'),
+                         ('h00=x2', 'not a model parameter')):
+        with pytest.raises(ParamError, match=message):
+            resolve_spreads([bad])
+    with pytest.raises(ParamError, match='named twice'):
+        resolve_spreads(['h2=x2', 'wire.h2=x3'])
+
+
+def test_a_wrong_ambient_within_its_spread_is_inside_the_interval(tmp_path):
+    """
+    The held ambient is 0.8 degC off: the fitted shift is off by as much (only the
+    temperatures relative to the ambient act), outside what the data alone give and
+    inside the interval that carries the ambient's 1 degC spread.
+    """
+    cfg = load_sma_config(None, _truth_overrides(**{'wire.ambient_temperature': 20.8}))
+    _record(tmp_path / 'bag', cfg)
+    rec = read_arm_bag(tmp_path / 'bag', max_voltage=20.0)
+    r = identify([rec], load_sma_config().ekf.model, resolve_fit_names(FIT))
+    k = r.names.index(SHIFT)
+    error = r.values[k] - (SHIFT_TRUE - 0.8)
+    assert abs(error) < 0.2                     # the shift relative to the ambient is right
+    assert abs(r.values[k] - SHIFT_TRUE) > r.ci95_data[k]
+    assert abs(r.values[k] - SHIFT_TRUE) < r.ci95[k]
+    ambient = r.held['wire.ambient_temperature']
+    assert ambient.spread95 == HELD_SPREAD['wire.ambient_temperature']
+    assert ambient.effect95[SHIFT] == pytest.approx(1.0, abs=0.1)
+
+
 def test_known_parameters_are_recovered_from_the_bag_alone(rig):
     r = rig['result']
     got = dict(zip(r.names, r.values))
@@ -226,7 +263,11 @@ def test_known_parameters_are_recovered_from_the_bag_alone(rig):
     assert r.noise_deg == pytest.approx(noise, rel=0.03)
     assert r.rms_deg < 1.05 * noise
     assert not r.warnings
-    assert 0.0 < ci['wire.h0'] < 0.05 * got['wire.h0'] and 0.0 < ci[SHIFT] < 1.0
+    assert 0.0 < ci['wire.h0'] < 0.05 * got['wire.h0'] and 0.0 < ci[SHIFT] < 1.3
+    # the ambient's 1 degC spread is in the shift's interval, not in the data's part
+    data = dict(zip(r.names, r.ci95_data))
+    assert data[SHIFT] < 0.5 < ci[SHIFT] - data[SHIFT]
+    assert all(ci[n] >= data[n] for n in r.names)
     # what it could not fit is held at the prior, and said
     assert r.held['wire.ambient_temperature'].value == 20.0
     assert r.held['wire.ambient_temperature'].moves[SHIFT] == pytest.approx(5.0, abs=0.5)
@@ -318,6 +359,8 @@ def test_identify_cli_holds_what_it_cannot_separate_and_exits_4(rig, tmp_path, c
     (['run', 'sma', '--controller', 'open-loop', '--reference', 'voltage:steps:50@1'], 2,
      "bad programme 'steps:50@1': 50 V is outside [0, 20] V"),
     (['identify', 'BAG', '--out', 'OUT/f.yaml', '--fit', 'h00'], 2, 'not a model parameter'),
+    (['identify', 'BAG', '--out', 'OUT/f.yaml', '--spread', 'h2=2'], 2, 'a factor above 1'),
+    (['identify', 'BAG', '--out', 'OUT/f.yaml', '--spread', 'h0=x2'], 2, 'h0: it is fitted'),
     (['identify', 'MISSING', '--out', 'OUT/f.yaml'], 3, 'nothing: no such bag folder'),
     (['identify', 'SHORT', '--out', 'OUT/f.yaml'], 3, 'refused: too short'),
 ])

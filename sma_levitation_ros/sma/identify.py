@@ -51,21 +51,18 @@ __all__ = ['DEFAULT_FIT', 'FitResult', 'HELD_SPREAD', 'IdentifyError', 'SHIFT',
 #: pseudo-parameter: degC added to A_s, A_f, M_s and M_f together
 SHIFT = 'transformation_shift'
 #: fitted unless ``--fit`` says otherwise
-DEFAULT_FIT = ('wire.h0', 'wire.resistance_per_length', SHIFT,
+DEFAULT_FIT = ('wire.h0', 'wire.h2', 'wire.resistance_per_length', SHIFT,
                'wire.stress_influence_austenite', 'wire.stress_influence_martensite',
                'arm.gravity_torque')
-#: parameters that act before the wire transforms (fitted first, stage 1)
-THERMAL = ('wire.h0', 'wire.h2', 'wire.resistance_per_length', 'wire.specific_heat',
-           'wire.density')
+#: parameters that act before the wire transforms (fitted first, stage 1); h2 acts
+#: where the wire is hot, after it transformed: it is fitted from stage 3 on
+THERMAL = ('wire.h0', 'wire.resistance_per_length', 'wire.specific_heat', 'wire.density')
 #: (held, fitted, why): pairs the angle and voltage do not separate; with both asked
 #: for, the first is held at its prior
 INSEPARABLE = (
     ('wire.ambient_temperature', SHIFT,
      'the heat balance and the phase kinetics depend on the temperatures relative to '
      'the ambient only (the term h2 T^2 aside)'),
-    ('wire.h2', 'wire.h0',
-     'over the temperatures the wire goes through, h2 T^2 changes h(T) by under 1 %: the '
-     'open-loop replay has local minima deeper than what h2 changes'),
 )
 #: 95 % spread of a held parameter's prior unless ``--spread`` says otherwise: degC for a
 #: temperature (a thermometer's reading), else ln of the factor (h2 within x/ 2 of the prior)
@@ -83,6 +80,8 @@ STAGE1_MARGIN_S = 1.0
 #: warnings: relative confidence half-width, temperature half-width (degC), residual
 #: against the sensor noise; a note: correlation
 WARN_RELATIVE_CI = 0.05
+#: a looser one where the parameter is a small correction (h2 T^2 is a few % of h)
+WARN_RELATIVE_CI_OF = {'wire.h2': 0.25}
 WARN_TEMPERATURE_CI = 1.0
 NOTE_CORRELATION = 0.99
 #: smallest singular value of the column-scaled Jacobian, relative to the largest, for
@@ -529,6 +528,9 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
         held[hold] = Held(flat[hold], f'not separable from {other} ({why}); the prior '
                                       'from --fixed')
     spreads = dict(spreads or {})
+    for name in HELD_SPREAD:
+        if name not in names and name not in held:
+            held[name] = Held(flat[name], 'not in --fit: the prior from --fixed')
     for name in spreads:
         if name in names:
             raise ParamError(f'--spread {name}: it is fitted; a spread is for a held prior')
@@ -667,7 +669,7 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
             if c > WARN_TEMPERATURE_CI:
                 warnings.append(f'{n} is poorly determined: {v:+.2f} +- {c:.2f} degC '
                                 '(95 %); lengthen the recording or hold it with --fixed')
-        elif v != 0.0 and c / abs(v) > WARN_RELATIVE_CI:
+        elif v != 0.0 and c / abs(v) > WARN_RELATIVE_CI_OF.get(n, WARN_RELATIVE_CI):
             warnings.append(f'{n} is poorly determined: {v:.4g} +- {100 * c / abs(v):.1f} % '
                             '(95 %); lengthen the recording or hold it with --fixed')
     for i in range(n_par):

@@ -263,7 +263,7 @@ def test_known_parameters_are_recovered_from_the_bag_alone(rig):
     assert r.noise_deg == pytest.approx(noise, rel=0.03)
     assert r.rms_deg < 1.05 * noise
     assert not r.warnings
-    assert 0.0 < ci['wire.h0'] < 0.05 * got['wire.h0'] and 0.0 < ci[SHIFT] < 1.3
+    assert 0.0 < ci['wire.h0'] < 0.05 * got['wire.h0'] and 0.0 < ci[SHIFT] < 2.0
     # the ambient's 1 degC spread is in the shift's interval, not in the data's part
     data = dict(zip(r.names, r.ci95_data))
     assert data[SHIFT] < 0.5 < ci[SHIFT] - data[SHIFT]

@@ -91,9 +91,12 @@ WARN_RESIDUAL_RATIO = 1.3
 #: stage 3 stops trying starts at a residual below this many times the sensor noise
 GOOD_RESIDUAL_RATIO = 1.5
 #: polish restarts near the fit (their spread widens the intervals) and their seed
-RESTARTS = 2
+RESTARTS = 3
 RESTART_SEED = 15
 RESTART_ALIKE = 1.02
+#: how far the restarts start from the fit (standard deviations: ln of the value over
+#: the fit, 2 %; degC, 0.8), wider for h2, which the recording determines to ~20 %
+RESTART_STEP_OF = {'wire.h2': 0.2}
 #: how far a held parameter is moved to see what the data say about it
 PROBE_AMBIENT = 5.0
 PROBE_H2 = 2.0
@@ -370,7 +373,10 @@ class _Space:
                                  'positive prior with --fixed')
         self.step_coarse = np.array([2e-3 if k == 'log' else 0.05 for k in self.kind])
         self.step_fine = np.array([2e-4 if k == 'log' else 0.01 for k in self.kind])
-        self.step_restart = np.array([5e-3 if k == 'log' else 0.2 for k in self.kind])
+        self.step_jacobian = np.array([5e-3 if k == 'log' else 0.2 for k in self.kind])
+        self.step_restart = np.array([RESTART_STEP_OF.get(n, 2e-2 if k == 'log' else 0.8)
+                                      for n, k in zip(self.names, self.kind)])
+
 
     def values(self, x: np.ndarray, base: dict[str, float] | None = None
                ) -> dict[str, float]:
@@ -436,6 +442,15 @@ class _Replayer:
 
     def residual(self, x: np.ndarray) -> np.ndarray:
         return np.concatenate(self.angles(x)) - self.y
+
+    def central_jacobian(self, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """d residual / d x by central differences over ``steps`` (inside the bounds)."""
+        def column(i: int) -> np.ndarray:
+            up, dn = x.copy(), x.copy()
+            up[i] = min(x[i] + steps[i], self.space.hi[i])
+            dn[i] = max(x[i] - steps[i], self.space.lo[i])
+            return (self.residual(up) - self.residual(dn)) / (up[i] - dn[i])
+        return np.column_stack(list(self.pool.map(column, range(len(x)))))
 
     def jacobian(self, x: np.ndarray, f0: np.ndarray, steps: np.ndarray) -> np.ndarray:
         def column(i: int) -> np.ndarray:
@@ -631,7 +646,11 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
                      f'residual within {100 * (RESTART_ALIKE - 1):.0f} % of it; how far apart '
                      'they land is added to the intervals')
         f = sol.fun
-        jac = np.asarray(sol.jac)        # at sol.x: recomputed after every accepted step
+        # the intervals' Jacobian: central differences over steps wider than the
+        # polish's, which see the branch switches more than the trend
+        rep = _Replayer(recs, space, substeps, pool)
+        jac = rep.central_jacobian(sol.x, space.step_jacobian)
+        count += rep.count
         count += _profiles(recs, space, sol.x, held, substeps, pool)
     x = sol.x
     model = space.params(x)

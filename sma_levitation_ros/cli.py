@@ -158,9 +158,10 @@ def _parser() -> _Parser:
                             'model; default: the shipped config/sma_arm.yaml); measure the '
                             'ambient temperature and set it here')
     ident.add_argument('--spread', default=None, metavar='NAME=VALUE,...',
-                       help="95 %% spreads of held priors, which the intervals include: "
-                            "degC for a temperature, else a factor or a percentage "
-                            "(default: ambient_temperature=1,h2=x2; e.g. length=1%%)")
+                       help='95 %% spreads of held priors, which the intervals include: '
+                            'degC for a temperature, else a factor or a percentage '
+                            '(default: ambient_temperature=1, h2=x2 when held; e.g. '
+                            'length=1%%)')
 
     demo = sub.add_parser('demo', help='the main job: closed loops, figures and a score')
     demo.add_argument('--out', type=Path, default=Path('out/demo'), metavar='DIR',

@@ -233,9 +233,11 @@ def test_spreads_are_resolved_and_bad_ones_refused():
 
 def test_a_wrong_ambient_within_its_spread_is_inside_the_interval(tmp_path):
     """
-    The held ambient is 0.8 degC off: the fitted shift is off by as much (only the
-    temperatures relative to the ambient act), outside what the data alone give and
-    inside the interval that carries the ambient's 1 degC spread.
+    A held ambient 0.8 degC off moves the shift as much: inside its interval only.
+
+    Only the temperatures relative to the ambient act, so the fitted shift is off by
+    0.8 degC: outside what the data alone give, inside the interval that carries the
+    ambient's 1 degC spread.
     """
     cfg = load_sma_config(None, _truth_overrides(**{'wire.ambient_temperature': 20.8}))
     _record(tmp_path / 'bag', cfg)

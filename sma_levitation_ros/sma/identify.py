@@ -80,8 +80,9 @@ STAGE1_MARGIN_S = 1.0
 #: warnings: relative confidence half-width, temperature half-width (degC), residual
 #: against the sensor noise; a note: correlation
 WARN_RELATIVE_CI = 0.05
-#: a looser one where the parameter is a small correction (h2 T^2 is a few % of h)
-WARN_RELATIVE_CI_OF = {'wire.h2': 0.25}
+#: looser where the parameter is a small correction: h2 (h2 T^2 is a few % of h) warns
+#: when the recording narrows it no more than its prior spread (x/ 2) does
+WARN_RELATIVE_CI_OF = {'wire.h2': 0.5}
 WARN_TEMPERATURE_CI = 1.0
 NOTE_CORRELATION = 0.99
 #: smallest singular value of the column-scaled Jacobian, relative to the largest, for
@@ -170,8 +171,7 @@ def resolve_spreads(items: Sequence[str]) -> dict[str, float]:
                              'ambient_temperature=1)')
         (full,) = resolve_fit_names([name])
         if full == SHIFT:
-            raise ParamError(f'--spread {item!r}: give the four temperatures\' spread '
-                             'by fitting the shift')
+            raise ParamError(f'--spread {item!r}: the shift is fitted, not held')
         text = text.strip()
         try:
             if units[full] == 'degC':
@@ -377,7 +377,6 @@ class _Space:
         self.step_restart = np.array([RESTART_STEP_OF.get(n, 2e-2 if k == 'log' else 0.8)
                                       for n, k in zip(self.names, self.kind)])
 
-
     def values(self, x: np.ndarray, base: dict[str, float] | None = None
                ) -> dict[str, float]:
         """Physical values of the fitted parameters (the shift: of the four temperatures)."""
@@ -444,7 +443,7 @@ class _Replayer:
         return np.concatenate(self.angles(x)) - self.y
 
     def central_jacobian(self, x: np.ndarray, steps: np.ndarray) -> np.ndarray:
-        """d residual / d x by central differences over ``steps`` (inside the bounds)."""
+        """Return d residual / d x by central differences over ``steps`` (in the bounds)."""
         def column(i: int) -> np.ndarray:
             up, dn = x.copy(), x.copy()
             up[i] = min(x[i] + steps[i], self.space.hi[i])

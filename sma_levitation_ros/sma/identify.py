@@ -15,9 +15,10 @@ replay (a small change of the wire's heat balance moves the moment the arm runs 
    after the other, scored on all samples (a robust cost);
 3. the other parameters from the best starts with the heat balance held, with a robust
    loss (a replay that runs away a moment early or late does not dominate);
-4. a plain least-squares polish of all, restarted nearby; its Jacobian and the spread
-   of the restarts give the confidence intervals, the correlations and the
-   identifiability analysis.
+4. a plain least-squares polish of all, restarted nearby; a Jacobian around it and the
+   spread of the restarts give the confidence intervals, the correlations and the
+   identifiability analysis; each held parameter is moved and everything re-fitted (a
+   probe), which carries its prior's spread into the intervals.
 
 The transformation shift is fitted as the shift of the heating band at the stress that
 holds the arm at rest, and C_M as the hysteresis width there (:class:`_Space`): the
@@ -96,7 +97,9 @@ RESTARTS = 3
 RESTART_SEED = 15
 RESTART_ALIKE = 1.02
 #: how far the restarts start from the fit (standard deviations: ln of the value over
-#: the fit, 2 %; degC, 0.8), wider for h2, which the recording determines to ~20 %
+#: the fit; degC), wider for h2, which the recording determines to ~20 %
+RESTART_STEP_LOG = 2e-2
+RESTART_STEP_DEGC = 0.8
 RESTART_STEP_OF = {'wire.h2': 0.2}
 #: how far a held parameter is moved to see what the data say about it
 PROBE_AMBIENT = 5.0
@@ -374,8 +377,9 @@ class _Space:
         self.step_coarse = np.array([2e-3 if k == 'log' else 0.05 for k in self.kind])
         self.step_fine = np.array([2e-4 if k == 'log' else 0.01 for k in self.kind])
         self.step_jacobian = np.array([5e-3 if k == 'log' else 0.2 for k in self.kind])
-        self.step_restart = np.array([RESTART_STEP_OF.get(n, 2e-2 if k == 'log' else 0.8)
-                                      for n, k in zip(self.names, self.kind)])
+        self.step_restart = np.array([
+            RESTART_STEP_OF.get(n, RESTART_STEP_LOG if k == 'log' else RESTART_STEP_DEGC)
+            for n, k in zip(self.names, self.kind)])
 
     def values(self, x: np.ndarray, base: dict[str, float] | None = None
                ) -> dict[str, float]:

@@ -303,21 +303,25 @@ def test_the_fitted_yaml_loads_back_with_every_model_copy_set(rig, tmp_path):
 
 
 def test_the_identified_model_restores_the_closed_loop_on_that_plant(rig, tmp_path):
-    """The fitted model meets the targets on this plant and overshoots less than the shipped."""
+    """The fitted model meets the targets on this plant, as the plant's own parameters do."""
     out = tmp_path / 'arm.yaml'
     write_fit(rig['result'], rig['prior'], [rig['rec']], out)
     plant = rig['cfg'].sim
+    # every model copy set to the plant's parameters (NAME=V: every node that has it)
+    truth = load_sma_config(None, [o.split('.', 1)[1] for o in _truth_overrides()])
+    assert truth.ekf.model == plant.model
     reference = parse_reference('step:40')
     scores = []
-    for cfg in (load_sma_config(out), rig['prior']):
+    for cfg in (load_sma_config(out), truth):
         cfg = type(cfg)(plant, cfg.ekf, cfg.sliding_mode, cfg.stress_pid, cfg.position_pid,
                         cfg.setpoint)
         scores.append(score_run(simulate(cfg, reference, 'smc', 6.0), reference, plant.wire))
-    fitted, shipped = scores
+    fitted, true = scores
     print(f"fitted {fitted['settling_time_s']:.3f} s {fitted['overshoot_percent']:.2f} %, "
-          f"shipped {shipped['settling_time_s']:.3f} s {shipped['overshoot_percent']:.2f} %")
+          f"true model {true['settling_time_s']:.3f} s {true['overshoot_percent']:.2f} %")
     assert fitted['settling_time_s'] <= 2.0 and fitted['overshoot_percent'] <= 2.0
-    assert fitted['overshoot_percent'] < 0.5 * shipped['overshoot_percent']
+    assert abs(fitted['settling_time_s'] - true['settling_time_s']) <= 0.05
+    assert abs(fitted['overshoot_percent'] - true['overshoot_percent']) <= 0.3
 
 
 def test_open_loop_cli_writes_a_rig_bag(tmp_path):

@@ -122,21 +122,25 @@ def test_composition_holds_the_estimator_and_controllers():
         loops.composition('plate', 'modal-lqr')
 
 
+_HOLDER = ('import rclpy, sys, time; rclpy.init(domain_id=int(sys.argv[1])); '
+           "n = rclpy.create_node('holder'); print('up', flush=True); time.sleep(60)")
+
+
 def test_a_run_picks_a_domain_no_participant_here_holds(monkeypatch):
     """Two runs side by side on one machine get different domains."""
     held = engine_loop.free_domain_id()
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=held)
-    node = Node('holder', context=context)
+    holder = subprocess.Popen([sys.executable, '-c', _HOLDER, str(held)],
+                              stdout=subprocess.PIPE, text=True)
     try:
+        assert holder.stdout is not None and holder.stdout.readline() == 'up\n'
         assert engine_loop.domain_in_use(held)
         other = next(d for d in engine_loop.DOMAINS
                      if d != held and not engine_loop.domain_in_use(d))
         monkeypatch.setattr(engine_loop, 'DOMAINS', (held, other))
         assert {engine_loop.free_domain_id() for _ in range(10)} == {other}
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        holder.kill()
+        holder.wait()
     deadline = time.monotonic() + 5.0                     # free again once it is gone
     while engine_loop.domain_in_use(held) and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -51,18 +51,21 @@ def history_params(publishes: Mapping[str, Sequence[str]], namespace: str,
 DOMAINS = range(1, 102)
 
 
-def domain_in_use(domain: int) -> bool:
+def domain_in_use(domain: int, participants: int = 10) -> bool:
     """
     Return whether a DDS participant on this machine holds ``domain``.
 
-    The first participant of a domain binds its metatraffic unicast port (RTPS port
-    mapping: 7400 + 250 domain + 10) exclusively; a bind that fails means it is taken.
+    Each participant binds its own metatraffic unicast port (RTPS port mapping:
+    7400 + 250 domain + 10 + 2 i for participant i) exclusively; a fresh process takes
+    the lowest free i, so a run's node processes hold the first ones. A bind that fails
+    on any of the first ``participants`` ports means the domain is taken.
     """
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        try:
-            probe.bind(('', 7400 + 250 * domain + 10))
-        except OSError:
-            return True
+    for i in range(participants):
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+            try:
+                probe.bind(('', 7400 + 250 * domain + 10 + 2 * i))
+            except OSError:
+                return True
     return False
 
 

@@ -10,7 +10,8 @@ uncertainty set of issue #14, and goes through the user's commands:
 ``sma-levitation run sma --controller open-loop --reference voltage`` (the shipped
 programme, core engine) records DIR/bag; ``sma-levitation identify`` sees that bag only;
 the fitted params file then runs the sliding-mode loop (core engine) on the same
-perturbed plant at 20, 40 and 60 deg, beside the shipped model on that plant. Cases:
+perturbed plant at 20, 40 and 60 deg, beside the shipped model and the plant's own parameters
+as the model (what a perfect fit gives) on that plant. Cases:
 
 - ``fitted``: the fitted parameters are perturbed (h0, resistance per length, the four
   transformation temperatures together, C_A, C_M, gravity torque);
@@ -149,7 +150,10 @@ def one(case: str, k: int, seed: int, out: Path) -> dict[str, Any]:
             'residual_rms_deg': fit['residual_rms_deg'], 'noise_deg': fit['sensor_noise_deg'],
             'warnings': fit['warnings'], 'errors': errors, 'temperature_errors_degC': temps,
             'fitted': closed_loops(folder / 'fit' / 'arm.yaml', sets),
-            'shipped': closed_loops(None, sets)}
+            'shipped': closed_loops(None, sets),
+            # every model copy set to the plant's parameters: what a perfect fit gives
+            'true': closed_loops(None, [s if s.startswith('sma_arm_sim.sensor.')
+                                        else s.split('.', 1)[1] for s in sets])}
 
 
 def report(row: dict[str, Any]) -> str:
@@ -163,7 +167,7 @@ def report(row: dict[str, Any]) -> str:
                      f'ci {e["ci"]:7.3f} {inside} (data alone {e["ci_data"]:.3f})')
     worst_t = max(abs(v) for v in row['temperature_errors_degC'].values())
     lines.append(f'  temperatures (A_s..M_f, ambient) worst error {worst_t:.2f} degC')
-    for label in ('fitted', 'shipped'):
+    for label in ('fitted', 'shipped', 'true'):
         cells = [f'{r["deg"]}: {r["settling_time_s"] or math.inf:5.2f} s '
                  f'{r["overshoot_percent"] or 0.0:5.1f} %' for r in row[label]]
         lines.append(f'  {label:7s} model: ' + '  '.join(cells))
@@ -185,7 +189,7 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
                                              for e in errs) / len(errs)
     out['worst_temperature_error_degC'] = max(
         abs(v) for r in rows for v in r['temperature_errors_degC'].values())
-    for label in ('fitted', 'shipped'):
+    for label in ('fitted', 'shipped', 'true'):
         steps = [s for r in rows for s in r[label]]
         out[f'{label}_steps_meeting_nominal_targets'] = (
             f'{sum(s["nominal_targets"] for s in steps)}/{len(steps)}')

@@ -37,6 +37,7 @@ PROGRAMME = 'pulses:7,9,1@3,4'          # 25 s: two pulses below the band, one t
 SHIFT_TRUE = 2.0
 TRUTH = {'wire.h0': 132.0, 'arm.gravity_torque': 0.0604}
 FIT = ('h0', SHIFT, 'gravity_torque')
+H2_PRIOR = load_sma_config().sim.model.wire.h2
 
 
 def _truth_overrides(**more):
@@ -300,6 +301,20 @@ def test_the_fitted_yaml_loads_back_with_every_model_copy_set(rig, tmp_path):
     assert report['status'] == 'ok' and report['bags'][0]['voltage_source'] == 'effort'
     assert set(report['fit']) == set(rig['result'].names)
     assert (out.parent / 'fit.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+
+
+def test_h2_is_fitted_with_an_interval_no_narrower_than_its_prior(tmp_path):
+    """h2 helps the other estimates; its own interval does not claim what the data lack."""
+    cfg = load_sma_config(None, _truth_overrides(**{'wire.h2': 1.6 * H2_PRIOR}))
+    _record(tmp_path / 'bag', cfg)
+    rec = read_arm_bag(tmp_path / 'bag', max_voltage=20.0)
+    result = identify([rec], load_sma_config().ekf.model, resolve_fit_names(FIT + ('h2',)))
+    fit = dict(zip(result.names, zip(result.values, result.ci95, result.ci95_data)))
+    h2, ci, ci_data = fit['wire.h2']
+    assert ci >= abs(h2) > ci_data                  # the prior's x/ 2, not the data's
+    assert abs(h2 - 1.6 * H2_PRIOR) <= ci           # the truth inside it
+    assert any(n.startswith('wire.h2 is fitted as a correction') for n in result.notes)
+    assert abs(fit['wire.h0'][0] / TRUTH['wire.h0'] - 1.0) <= 0.05
 
 
 def test_the_identified_model_restores_the_closed_loop_on_that_plant(rig, tmp_path):

@@ -68,6 +68,11 @@ INSEPARABLE = (
 #: 95 % spread of a held parameter's prior unless ``--spread`` says otherwise: degC for a
 #: temperature (a thermometer's reading), else ln of the factor (h2 within x/ 2 of the prior)
 HELD_SPREAD = {'wire.ambient_temperature': 1.0, 'wire.h2': math.log(2.0)}
+#: fitted as corrections that let the other estimates fit, but not determined by the
+#: recording (on simulated rigs of the shipped programme h2 came out 1-125 % off with
+#: statistical intervals of 0.5-10 %): the interval is at least the prior's spread
+#: (:data:`HELD_SPREAD`), and a note says so
+UNDETERMINED = ('wire.h2',)
 _CM = 'wire.stress_influence_martensite'
 _TRANSFORMATION = ('wire.austenite_start', 'wire.austenite_finish',
                    'wire.martensite_start', 'wire.martensite_finish')
@@ -684,6 +689,12 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
     corr_x = _correlation(cov_x)
     ci = [float(1.96 * a + b) for a, b in zip(sd, spread)]
     ci_data = [float(1.96 * a + b) for a, b in zip(sd_data, spread)]
+    for i, n in enumerate(names):
+        if n in UNDETERMINED:
+            ci[i] = max(ci[i], abs(est[i]) * math.expm1(HELD_SPREAD[n]))
+            notes.append(f'{n} is fitted as a correction (the other estimates fit better '
+                         'with it) but the recording does not determine it: its interval '
+                         'is at least its prior spread (x/ 2)')
     units = _units()
     # what the recording determines: the held priors' part is the user's to narrow
     for n, v, c in zip(names, est, ci_data):

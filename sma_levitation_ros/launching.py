@@ -61,10 +61,11 @@ def composes(system: str) -> bool:
 def launch_arguments(system: str) -> list[DeclareLaunchArgument]:
     """Return the launch arguments of ``system``'s loop, with their defaults."""
     _, namespace, params = SYSTEMS[system]
+    can_compose = composes(system)
     compose = DeclareLaunchArgument(
-        'compose', default_value='false', choices=_BOOLEAN if composes(system) else ['false'],
+        'compose', default_value='false', choices=_BOOLEAN if can_compose else ['false'],
         description='true: the estimator and the controllers in one process (one executor, '
-                    'the same nodes, parameters and topics)' if composes(system) else
+                    'the same nodes, parameters and topics)' if can_compose else
                     'false only: the loop has no composed mode (its controller is one node)')
     return [
         DeclareLaunchArgument(

@@ -215,10 +215,10 @@ class SmaEkf:
         x = self.x
         if not self.on_virgin_curve or float(x[4]) > 1.0 - self.params.onset_fraction:
             return                  # no motion yet
-        target = self.heating_curve_temperature()
         if self._onset_seen and x[3] >= self.heating_curve_temperature(1.0):
             return                  # the model transforms too
         self._onset_seen = True
+        target = self.heating_curve_temperature()
         p = self.P
         r = self.params.onset_std ** 2
         k = p[:, 3] / (p[3, 3] + r)

@@ -507,12 +507,11 @@ def make_paper_figures(cfg: SmaConfig, out_dir: Path, *, duration_scale: float =
     unknown = sorted(set(names) - set(FIGURES))
     if unknown:
         raise ValueError(f'unknown figure {unknown[0]!r}; known: {", ".join(FIGURES)}')
-    _Runner(cfg, duration_scale)                # refuses a bad duration_scale first
+    run = _Runner(cfg, duration_scale)          # refuses a bad duration_scale first
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     todo = [(cfg, duration_scale, name, out_dir) for name in FIGURES if name in names]
     if jobs <= 1 or len(todo) <= 1:
-        run = _Runner(cfg, duration_scale)
         built = [_build(name, path, run) for _, _, name, path in todo]
     else:
         import multiprocessing as mp

@@ -694,7 +694,7 @@ def identify(recs: Sequence[ArmRecording], prior: SmaModelParams,
             ci[i] = max(ci[i], abs(est[i]) * math.expm1(HELD_SPREAD[n]))
             notes.append(f'{n} is fitted as a correction (the other estimates fit better '
                          'with it) but the recording does not determine it: its interval '
-                         'is at least its prior spread (x/ 2)')
+                         f'is at least its prior spread (x/ {math.exp(HELD_SPREAD[n]):g})')
     units = _units()
     # what the recording determines: the held priors' part is the user's to narrow
     for n, v, c in zip(names, est, ci_data):

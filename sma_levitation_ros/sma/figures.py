@@ -515,7 +515,8 @@ def make_paper_figures(cfg: SmaConfig, out_dir: Path, *, duration_scale: float =
         built = [_build(name, path, run) for _, _, name, path in todo]
     else:
         import multiprocessing as mp
-        with mp.get_context('fork').Pool(min(jobs, len(todo))) as pool:
+        # spawned, not forked: see robustness.run_cases
+        with mp.get_context('spawn').Pool(min(jobs, len(todo))) as pool:
             built = pool.starmap(_build_alone, todo, chunksize=1)
     result = json_safe(dict(built))
     (out_dir / 'figures.json').write_text(json.dumps(result, indent=2, allow_nan=False)

@@ -248,7 +248,9 @@ def run_cases(cfg: SmaConfig, cases: Sequence[Case], controller: str = 'smc',
                 progress(done, len(args))
     else:
         import multiprocessing as mp
-        with mp.get_context('fork').Pool(jobs) as pool:
+        # spawned, not forked: a fork copies the caller's lock states but not its threads
+        # (a DDS participant's, in a ROS process), and its workers can hang
+        with mp.get_context('spawn').Pool(jobs) as pool:
             for i, row in pool.imap_unordered(_indexed, enumerate(args), chunksize=2):
                 rows[i] = row
                 done += 1

@@ -31,7 +31,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + PACKAGE_NAME]),
         ('share/' + PACKAGE_NAME, ['package.xml']),
-        ('share/' + PACKAGE_NAME + '/config', sorted(glob('config/*.yaml'))),
+        ('share/' + PACKAGE_NAME + '/config',
+         sorted(glob('config/*.yaml') + glob('config/*.xml'))),
         ('share/' + PACKAGE_NAME + '/launch', sorted(glob('launch/*.launch.py'))),
     ],
     install_requires=['setuptools'],

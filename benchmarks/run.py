@@ -60,12 +60,15 @@ def cpu_seconds(pid: int) -> float:
 
 
 def domain_env() -> dict[str, str]:
-    """Environment of one measurement: its own domain, discovery on this host only."""
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(random.Random(time.monotonic_ns()).randint(140, 230))
+    """
+    Environment of one measurement: its own domain, discovery on this host only.
+
+    The package's node environment (``ros_env``: its Fast DDS profile too), for the
+    floors as for the package's loops.
+    """
+    from sma_levitation_ros.engine.processes import ros_env
+    env = ros_env(random.Random(time.monotonic_ns()).randint(140, 230))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-    env['PYTHONUNBUFFERED'] = '1'
     return env
 
 

@@ -17,19 +17,20 @@ imports this module.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 import time
 from typing import Any
 
 from launch import LaunchContext, LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
 
 from .interfaces import executable, SYSTEMS
 from .interfaces.loops import (composition, controllers, loop_nodes, node_settings,
                                recorded_topics, uses_sim_time)
-from .resources import config_file, PACKAGE
+from .resources import config_file, dds_profile_env, PACKAGE
 
 __all__ = ['launch_arguments', 'loop_actions', 'loop_launch_description']
 
@@ -170,6 +171,12 @@ def _seconds(text: str) -> bool:
 
 
 def loop_launch_description(system: str) -> LaunchDescription:
-    """Return the launch description of ``system``'s loop ('sma' or 'plate')."""
-    return LaunchDescription([*launch_arguments(system),
+    """
+    Return the launch description of ``system``'s loop ('sma' or 'plate').
+
+    Its processes get the package's Fast DDS profile, as the runner's do, unless the
+    environment names one (:func:`~sma_levitation_ros.resources.dds_profile_env`).
+    """
+    profile = [SetEnvironmentVariable(k, v) for k, v in dds_profile_env(os.environ).items()]
+    return LaunchDescription([*launch_arguments(system), *profile,
                               OpaqueFunction(function=loop_actions, args=[system])])

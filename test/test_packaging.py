@@ -250,8 +250,8 @@ def test_colcon_build_installs_package(tmp_path):
     assert os.access(exe, os.X_OK), f'{exe} is not executable'
     assert (prefix / 'share/ament_index/resource_index/packages' / PKG).is_file()
     assert (prefix / 'share' / PKG / 'package.xml').is_file()
-    for cfg in sorted((ROOT / 'config').glob('*.yaml')):
-        assert (prefix / 'share' / PKG / 'config' / cfg.name).is_file()
+    for cfg in sorted((ROOT / 'config').iterdir()):
+        assert (prefix / 'share' / PKG / 'config' / cfg.name).is_file(), cfg.name
     assert sorted(p.name for p in (ROOT / 'launch').glob('*.launch.py')) == sorted(LAUNCH_FILES)
     for name in LAUNCH_FILES:      # where `ros2 launch sma_levitation_ros NAME` looks
         assert (prefix / 'share' / PKG / 'launch' / name).is_file(), name
@@ -277,3 +277,25 @@ def test_colcon_build_installs_package(tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60, check=False)
     assert bad.returncode == 2, bad.stderr
     assert "unknown parameter 'smc.gian'" in bad.stderr
+
+
+def test_node_processes_get_the_fastdds_profile_unless_one_is_named(monkeypatch):
+    """ros_env gives the shipped profile (a 50 ms heartbeat); a user's own one is kept."""
+    from sma_levitation_ros.engine.processes import ros_env
+    from sma_levitation_ros.resources import DDS_PROFILE_VARIABLES
+    for var in DDS_PROFILE_VARIABLES:
+        monkeypatch.delenv(var, raising=False)
+    path = Path(ros_env(7)['FASTRTPS_DEFAULT_PROFILES_FILE'])
+    assert path.samefile(ROOT / 'config' / 'fastdds.xml')
+    ns = {'f': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    writer = ET.parse(path).getroot().find('f:data_writer', ns)
+    assert writer.get('is_default_profile') == 'true'
+    period = writer.find('f:times/f:heartbeatPeriod', ns)
+    assert int(period.findtext('f:sec', namespaces=ns)) == 0
+    assert int(period.findtext('f:nanosec', namespaces=ns)) == 50_000_000
+    for var in DDS_PROFILE_VARIABLES:
+        monkeypatch.setenv(var, '/etc/my_profiles.xml')
+        env = ros_env(7)
+        assert env[var] == '/etc/my_profiles.xml'
+        assert all(env.get(v) in (None, '/etc/my_profiles.xml') for v in DDS_PROFILE_VARIABLES)
+        monkeypatch.delenv(var)

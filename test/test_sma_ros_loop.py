@@ -82,6 +82,11 @@ def test_run_reports_no_missed_deadline_and_no_lost_message(ros_run):
         volts = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages(conn)]
     assert len(volts) == stats['recorded_messages']['/sma_arm/wire_voltage'] == 2502
     assert volts[-1] == 0.0 and max(volts[:-1]) > 1.0
+    # their last messages (0 V, final diagnostics) acknowledged before the writers went:
+    # the runner's Fast DDS profile (config/fastdds.xml; the default 3 s heartbeat
+    # outlasted the 1 s wait for the /diagnostics writer of every managed node)
+    for log in sorted((ros_run / 'logs').glob('*.log')):
+        assert 'not acknowledged' not in log.read_text(), log.name
 
 
 def test_bag_is_rosbag2_mcap_v9_with_the_contract_topics(ros_run):

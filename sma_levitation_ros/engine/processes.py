@@ -13,6 +13,8 @@ import sys
 import time
 from typing import Callable, Mapping, Sequence
 
+from ..resources import dds_profile_env
+
 __all__ = ['NodeProcess', 'Placement', 'ros_env', 'stop_all']
 
 _PR_SET_PDEATHSIG = 1
@@ -28,8 +30,14 @@ def _die_with_parent() -> None:
 
 
 def ros_env(domain_id: int, extra: dict[str, str] | None = None) -> dict[str, str]:
-    """Environment for nodes of one run: own domain, discovery on this host only."""
+    """
+    Environment for nodes of one run: own domain, discovery on this host only.
+
+    Also the package's Fast DDS profile (:func:`~sma_levitation_ros.resources.dds_profile_env`)
+    unless the environment names one.
+    """
     env = dict(os.environ)
+    env.update(dds_profile_env(env))
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')

@@ -118,20 +118,23 @@ class Endpoints:
         self.timer(DIAGNOSTICS_PERIOD_S, tick)
         return diag
 
-    def destroy(self, ack_timeout: float = 0.0) -> None:
+    def destroy(self, ack_timeout: float = 0.0) -> list[str]:
         """
         Destroy everything, in reverse order of kind: timers, subscriptions, publishers.
 
         :param ack_timeout: first wait up to this long (s, for all publishers together)
             for reliable readers to acknowledge the last messages: one still
             unacknowledged when its writer goes is lost to a recorder.
+        :return: the topics whose readers had not acknowledged everything by then.
         """
         node = self._node
+        unacked = []
         if ack_timeout > 0.0:
             deadline = time.monotonic() + ack_timeout
             for pub in self.publishers:
                 left = max(0.0, deadline - time.monotonic())
-                pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+                if not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                    unacked.append(pub.topic_name)
         while self.timers:
             node.destroy_timer(self.timers.pop())
         while self.subscriptions:
@@ -140,6 +143,7 @@ class Endpoints:
             node.destroy_publisher(self.publishers.pop())
         while self.parameters:
             undeclare_parameter(node, self.parameters.pop())
+        return unacked
 
     def _overrides(self, full_topic: str, direction: str) -> None:
         """Keep the names of the override parameters rclpy declared for one endpoint."""

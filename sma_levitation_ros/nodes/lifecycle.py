@@ -245,7 +245,12 @@ class ManagedNode(LifecycleNode, Generic[P]):
         if self.diag is not None:
             self.update_diagnostics()      # the counts at the end, not a second old
             self.diag.publish()
-        self._release(ack_timeout=SHUTDOWN_ACK_TIMEOUT_S)
+        unacked = self._release(ack_timeout=SHUTDOWN_ACK_TIMEOUT_S)
+        if unacked:
+            self.get_logger().warning(
+                f'shutdown: {", ".join(unacked)} not acknowledged by every reader within '
+                f'{SHUTDOWN_ACK_TIMEOUT_S:g} s: a recorder may lack the last messages (the '
+                "writers' heartbeat period: config/fastdds.xml sets 50 ms)")
         super().on_shutdown(state)
         self._state = 'finalized'
         return SUCCESS
@@ -264,15 +269,20 @@ class ManagedNode(LifecycleNode, Generic[P]):
             self._state = state
         return result
 
-    def _release(self, ack_timeout: float = 0.0) -> None:
-        """Destroy the configuration's endpoints and undeclare its parameters."""
+    def _release(self, ack_timeout: float = 0.0) -> list[str]:
+        """
+        Destroy the configuration's endpoints and undeclare its parameters.
+
+        :return: the topics not acknowledged within ``ack_timeout`` (s; see
+            :meth:`.endpoints.Endpoints.destroy`).
+        """
         endpoints, self.endpoints = self.endpoints, None
         params, self.params = self.params, None
         self.diag = None
-        if endpoints is not None:
-            endpoints.destroy(ack_timeout)
+        unacked = endpoints.destroy(ack_timeout) if endpoints is not None else []
         if params is not None:
             params.release()
+        return unacked
 
     def _gate(self, topic: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
         """Wrap ``callback``: count every message, deliver only while active."""

@@ -280,7 +280,7 @@ def test_colcon_build_installs_package(tmp_path):
 
 
 def test_node_processes_get_the_fastdds_profile_unless_one_is_named(monkeypatch):
-    """ros_env gives the shipped profile (a 50 ms heartbeat); a user's own one is kept."""
+    """ros_env gives the shipped profile (5 s of announcements, 50 ms heartbeat), or the user's."""
     from sma_levitation_ros.engine.processes import ros_env
     from sma_levitation_ros.resources import DDS_PROFILE_VARIABLES
     for var in DDS_PROFILE_VARIABLES:
@@ -293,6 +293,11 @@ def test_node_processes_get_the_fastdds_profile_unless_one_is_named(monkeypatch)
     period = writer.find('f:times/f:heartbeatPeriod', ns)
     assert int(period.findtext('f:sec', namespaces=ns)) == 0
     assert int(period.findtext('f:nanosec', namespaces=ns)) == 50_000_000
+    participant = ET.parse(path).getroot().find('f:participant', ns)
+    assert participant.get('is_default_profile') == 'true'
+    announce = participant.find('f:rtps/f:builtin/f:discovery_config/f:initialAnnouncements', ns)
+    assert int(announce.findtext('f:count', namespaces=ns)) == 50
+    assert int(announce.findtext('f:period/f:nanosec', namespaces=ns)) == 100_000_000
     for var in DDS_PROFILE_VARIABLES:
         monkeypatch.setenv(var, '/etc/my_profiles.xml')
         env = ros_env(7)

@@ -34,8 +34,17 @@
 # - model.max_frequency 30 Hz: the loops' band. The bent plate's modes above it are
 #   not simulated; with them, at 0.005 modal damping, both controllers (designed on
 #   five modes) destabilise a mode between 45 and 130 Hz (README "Plate (measured)").
-# - lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside the bandwidth),
-#   the same for both controllers. `sma-levitation figures plate` sweeps q = 1e5..1e7,
+# - plate_one_dof: lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside
+#   the bandwidth; with q_s = 1e4 the 1-DOF loop is unstable at 8.5 deg on the shell plant).
+# - plate_modal_lqr: lqr.q = 7e7, q_s = 2e5, observer.force_std = 5 N.
+#   The design model knows five of the shell plate's modes; the large force noise stands
+#   for the others' forces, so the observer trusts the gaps more than its model, and the
+#   heavy velocity weight damps what it cannot model. With the 1-DOF's weights and
+#   0.2 N the modal LQR's linear loop on the shell plant is unstable near 0.25 and 4.7..5
+#   deg and its std at sensor 1 is 1.2..3.1 x the 1-DOF's; with these it is stable at every
+#   tilt 0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
+#   (`modal_lqr_design` in figures.json sweeps q, q_s and the force noise).
+# - both: `sma-levitation figures plate` sweeps q = 1e5..1e7,
 #   q_s = 1e2..1e4 on the five-mode model (elastic_mode in figures.json): no weight of the
 #   grid gives the 1-DOF loop a resonance on the flat plate. Flat, each unit's static
 #   share of the weight (0.162 / 0.371 kg, corner / centre) is close to the
@@ -205,17 +214,17 @@
       # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
       tilt: 0.0
     lqr:
-      # weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside the control bandwidth) [1/m^2]; range [0, 1e+12]
-      q: 5000000.0
+      # weight on displacements (assumed; the two controllers ship different weights, the header of config/plate.yaml says why) [1/m^2]; range [0, 1e+12]
+      q: 70000000.0
       # weight on velocities (assumed) [s^2/m^2]; range [0, 1e+09]
-      q_s: 1000.0
+      q_s: 200000.0
       # weight on dynamic coil currents (assumed) [1/A^2]; range [0, 1e+09]
       q_i: 1.0
       # weight on dynamic coil voltages (assumed) [1/V^2]; range (0, 1e+09]
       r: 1.0
     observer:
       # assumed force noise per unit and sample [N]; range [0, 100]
-      force_std: 0.2
+      force_std: 5.0
       # assumed coil voltage noise per sample [V]; range [0, 100]
       voltage_std: 0.01
       # assumed gap measurement noise [m]; range [1e-09, 0.01]
@@ -284,7 +293,7 @@
       # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
       tilt: 0.0
     lqr:
-      # weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside the control bandwidth) [1/m^2]; range [0, 1e+12]
+      # weight on displacements (assumed; the two controllers ship different weights, the header of config/plate.yaml says why) [1/m^2]; range [0, 1e+12]
       q: 5000000.0
       # weight on velocities (assumed) [s^2/m^2]; range [0, 1e+09]
       q_s: 1000.0

@@ -103,13 +103,16 @@ HEADER = """\
 #   bent 7 deg.
 #
 # Choices for the assumed values:
-# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
-#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = {tau:.1f} ms gets
+# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the closed-loop modes
+#   (< 75 Hz, besides the modal LQR observer's near 500 Hz) get > 13 samples per period,
+#   L_eff/R = {tau:.1f} ms gets
 #   {tau_samples:.0f}; lqrd accounts for the hold exactly. The core engine is compiled
 #   (levitation/kernels.py); the rate is not chosen for speed (./dev bench --only core).
 # - model.max_frequency {fmax:g} Hz: the loops' band. The bent plate's modes above it are
-#   not simulated; with them, at {damping:g} modal damping, both controllers (designed on
-#   five modes) destabilise a mode between 45 and 130 Hz (README "Plate (measured)").
+#   not simulated; with them, at {damping:g} modal damping, the controllers (designed on
+#   five modes) destabilise a mode between 56 and 174 Hz: the 1-DOF loop with modes up to
+#   40 Hz at 7 deg, the modal LQR with modes up to 60 Hz at 5 deg (README "Plate
+#   (measured)").
 # - plate_one_dof: lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside
 #   the bandwidth; with q_s = 1e4 the 1-DOF loop is unstable at 8.5 deg on the shell plant).
 # - plate_modal_lqr: lqr.q = {q_modal}, q_s = {q_s_modal}, observer.force_std = {fs_modal:g} N.

@@ -84,7 +84,8 @@ class PlantModelParams(Params):
         'beam functions along y (1, 2 rigid, then free-free bending), shell and kirchhoff'))
     max_frequency: float = param(30.0, unit='Hz', lo=1.0, hi=500.0, description=(
         'bent free-plate modes up to this frequency are simulated (shell and kirchhoff; '
-        'with the shipped weights modes above about 40 Hz destabilise both controllers)'))
+        'with the shipped weights modes up to 40 Hz destabilise the 1-DOF loop, up to '
+        '60 Hz the modal LQR)'))
 
 
 @dataclass(frozen=True)
@@ -247,8 +248,8 @@ class ScoreParams(Params):
         'spectrum peak, as a fraction of its free frequency'))
 
 
-_SAMPLE_RATE_TEXT = ('sample (and control) rate: 1 kHz resolves the fastest closed-loop '
-                     'mode (< 30 Hz) with > 30 samples and the coil time constant with 9')
+_SAMPLE_RATE_TEXT = ('sample (and control) rate: 1 kHz resolves the closed-loop modes '
+                     '(< 75 Hz) with > 13 samples and the coil time constant with 9')
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@
 """
 Discrete PID controller with filtered derivative on the measurement and anti-windup.
 
-The controller is written for pure-Python simulation loops at 1-10 kHz: :meth:`Pid.update`
-uses float scalar math only and allocates nothing.
+The law is one compiled function (:func:`pid_update`, numba) on two float arrays, called
+by :meth:`Pid.update` and by compiled sample loops alike; it allocates nothing.
 
 Control law at each call (``e = setpoint - measurement``)::
 
@@ -26,9 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from numba import njit
+import numpy as np
+
 from ..params import param, ParamError, Params
 
-__all__ = ['PidParams', 'Pid']
+__all__ = ['PidParams', 'Pid', 'pid_update']
 
 _isfinite = math.isfinite
 
@@ -70,9 +73,99 @@ class PidParams(Params):
             raise ParamError(f'out_min={self.out_min:g} must be < out_max={self.out_max:g}')
 
 
+# parameter array of the kernel (:meth:`Pid._apply`)
+G_KP, G_KI, G_KD, G_TAU, G_KB, G_LO, G_HI = range(7)
+N_GAINS = 7
+# state array of the kernel: integrator, derivative filter, previous measurement, primed
+# (1.0 after the first accepted call), then the last accepted output and its terms, the
+# saturation flag and the rejected-call counter
+(S_INTEGRAL, S_DFILT, S_PREV, S_PRIMED, S_LAST, S_P, S_I, S_D, S_SATURATED,
+ S_REJECTED) = range(10)
+N_STATE = 10
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def pid_update(g, s, setpoint, measurement, dt, feedforward, out_max):
+    """
+    One step of the control law (module docstring) on the arrays of a :class:`Pid`.
+
+    :param g: gains and limits (``G_*``).
+    :param s: state (``S_*``), updated in place.
+    :param out_max: this step's upper limit (see :meth:`Pid.update`); NaN: none.
+    :return: the output; on a rejected call the last output (state unchanged, the
+        counter ``s[S_REJECTED]`` incremented).
+    """
+    if not (dt > 0.0 and math.isfinite(setpoint + measurement + feedforward + dt)):
+        s[S_REJECTED] += 1.0
+        return s[S_LAST]
+    e = setpoint - measurement
+    p = g[G_KP] * e
+    if s[S_PRIMED] != 0.0:
+        raw = (s[S_PREV] - measurement) / dt
+        tau = g[G_TAU]
+        if tau > 0.0:
+            df = s[S_DFILT] + dt / (tau + dt) * (raw - s[S_DFILT])
+        else:
+            df = raw
+    else:
+        df = 0.0
+    d = g[G_KD] * df
+    i = s[S_INTEGRAL]
+    u_raw = feedforward + p + i + d
+    hi = g[G_HI]
+    lo = g[G_LO]
+    if lo <= out_max < hi:
+        hi = out_max
+    if u_raw > hi:
+        u = hi
+        sat = True
+    elif u_raw < lo:
+        u = lo
+        sat = True
+    else:
+        u = u_raw
+        sat = False
+    kb = g[G_KB]
+    if kb > 0.0:
+        i_next = i + (g[G_KI] * e + kb * (u - u_raw)) * dt
+    elif sat and ((u_raw > hi and e > 0.0) or (u_raw < lo and e < 0.0)):
+        i_next = i
+    else:
+        i_next = i + g[G_KI] * e * dt
+    if not (math.isfinite(u_raw) and math.isfinite(i_next)):
+        s[S_REJECTED] += 1.0
+        return s[S_LAST]
+    s[S_INTEGRAL] = i_next
+    s[S_DFILT] = df
+    s[S_PREV] = measurement
+    s[S_PRIMED] = 1.0
+    s[S_P] = p
+    s[S_I] = i
+    s[S_D] = d
+    s[S_SATURATED] = 1.0 if sat else 0.0
+    s[S_LAST] = u
+    return u
+
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Load (or compile) :func:`pid_update` now, not at the first sample (idempotent)."""
+    global _warm
+    if not _warm:
+        g = np.zeros(N_GAINS)
+        g[G_HI] = 1.0
+        pid_update(g, np.zeros(N_STATE), 0.0, 0.0, 1.0, 0.0, math.nan)
+        _warm = True
+
+
 class Pid:
     """
     PID controller; see the module docstring for the control law.
+
+    The law is the compiled :func:`pid_update` on two float arrays, ``gains``
+    (``G_*``) and ``state`` (``S_*``), which compiled loops pass to it directly.
 
     :ivar last_output: output of the last accepted :meth:`update` (output units).
     :ivar saturated: True if that output was clamped to ``out_min`` or ``out_max``.
@@ -83,9 +176,7 @@ class Pid:
         non-finite input (lifetime counter, not cleared by :meth:`reset`).
     """
 
-    __slots__ = ('_params', '_kp', '_ki', '_kd', '_tau', '_kb', '_lo', '_hi',
-                 '_integral', '_dfilt', '_prev_meas', '_primed',
-                 'last_output', 'saturated', 'p', 'i', 'd', 'rejected')
+    __slots__ = ('_params', 'gains', 'state')
 
     def __init__(self, params: PidParams | None = None) -> None:
         """
@@ -93,14 +184,46 @@ class Pid:
 
         :param params: gains and limits (defaults: ``PidParams()``).
         """
+        warm_up()
+        self.gains = np.zeros(N_GAINS)
+        self.state = np.zeros(N_STATE)
         self._apply(PidParams() if params is None else params)
-        self.rejected = 0
         self.reset()
 
     @property
     def params(self) -> PidParams:
         """Return the current parameters."""
         return self._params
+
+    @property
+    def last_output(self) -> float:
+        """Return the output of the last accepted update."""
+        return float(self.state[S_LAST])
+
+    @property
+    def saturated(self) -> bool:
+        """Return True if that output was clamped."""
+        return bool(self.state[S_SATURATED] != 0.0)
+
+    @property
+    def p(self) -> float:
+        """Return the proportional term of that output."""
+        return float(self.state[S_P])
+
+    @property
+    def i(self) -> float:
+        """Return the integral term of that output."""
+        return float(self.state[S_I])
+
+    @property
+    def d(self) -> float:
+        """Return the derivative term of that output."""
+        return float(self.state[S_D])
+
+    @property
+    def rejected(self) -> int:
+        """Return the number of rejected update calls (lifetime)."""
+        return int(self.state[S_REJECTED])
 
     def set_params(self, params: PidParams) -> None:
         """
@@ -117,13 +240,8 @@ class Pid:
         if not isinstance(params, PidParams):
             raise TypeError(f'expected PidParams, got {type(params).__name__}')
         self._params = params
-        self._kp = float(params.kp)
-        self._ki = float(params.ki)
-        self._kd = float(params.kd)
-        self._tau = float(params.derivative_filter_tau)
-        self._kb = float(params.antiwindup_gain)
-        self._lo = float(params.out_min)
-        self._hi = float(params.out_max)
+        self.gains[:] = (params.kp, params.ki, params.kd, params.derivative_filter_tau,
+                         params.antiwindup_gain, params.out_min, params.out_max)
 
     def reset(self, output: float = 0.0) -> None:
         """
@@ -137,16 +255,12 @@ class Pid:
         output = float(output)
         if not _isfinite(output):
             output = 0.0
-        output = min(max(output, self._lo), self._hi)
-        self._integral = output
-        self._dfilt = 0.0
-        self._prev_meas = 0.0
-        self._primed = False
-        self.last_output = output
-        self.saturated = False
-        self.p = 0.0
-        self.i = output
-        self.d = 0.0
+        output = min(max(output, float(self.gains[G_LO])), float(self.gains[G_HI]))
+        s = self.state
+        rejected = s[S_REJECTED]
+        s[:] = 0.0
+        s[S_INTEGRAL] = s[S_LAST] = s[S_I] = output
+        s[S_REJECTED] = rejected
 
     def update(self, setpoint: float, measurement: float, dt: float,
                feedforward: float = 0.0, out_max: float | None = None) -> float:
@@ -165,53 +279,6 @@ class Pid:
             or an input is not finite, the last output is returned, the state is left
             unchanged and ``rejected`` is incremented.
         """
-        if not (dt > 0.0 and _isfinite(setpoint + measurement + feedforward + dt)):
-            self.rejected += 1
-            return self.last_output
-        e = setpoint - measurement
-        p = self._kp * e
-        if self._primed:
-            raw = (self._prev_meas - measurement) / dt
-            tau = self._tau
-            if tau > 0.0:
-                df = self._dfilt + dt / (tau + dt) * (raw - self._dfilt)
-            else:
-                df = raw
-        else:
-            df = 0.0
-        d = self._kd * df
-        i = self._integral
-        u_raw = feedforward + p + i + d
-        hi = self._hi
-        lo = self._lo
-        if out_max is not None and lo <= out_max < hi:
-            hi = out_max
-        if u_raw > hi:
-            u = hi
-            sat = True
-        elif u_raw < lo:
-            u = lo
-            sat = True
-        else:
-            u = u_raw
-            sat = False
-        kb = self._kb
-        if kb > 0.0:
-            i_next = i + (self._ki * e + kb * (u - u_raw)) * dt
-        elif sat and ((u_raw > hi and e > 0.0) or (u_raw < lo and e < 0.0)):
-            i_next = i
-        else:
-            i_next = i + self._ki * e * dt
-        if not (_isfinite(u_raw) and _isfinite(i_next)):
-            self.rejected += 1
-            return self.last_output
-        self._integral = i_next
-        self._dfilt = df
-        self._prev_meas = measurement
-        self._primed = True
-        self.p = p
-        self.i = i
-        self.d = d
-        self.saturated = sat
-        self.last_output = u
-        return u
+        return pid_update(self.gains, self.state, float(setpoint), float(measurement),
+                          float(dt), float(feedforward),
+                          math.nan if out_max is None else float(out_max))

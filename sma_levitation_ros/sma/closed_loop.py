@@ -11,10 +11,12 @@ next period.
 
 from __future__ import annotations
 
+from itertools import chain
 from typing import Sequence
 
 import numpy as np
 
+from . import loop_kernels
 from .config import SmaConfig
 from .ekf import SmaEkf
 from .governor import HeatingGovernor, HeatingLimits, voltage_limit
@@ -77,9 +79,15 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     """
     Run the closed loop for ``duration`` seconds.
 
+    The samples run in one compiled loop (:func:`.loop_kernels.closed_loop`) over the
+    arrays of the plant, filter, governor and controller objects built here, with the
+    kernels those classes call one at a time; the set-point (a function of t) and the
+    plant's noise stream (drawn in the order the samples would) are computed first.
+
     :param consistency: also return ``nis`` (the angle innovation's normalised square)
         and ``nees`` (the normalised squared error of theta, omega, sigma, T, xi against
-        the plant's truth) of every sample: a consistent filter averages 1 and 5.
+        the plant's truth) of every sample: a consistent filter averages 1 and 5. The
+        loop records the covariances; the NEES is solved here, in numpy.
     :return: ``{column: array}`` for every name in :data:`COLUMNS` (SI units, degC).
     """
     if controller not in CONTROLLERS:
@@ -90,30 +98,29 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     ekf = SmaEkf(cfg.ekf.model, cfg.ekf.ekf)
     governor = HeatingGovernor(cfg.ekf.governor, cfg.ekf.max_voltage)
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
-    rows: list[tuple[float, ...]] = []
-    append = rows.append
-    nis = np.zeros(n) if consistency else None
-    nees = np.zeros(n) if consistency else None
-    for k in range(n):
-        t = k * dt
-        y = plant.measure()
-        if k:
-            ekf.predict(plant.voltage, dt)      # what the amplifier applied
-        ekf.update(y)
-        est = ekf.x.tolist()
-        if nis is not None and nees is not None:
-            nis[k] = ekf.last_nis
-            err = np.array([*plant.x, plant.xi]) - ekf.x[:5]
-            nees[k] = float(err @ np.linalg.solve(ekf.P[:5, :5], err))
-        ref = reference.sample(t)
-        voltage = plant.clamp_voltage(loop.voltage(ref, est, y, dt, governor.limits(ekf)))
-        th, om, sg, tp = plant.x
-        xi = plant.xi
-        plant.step(voltage, dt)
-        append((t, th, y, ref[0], om, sg, est[2], loop.sigma_ref, tp, est[3], xi,
-                plant.voltage, est[0], est[1], voltage))
-    table = np.array(rows, dtype=np.float64).reshape(n, len(COLUMNS))
+    smc = loop.smc if isinstance(loop, StressLoop) else SlidingModeController(
+        cfg.sliding_mode.arm, cfg.sliding_mode.transmission, cfg.sliding_mode.smc)
+    times = (np.arange(n) * dt).tolist()         # k * dt, as the nodes stamp the samples
+    refs = np.fromiter(chain.from_iterable(map(reference.sample, times)), np.float64,
+                       3 * n).reshape(n, 3)
+    noise = plant.noise(n)
+    table = np.empty((n, len(COLUMNS)))
+    rows = n if consistency else 0
+    cov = np.empty((rows, 5, 5))
+    extra = np.empty((rows, 2))
+    plant.x = loop_kernels.closed_loop(
+        plant.model.c, plant.mem.array, plant.sensor_array, plant.status, plant.ring,
+        *plant.x, ekf.model.c, ekf._c_no_onset, ekf.mem.array, ekf.x, ekf.P, ekf._q,
+        ekf.params_array, ekf.status, ekf._work, ekf.substeps, governor.array,
+        governor.max_voltage, isinstance(loop, StressLoop), smc.array, smc.status,
+        loop.pid.gains, loop.pid.state, noise, refs, dt, table, cov, extra)[:4]
     out = {c: table[:, i].copy() for i, c in enumerate(COLUMNS)}
-    if nis is not None and nees is not None:
-        out.update(nis=nis, nees=nees)
+    if consistency:
+        truth = np.column_stack([out['theta'], out['omega'], out['sigma'], out['T'],
+                                 out['xi']])
+        est = np.column_stack([out['theta_hat'], out['omega_hat'], out['sigma_hat'],
+                               out['T_hat'], extra[:, 0]])
+        err = truth - est
+        solved = np.linalg.solve(cov, err[:, :, None])[:, :, 0]
+        out.update(nis=extra[:, 1].copy(), nees=np.einsum('ij,ij->i', err, solved))
     return out

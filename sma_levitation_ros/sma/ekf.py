@@ -25,12 +25,12 @@ Joseph form. Non-finite inputs are refused and counted; the filter never returns
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
 
 import numpy as np
 
 from . import kernels
+from . import loop_kernels as LK
 from .model import PhaseMemory, SmaModel
 from .params import EkfParams, SmaModelParams
 
@@ -53,28 +53,54 @@ def rk4_step_xi(model: SmaModel, x: tuple[float, ...], voltage: float, mem: Phas
     return kernels.rk4_step_xi(model.c, mem.array, *x, voltage, h, beta, delta)
 
 
-@dataclass
 class EkfHealth:
-    """Counters for diagnostics."""
+    """Counters for diagnostics (views of the filter's status array, lifetime)."""
 
-    updates: int = 0
-    gated: int = 0
-    reacquired: int = 0
-    rejected_inputs: int = 0
-    resets: int = 0
-    onset_corrections: int = 0
+    __slots__ = ('array',)
+
+    def __init__(self, array: np.ndarray) -> None:
+        """Counters read from ``array`` (:mod:`.loop_kernels`, ``ES_*``)."""
+        self.array = array
+
+    def __repr__(self) -> str:
+        """Field by field."""
+        fields = ', '.join(f'{name}={getattr(self, name)}' for name in _HEALTH)
+        return f'EkfHealth({fields})'
+
+
+def _counter(index: int, doc: str) -> property:
+    def get(self: EkfHealth) -> int:
+        return int(self.array[index])
+    return property(get, doc=doc)
+
+
+_HEALTH = {'updates': (LK.ES_UPDATES, 'measurements fused'),
+           'gated': (LK.ES_GATED, 'measurements gated out'),
+           'reacquired': (LK.ES_REACQUIRED, 'fusions after a persistent gate (re-acquisition)'),
+           'rejected_inputs': (LK.ES_REJECTED, 'non-finite or out-of-range inputs refused'),
+           'resets': (LK.ES_RESETS, 'predictions or fusions refused for a non-finite result'),
+           'onset_corrections': (LK.ES_ONSET_CORRECTIONS, 'onset corrections of T')}
+for _name, (_index, _doc) in _HEALTH.items():
+    setattr(EkfHealth, _name, _counter(_index, _doc))
 
 
 class SmaEkf:
-    """EKF on [theta, omega, sigma, T, xi] with angle measurements."""
+    """
+    EKF on [theta, omega, sigma, T, xi] with angle measurements.
+
+    The per-sample logic is compiled (:mod:`.loop_kernels`) on the arrays ``x``, ``P``,
+    the memory, ``params_array`` (``EP_*``) and ``status`` (``ES_*``).
+    """
 
     def __init__(self, model_params: SmaModelParams, params: EkfParams,
                  substeps: int = 1) -> None:
         """Filter with its own copy of the model (which may differ from the plant's)."""
         self.model = SmaModel(model_params)
         self.params = params
-        self.substeps = substeps
-        self.health = EkfHealth()
+        self.substeps = int(substeps)
+        self.status = np.zeros(LK.N_EKF_STATUS)
+        self.health = EkfHealth(self.status)
+        LK.warm_up()
         self.reset()
 
     def reset(self) -> None:
@@ -90,17 +116,27 @@ class SmaEkf:
         self._q = np.array([p.q_angle, p.q_velocity, p.q_stress, p.q_temperature, 0.0,
                             p.q_loss, p.q_ambient])
         self._work = np.zeros((5, N_STATES, N_STATES))
-        self._max_t_step = (p.max_temperature_step if p.max_temperature_step > 0.0
-                            else math.inf)
-        self._r = p.angle_noise_std ** 2
-        self.last_innovation = 0.0
-        self.last_nis = 0.0
-        self._gated_run = 0
+        ep = np.zeros(LK.N_EKF_PARAMS)
+        ep[LK.EP_GATE2] = p.gate_sigma ** 2
+        ep[LK.EP_GATE_MAX] = p.gate_max_consecutive
+        ep[LK.EP_ONSET_STD] = p.onset_std
+        ep[LK.EP_ONSET_VAR] = p.onset_std ** 2
+        ep[LK.EP_ONSET_FRACTION] = p.onset_fraction
+        ep[LK.EP_Q_FRACTION] = p.q_fraction
+        ep[LK.EP_ONSET_Q_FRACTION] = p.onset_q_fraction
+        ep[LK.EP_R] = p.angle_noise_std ** 2
+        ep[LK.EP_MAX_T_STEP] = (p.max_temperature_step if p.max_temperature_step > 0.0
+                                else math.inf)
+        ep[LK.EP_REACQUIRE_TIME] = REACQUIRE_TIME_S
+        ep[LK.EP_TWO] = 2.0
+        self.params_array = ep
+        st = self.status
+        st[LK.ES_INNOVATION] = st[LK.ES_NIS] = st[LK.ES_GATED_RUN] = 0.0
         # Until the first transformation is seen (onset correction on) the filter predicts
         # none: a transformation the model predicts but a colder wire does not make would
         # be explained by xi and the loss (wrongly) instead of by T. Past the model's band
         # start xi has the process noise onset_q_fraction, so it follows the first motion.
-        self._onset_seen = self.params.onset_std <= 0.0
+        st[LK.ES_ONSET_SEEN] = 1.0 if p.onset_std <= 0.0 else 0.0
         self._c_no_onset = self.model.c.copy()
         self._c_no_onset[kernels.C_A_S] = math.inf
 
@@ -108,6 +144,16 @@ class SmaEkf:
     def xi(self) -> float:
         """Estimated martensite fraction."""
         return float(self.x[4])
+
+    @property
+    def last_innovation(self) -> float:
+        """Return the angle innovation (rad) of the last measurement that reached the gate."""
+        return float(self.status[LK.ES_INNOVATION])
+
+    @property
+    def last_nis(self) -> float:
+        """Return its normalised square (NIS)."""
+        return float(self.status[LK.ES_NIS])
 
     def _process_noise(self, xi: float) -> np.ndarray:
         """
@@ -123,64 +169,27 @@ class SmaEkf:
 
     def predict(self, voltage: float, dt: float) -> bool:
         """Propagate over dt (s) with the applied voltage (V); False if refused."""
-        if not (math.isfinite(voltage) and math.isfinite(dt)) or dt <= 0.0:
-            self.health.rejected_inputs += 1
-            return False
-        c = self.model.c if self._onset_seen else self._c_no_onset
-        qf = self.params.q_fraction
-        if not self._onset_seen and self.x[3] >= self.heating_curve_temperature(1.0):
-            qf = self.params.onset_q_fraction   # the band may start here: xi follows fast
-        if kernels.ekf_predict(c, self.mem.array, self.x, self.P, self._q,
-                               qf, float(voltage), float(dt), self.substeps,
-                               self._work):
-            return True
-        self.health.resets += 1
-        return False
+        return LK.ekf_predict_step(self.model.c, self._c_no_onset, self.mem.array, self.x,
+                                   self.P, self._q, self.params_array, self.status,
+                                   float(voltage), float(dt), self.substeps, self._work)
 
     def update(self, theta_measured: float) -> bool:
         """
         Fuse one angle measurement (rad); False if refused or gated.
 
         A non-finite angle, or one beyond a full turn (not an angle of this arm), is
-        refused.
+        refused. After gate_max_consecutive gated ones in a row the filter, not the
+        sensor, is off: it re-acquires (widens the angle and velocity uncertainty by the
+        innovation, then fuses). Then the onset correction (:meth:`_onset`).
         """
-        if not (math.isfinite(theta_measured) and abs(theta_measured) <= 2.0 * math.pi):
-            self.health.rejected_inputs += 1
-            return False
-        p00 = float(self.P[0, 0])
-        s = p00 + self._r
-        nu = float(theta_measured) - float(self.x[0])
-        self.last_innovation = nu
-        self.last_nis = nu * nu / s
-        add_angle = add_velocity = 0.0
-        reacquire = False
-        if self.last_nis > self.params.gate_sigma ** 2:
-            self.health.gated += 1
-            self._gated_run += 1
-            if self._gated_run <= self.params.gate_max_consecutive:
-                return False
-            # Persistent: the filter, not the sensor, is off. Re-acquire: widen the
-            # angle and velocity uncertainty by the innovation, then fuse.
-            add_angle = nu * nu
-            add_velocity = (nu / REACQUIRE_TIME_S) ** 2
-            reacquire = True
-        if not kernels.ekf_fuse(self.x, self.P, self._r, nu, add_angle, add_velocity,
-                                self._max_t_step):
-            self.health.resets += 1
-            return False
-        self._gated_run = 0
-        self.health.reacquired += reacquire
-        self.health.updates += 1
-        if self.params.onset_std > 0.0:
-            self._onset()
-        return True
+        return LK.ekf_update_step(self.model.c, self.mem.array, self.x, self.P,
+                                  self.params_array, self.status, float(theta_measured),
+                                  self._work)
 
     @property
     def on_virgin_curve(self) -> bool:
         """Return True while fully martensitic with no transformation since (first heating)."""
-        m = self.mem.array
-        return bool(m[kernels.M_HEATING] != 0.0 and m[kernels.M_XI_M] >= 1.0
-                    and m[kernels.M_CAP] >= 1.0)
+        return bool(LK.on_virgin_curve(self.mem.array))
 
     def heating_curve_temperature(self, xi: float | None = None) -> float:
         """
@@ -190,16 +199,10 @@ class SmaEkf:
             at or above its starting fraction) this is where the band starts,
             A_s + sigma / C_A.
         """
-        x, c = self.x, self.model.c
-        start = c[kernels.C_A_S] + float(x[2]) / c[kernels.C_C_A]
-        xi_m = self.mem.array[kernels.M_XI_M]
-        if xi_m <= 1e-9:            # nothing left to transform
-            return start
-        xi = float(x[4]) if xi is None else xi
-        arg = min(max(2.0 * xi / xi_m - 1.0, -1.0), 1.0)
-        return start + math.acos(arg) / c[kernels.C_AA]
+        return LK.heating_curve_temperature(self.model.c, self.mem.array, float(self.x[2]),
+                                            float(self.x[4]) if xi is None else float(xi))
 
-    def _onset(self) -> None:
+    def _onset(self) -> bool:
         """
         Place T on the heating curve at the first transformation from fully martensitic.
 
@@ -210,24 +213,10 @@ class SmaEkf:
         measured as the curve's temperature for that xi, with variance onset_std^2; its
         correlation with the ambient offset (the wire started at ambient) corrects that
         too. Afterwards the model's kinetics predict, and a T-hat on or past the curve's
-        start is no onset.
+        start is no onset. :meth:`update` calls it; True if it corrected.
         """
-        x = self.x
-        if not self.on_virgin_curve or float(x[4]) > 1.0 - self.params.onset_fraction:
-            return                  # no motion yet
-        if self._onset_seen and x[3] >= self.heating_curve_temperature(1.0):
-            return                  # the model transforms too
-        self._onset_seen = True
-        target = self.heating_curve_temperature()
-        p = self.P
-        r = self.params.onset_std ** 2
-        k = p[:, 3] / (p[3, 3] + r)
-        ikh = np.eye(N_STATES)
-        ikh[:, 3] -= k
-        self.x = x + k * (target - x[3])
-        self.P = ikh @ p @ ikh.T + r * np.outer(k, k)
-        self.P = 0.5 * (self.P + self.P.T)
-        self.health.onset_corrections += 1
+        return LK.ekf_onset(self.model.c, self.mem.array, self.x, self.P, self.params_array,
+                            self.status)
 
     def step(self, voltage: float, dt: float, theta_measured: float) -> np.ndarray:
         """Predict with the voltage applied over the last dt, then fuse the measurement."""

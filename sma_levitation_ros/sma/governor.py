@@ -21,10 +21,11 @@ sma_ekf computes both (``heating_limit``), sma_sliding_mode picks the one that a
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
-from . import kernels
+import numpy as np
+
+from . import loop_kernels as LK
 from .ekf import SmaEkf
 from .params import HeatingGovernorParams
 
@@ -41,7 +42,12 @@ class HeatingLimits(NamedTuple):
 
 
 class HeatingGovernor:
-    """Upper limits of the wire voltage from the estimator's state and covariance."""
+    """
+    Upper limits of the wire voltage from the estimator's state and covariance.
+
+    The computation is compiled (:func:`.loop_kernels.governor_limits`) on ``array``
+    (``GP_*``).
+    """
 
     def __init__(self, params: HeatingGovernorParams, max_voltage: float) -> None:
         """
@@ -51,33 +57,22 @@ class HeatingGovernor:
         :param max_voltage: the amplifier limit (V): the limit when nothing restricts it.
         """
         self.params = params
-        self.max_voltage = max_voltage
+        self.max_voltage = float(max_voltage)
+        a = np.zeros(LK.N_GOVERNOR)
+        a[LK.GP_KINETICS_VAR] = params.kinetics_std ** 2
+        a[LK.GP_CALIBRATED_VAR] = params.calibrated_std ** 2
+        a[LK.GP_MARGIN_STD] = params.margin_std
+        a[LK.GP_RATE] = params.rate
+        a[LK.GP_HOLD_MARGIN] = params.hold_margin
+        a[LK.GP_HOLD_TIME] = params.hold_time
+        self.array = a
 
     def limits(self, ekf: SmaEkf) -> HeatingLimits:
         """Compute the approach and hold caps of the next voltage, in V."""
-        p = self.params
-        x, c = ekf.x, ekf.model.c
-        temp = float(x[3])
-        kin = p.kinetics_std if ekf.on_virgin_curve else p.calibrated_std
-        std = math.sqrt(max(float(ekf.P[3, 3]), 0.0) + kin ** 2)
-        start = ekf.heating_curve_temperature()
-        # the estimator's heat balance: T' = (V^2 / R - loss) / C_heat, so C_heat T'(0 V)
-        # is minus the loss
-        cooling = kernels.derivatives_xi(c, ekf.mem.array, *(float(v) for v in x[:5]), 0.0,
-                                         float(x[5]), float(x[6]))[3]
-
-        def voltage(rate: float) -> float:
-            power = c[kernels.C_HEAT_CAPACITY] * (rate - cooling)
-            return min(self.max_voltage,
-                       math.sqrt(max(power, 0.0) * c[kernels.C_RESISTANCE]))
-
-        approach = (voltage(p.rate) if temp + p.margin_std * std >= start
-                    else self.max_voltage)
-        hold = (voltage((start - p.hold_margin - temp) / p.hold_time) if p.hold_margin > 0.0
-                else self.max_voltage)
-        return HeatingLimits(approach, hold)
+        return HeatingLimits(*LK.governor_limits(ekf.model.c, ekf.mem.array, ekf.x, ekf.P,
+                                                 self.array, self.max_voltage))
 
 
 def voltage_limit(limits: HeatingLimits, holding: bool) -> float:
     """Return the limit (V) that applies: both while holding, else the approach one."""
-    return min(limits.approach, limits.hold) if holding else limits.approach
+    return LK.voltage_limit(float(limits.approach), float(limits.hold), bool(holding))

@@ -424,7 +424,9 @@ def ekf_predict(c, m, x, p, q, q_fraction, voltage, dt, substeps, work):
         p += qd * dt
         return False
     x[0], x[1], x[2], x[3], x[4] = th, om, sg, tp, xi
-    p[:, :] = 0.5 * (tmp + tmp.T)
+    for i in range(n):
+        for j in range(n):
+            p[i, j] = 0.5 * (tmp[i, j] + tmp[j, i])
     return True
 
 
@@ -440,20 +442,39 @@ def ekf_fuse(x, p, r, nu, add_angle, add_velocity, max_temperature_step):
     form keeps the covariance exact for the gain used. Then the limits of
     :func:`_limit_state`. Returns False, changing nothing, if the result is not finite.
     """
+    return ekf_fuse_work(x, p, r, nu, add_angle, add_velocity, max_temperature_step,
+                         np.empty((5, N_EKF, N_EKF)))
+
+
+@njit(**_JIT)
+def ekf_fuse_work(x, p, r, nu, add_angle, add_velocity, max_temperature_step, work):
+    """
+    :func:`ekf_fuse` with the scratch ``work`` (shape (5, N_EKF, N_EKF)): no allocation.
+
+    :raises ValueError: ``work`` is smaller (numba does not bounds-check).
+    """
     n = N_EKF
-    prior = p.copy()
+    if work.shape[0] < 5 or work.shape[1] != n or work.shape[2] != n:
+        raise ValueError('ekf_fuse: work must have shape (5, N_EKF, N_EKF)')
+    prior, ikh, tmp, pn = work[0], work[1], work[2], work[3]
+    k, xn = work[4, 0], work[4, 1]
+    prior[:, :] = p
     prior[0, 0] += add_angle
     prior[1, 1] += add_velocity
     s = prior[0, 0] + r
-    k = prior[:, 0] / s
+    for i in range(n):
+        k[i] = prior[i, 0] / s
     step = abs(k[3] * nu)
     if step > max_temperature_step:
-        k *= max_temperature_step / step
-    xn = x + k * nu
-    ikh = np.eye(n)
-    ikh[:, 0] -= k
-    pn = np.empty((n, n))
-    _sandwich(ikh, prior, np.empty((n, n)), pn)
+        scale = max_temperature_step / step
+        for i in range(n):
+            k[i] *= scale
+    for i in range(n):
+        xn[i] = x[i] + k[i] * nu
+        for j in range(n):
+            ikh[i, j] = 1.0 if i == j else 0.0
+        ikh[i, 0] -= k[i]
+    _sandwich(ikh, prior, tmp, pn)
     for i in range(n):
         for j in range(n):
             pn[i, j] += r * k[i] * k[j]
@@ -461,7 +482,9 @@ def ekf_fuse(x, p, r, nu, add_angle, add_velocity, max_temperature_step):
         return False
     _limit_state(xn)
     x[:] = xn
-    p[:, :] = 0.5 * (pn + pn.T)
+    for i in range(n):
+        for j in range(n):
+            p[i, j] = 0.5 * (pn[i, j] + pn[j, i])
     return True
 
 
@@ -488,6 +511,7 @@ def warm_up() -> None:
     ekf_predict(c, m, x, p, np.zeros(N_EKF), 0.0, 1.0, 1e-3, 1,
                 np.zeros((5, N_EKF, N_EKF)))
     ekf_fuse(x, p, 1e-6, 0.0, 0.0, 0.0, 1.0)
+    ekf_fuse_work(x, p, 1e-6, 0.0, 0.0, 0.0, 1.0, np.zeros((5, N_EKF, N_EKF)))
     jacobian_xi(c, m, 0.1, 0.0, 1e8, 30.0, 1.0, 1.0, 0.0, 0.0, np.zeros((N_EKF, N_EKF)))
     process_noise(c, np.zeros(N_EKF), 0.0, 1.0, np.zeros((N_EKF, N_EKF)))
     derivatives(c, m, 0.1, 0.0, 1e8, 30.0, 1.0)

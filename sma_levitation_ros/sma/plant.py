@@ -4,12 +4,14 @@
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
-import math
+from itertools import repeat
 import random
 
+import numpy as np
+
 from . import kernels
+from . import loop_kernels as LK
 from .model import PhaseMemory, SmaModel
 from .params import SensorParams, SmaModelParams
 
@@ -43,7 +45,9 @@ class SmaArmPlant:
     The arm, its wire and its angle sensor, advanced one sample at a time.
 
     Starts at rest on the stop, at ambient temperature, fully martensitic, the wire
-    just carrying the arm (sigma = sigma_s(0)).
+    just carrying the arm (sigma = sigma_s(0)). The amplifier and the sensor are
+    compiled (:mod:`.loop_kernels`) on ``sensor_array`` (``SP_*``), ``status``
+    (``PS_*``) and ``ring`` (the commands on their way, transport delay).
     """
 
     def __init__(self, model_params: SmaModelParams, sensor: SensorParams) -> None:
@@ -51,6 +55,17 @@ class SmaArmPlant:
         self.model = SmaModel(model_params)
         self.sensor = sensor
         self._rng = random.Random(sensor.seed)
+        sp = np.zeros(LK.N_SENSOR)
+        sp[LK.SP_NOISE_STD] = sensor.angle_noise_std
+        sp[LK.SP_MAX_VOLTAGE] = sensor.max_voltage
+        sp[LK.SP_SUBSTEPS] = sensor.substeps
+        sp[LK.SP_MAX_TEMPERATURE] = sensor.max_temperature
+        sp[LK.SP_HYSTERESIS] = sensor.cutoff_hysteresis
+        sp[LK.SP_COUNTS] = sensor.encoder_counts_per_turn
+        sp[LK.SP_DAC] = sensor.dac_resolution
+        sp[LK.SP_DELAY] = sensor.transport_delay
+        self.sensor_array = sp
+        LK.warm_up()
         self.reset()
 
     def reset(self) -> None:
@@ -60,12 +75,25 @@ class SmaArmPlant:
         self.x = (0.0, 0.0, m.static_stress(0.0), m.t_amb)
         self._xi: tuple[tuple[float, ...] | None, float] = (None, 1.0)
         self.time = 0.0
-        self.voltage = 0.0
-        self.cut_off = False
-        self.cutoffs = 0
-        delay = self.sensor.transport_delay
-        #: commands on their way to the amplifier (transport delay), oldest first
-        self._queue: deque[float] = deque([0.0] * delay, maxlen=delay + 1)
+        self.status = np.zeros(LK.N_PLANT_STATUS)
+        #: commands on their way to the amplifier (transport delay), a ring from the slot
+        #: status[PS_SLOT] on
+        self.ring = np.zeros(self.sensor.transport_delay)
+
+    @property
+    def voltage(self) -> float:
+        """Return the wire voltage applied over the last step, in V."""
+        return float(self.status[LK.PS_VOLTAGE])
+
+    @property
+    def cut_off(self) -> bool:
+        """Return True while the amplifier is cut off by the wire temperature."""
+        return bool(self.status[LK.PS_CUT_OFF] != 0.0)
+
+    @property
+    def cutoffs(self) -> int:
+        """Return the number of cut-offs since the reset."""
+        return int(self.status[LK.PS_CUTOFFS])
 
     @property
     def state(self) -> ArmState:
@@ -84,9 +112,7 @@ class SmaArmPlant:
 
     def clamp_voltage(self, voltage: float) -> float:
         """Amplifier: [0, max_voltage]; a non-finite command gives 0 V."""
-        if not math.isfinite(voltage):
-            return 0.0
-        return min(max(voltage, 0.0), self.sensor.max_voltage)
+        return LK.clamp_voltage(float(voltage), float(self.sensor_array[LK.SP_MAX_VOLTAGE]))
 
     def step(self, voltage: float, dt: float) -> None:
         """
@@ -96,35 +122,21 @@ class SmaArmPlant:
         ``transport_delay`` samples late, rounded to its ``dac_resolution``, and gives
         0 V while the wire is cut off by temperature.
         """
-        temp = self.x[3]
-        limit = self.sensor.max_temperature
-        if not self.cut_off and temp > limit:
-            self.cut_off = True
-            self.cutoffs += 1
-        elif self.cut_off and temp < limit - self.sensor.cutoff_hysteresis:
-            self.cut_off = False
-        queue = self._queue
-        queue.append(self.clamp_voltage(voltage))
-        v = queue.popleft()
-        lsb = self.sensor.dac_resolution
-        if lsb > 0.0:
-            v = min(round(v / lsb) * lsb, self.sensor.max_voltage)
-        if self.cut_off:
-            v = 0.0
-        self.voltage = v
-        n = self.sensor.substeps
-        th, om, sg, tp, xi = kernels.plant_steps(self.model.c, self.mem.array, *self.x, float(v),
-                                                 dt / n, n)
+        th, om, sg, tp, xi = LK.plant_step(self.model.c, self.mem.array, self.sensor_array,
+                                           self.status, self.ring, *self.x, float(voltage),
+                                           float(dt))
         self.x = (th, om, sg, tp)
         self._xi = (self.x, xi)
         self.time += dt
 
+    def noise(self, n: int) -> np.ndarray:
+        """Draw the next ``n`` noise values (rad) of :meth:`measure`, in order."""
+        std = self.sensor.angle_noise_std
+        if not std > 0.0:
+            return np.zeros(n)
+        return np.fromiter(map(self._rng.gauss, repeat(0.0, n), repeat(std, n)), np.float64, n)
+
     def measure(self) -> float:
         """Angle measurement (rad): Gaussian noise, then the encoder's quantisation."""
-        std = self.sensor.angle_noise_std
-        y = self.x[0] + (self._rng.gauss(0.0, std) if std > 0.0 else 0.0)
-        counts = self.sensor.encoder_counts_per_turn
-        if counts:
-            step = 2.0 * math.pi / counts
-            y = round(y / step) * step
-        return y
+        return LK.sensor_reading(float(self.x[0]), float(self.noise(1)[0]),
+                                 float(self.sensor_array[LK.SP_COUNTS]))

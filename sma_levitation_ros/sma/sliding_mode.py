@@ -14,32 +14,55 @@ is tau_d / (n r_p A), clamped to [0, max_stress]. The controller has its own mod
 
 from __future__ import annotations
 
-import math
+import numpy as np
 
+from . import loop_kernels as LK
 from .params import ArmParams, SlidingModeParams, TransmissionParams
 
 __all__ = ['SlidingModeController']
 
 
 class SlidingModeController:
-    """Desired wire stress from the angle set-point and the state estimate."""
+    """
+    Desired wire stress from the angle set-point and the state estimate.
+
+    The law is compiled (:func:`.loop_kernels.smc_stress_setpoint`) on ``array``
+    (``SM_*``: the model, then the gains, refreshed by :meth:`set_params`) and
+    ``status`` (surface, saturated).
+    """
 
     def __init__(self, arm: ArmParams, transmission: TransmissionParams,
                  params: SlidingModeParams) -> None:
         """Build the controller with its model of the arm and the transmission."""
         self.arm = arm
         self.k_sigma = transmission.torque_per_stress
+        self.array = np.zeros(LK.N_SMC)
+        self.array[:LK.SM_OVER_TRAVEL] = (arm.gravity_torque, arm.spring_stiffness,
+                                          arm.spring_preload, arm.damping, arm.inertia,
+                                          self.k_sigma)
+        self.status = np.zeros(LK.N_SMC_STATUS)
         self.set_params(params)
-        self.surface = 0.0
-        self.saturated = False
+
+    @property
+    def surface(self) -> float:
+        """Return the sliding surface s = de/dt + lambda e of the last call (rad/s)."""
+        return float(self.status[LK.SS_SURFACE])
+
+    @property
+    def saturated(self) -> bool:
+        """Return True if the last stress set-point was clamped (or zeroed)."""
+        return bool(self.status[LK.SS_SATURATED] != 0.0)
 
     def set_params(self, params: SlidingModeParams) -> None:
         """Retune lambda, K, Phi (live)."""
         self.params = params
+        self.array[LK.SM_OVER_TRAVEL:] = (params.over_travel, params.surface_slope,
+                                          params.boundary_layer, params.gain,
+                                          params.max_stress, params.hold_error)
 
     def holding(self, theta: float, theta_d: float) -> bool:
         """Whether the arm (estimate, rad) holds its set-point: at most hold_error below it."""
-        return theta - theta_d > -self.params.hold_error
+        return bool(LK.smc_holding(self.array, float(theta), float(theta_d)))
 
     def stress_setpoint(self, theta: float, omega: float, theta_d: float,
                         omega_d: float, accel_d: float) -> float:
@@ -54,27 +77,5 @@ class SlidingModeController:
         :param omega_d: set-point velocity.
         :param accel_d: set-point acceleration.
         """
-        a, p = self.arm, self.params
-        # one test for all five (NaN or inf in any makes the sum non-finite)
-        if not math.isfinite(theta + omega + theta_d + omega_d + accel_d):
-            self.saturated = True
-            return 0.0
-        e = theta - theta_d
-        if 0.0 < p.over_travel < e:         # far above: heating can only lift it further
-            self.surface = omega - omega_d + p.surface_slope * e
-            self.saturated = True
-            return 0.0
-        de = omega - omega_d
-        s = de + p.surface_slope * e
-        self.surface = s
-        ratio = s / p.boundary_layer
-        sat = ratio if -1.0 <= ratio <= 1.0 else math.copysign(1.0, ratio)
-        tau = (a.gravity_torque * math.cos(theta) + a.spring_stiffness * theta
-               + a.spring_preload + a.damping * omega
-               + a.inertia * (accel_d - p.surface_slope * de) - p.gain * sat)
-        sigma = tau / self.k_sigma
-        if not math.isfinite(sigma):
-            sigma = 0.0
-        clamped = min(max(sigma, 0.0), p.max_stress)
-        self.saturated = clamped != sigma
-        return clamped
+        return LK.smc_stress_setpoint(self.array, self.status, float(theta), float(omega),
+                                      float(theta_d), float(omega_d), float(accel_d))

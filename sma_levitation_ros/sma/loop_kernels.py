@@ -408,6 +408,30 @@ def closed_loop(pc, pm, sp, ps, ring, th, om, sg, tp,
     return th, om, sg, tp, xi
 
 
+# ------------------------------------------------------------------- disk cache
+def _cached_on_dependencies() -> None:
+    """
+    Key the disk cache of this module's kernels on the files they compile in too.
+
+    numba checks a cached function against its own source file only, but these
+    kernels compile :mod:`.kernels` and :mod:`..control.pid` into their machine code:
+    without this, an edit there would leave the compiled loop running the old code
+    while the classes ran the new. The cache stamp (numba's ``IndexDataCacheFile``) is
+    made the (mtime, size) of all three files.
+    """
+    from pathlib import Path
+    from ..control import pid
+    files = (Path(__file__), Path(K.__file__), Path(pid.__file__))
+    stamp = tuple((f.stat().st_mtime, f.stat().st_size) for f in files)
+    for value in globals().values():
+        cache_file = getattr(getattr(value, '_cache', None), '_cache_file', None)
+        if cache_file is not None and hasattr(cache_file, '_source_stamp'):
+            cache_file._source_stamp = stamp
+
+
+_cached_on_dependencies()
+
+
 # ------------------------------------------------------------------------ warm-up
 _warm = False
 

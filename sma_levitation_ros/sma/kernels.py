@@ -328,8 +328,13 @@ def _all_finite(a):
 
 @njit(**_JIT)
 def _abt(a, b, out):
-    """Write a @ b.T into out for small square matrices (loops: no BLAS call per sample)."""
-    n = a.shape[0]
+    """
+    Write a @ b.T into out for N_EKF x N_EKF matrices (loops: no BLAS call per sample).
+
+    The size is the compile-time constant, so the loops unroll (twice as fast as over
+    the arrays' shape, the same sums in the same order).
+    """
+    n = N_EKF
     for i in range(n):
         for j in range(n):
             acc = 0.0
@@ -340,8 +345,8 @@ def _abt(a, b, out):
 
 @njit(**_JIT)
 def _sandwich(f, p, tmp, out):
-    """Write f @ p @ f.T into out (tmp: scratch)."""
-    n = f.shape[0]
+    """Write f @ p @ f.T into out (tmp: scratch; all N_EKF x N_EKF)."""
+    n = N_EKF
     for i in range(n):               # tmp = f @ p
         for j in range(n):
             acc = 0.0

@@ -6,7 +6,9 @@ The SMA arm closed loop in one process ("core engine"), sample by sample.
 Per sample k (t = k dt), in the order the ROS nodes run it:
 measure theta -> EKF (predict with the voltage the amplifier applied over the last
 period, fuse the measurement) -> set-point -> controller -> new voltage held over the
-next period.
+next period. The whole loop is compiled (:func:`.loop_kernels.closed_loop`) over the
+kernels the parts' classes (and so the nodes) call; :class:`StressLoop` and
+:class:`PositionLoop` are those controllers one call at a time.
 """
 
 from __future__ import annotations

@@ -66,6 +66,7 @@ class HeatingGovernor:
         a[LK.GP_HOLD_MARGIN] = params.hold_margin
         a[LK.GP_HOLD_TIME] = params.hold_time
         self.array = a
+        LK.warm_up()
 
     def limits(self, ekf: SmaEkf) -> HeatingLimits:
         """Compute the approach and hold caps of the next voltage, in V."""

@@ -42,6 +42,7 @@ class SlidingModeController:
                                           self.k_sigma)
         self.status = np.zeros(LK.N_SMC_STATUS)
         self.set_params(params)
+        LK.warm_up()
 
     @property
     def surface(self) -> float:

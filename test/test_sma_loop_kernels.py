@@ -46,7 +46,7 @@ DURATION = 3.0
 
 
 def _class_by_class(cfg, reference, controller, duration, consistency=False):
-    """The core loop with each part's class called in the nodes' order (main's engine)."""
+    """Run the core loop with each part's class called in the nodes' order (main's engine)."""
     dt = 1.0 / cfg.sim.sample_rate
     n = int(round(duration / dt)) + 1
     plant = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
@@ -129,8 +129,12 @@ def test_the_pid_kernel_follows_the_law_on_known_inputs():
     assert pid.state[pid_module.S_INTEGRAL] == pytest.approx(0.008, rel=1e-12)
     # a cap at or above out_max, or below out_min, is not taken
     d3 = d * 0.01 / (0.01 + dt)       # the filter decays towards the raw derivative 0
-    assert pid.update(1.0, 0.25, dt, out_max=9.0) == pytest.approx(1.5 + 0.008 + d3,
-                                                                    rel=1e-12)
+    expect = 1.5 + 0.008 + d3
+    assert pid.update(1.0, 0.25, dt, out_max=9.0) == pytest.approx(expect, rel=1e-12)
+    d4 = d3 * 0.01 / (0.01 + dt)
+    expect = 1.5 + (0.008 + 10.0 * 0.75 * dt) + d4     # integrated, unsaturated
+    assert pid.update(1.0, 0.25, dt, out_max=-1.0) == pytest.approx(expect, rel=1e-12)
+    assert not pid.saturated
     before = pid.state.copy()
     assert pid.update(float('nan'), 0.25, dt) == pid.last_output
     assert pid.update(1.0, 0.25, 0.0) == pid.last_output

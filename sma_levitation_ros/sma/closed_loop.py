@@ -100,8 +100,10 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     ekf = SmaEkf(cfg.ekf.model, cfg.ekf.ekf)
     governor = HeatingGovernor(cfg.ekf.governor, cfg.ekf.max_voltage)
     loop = StressLoop(cfg) if controller == 'smc' else PositionLoop(cfg)
-    smc = loop.smc if isinstance(loop, StressLoop) else SlidingModeController(
-        cfg.sliding_mode.arm, cfg.sliding_mode.transmission, cfg.sliding_mode.smc)
+    if isinstance(loop, StressLoop):
+        smc_arrays = (loop.smc.array, loop.smc.status)
+    else:                                   # not read
+        smc_arrays = (np.zeros(loop_kernels.N_SMC), np.zeros(loop_kernels.N_SMC_STATUS))
     times = (np.arange(n) * dt).tolist()         # k * dt, as the nodes stamp the samples
     refs = np.fromiter(chain.from_iterable(map(reference.sample, times)), np.float64,
                        3 * n).reshape(n, 3)
@@ -111,11 +113,9 @@ def simulate(cfg: SmaConfig, reference: Reference, controller: str,
     cov = np.empty((rows, 5, 5))
     extra = np.empty((rows, 2))
     plant.x = loop_kernels.closed_loop(
-        plant.model.c, plant.mem.array, plant.sensor_array, plant.status, plant.ring,
-        *plant.x, ekf.model.c, ekf._c_no_onset, ekf.mem.array, ekf.x, ekf.P, ekf._q,
-        ekf.params_array, ekf.status, ekf._work, ekf.substeps, governor.array,
-        governor.max_voltage, isinstance(loop, StressLoop), smc.array, smc.status,
-        loop.pid.gains, loop.pid.state, noise, refs, dt, table, cov, extra)[:4]
+        *plant.loop_arrays(), *plant.x, *ekf.loop_arrays(), governor.array,
+        governor.max_voltage, isinstance(loop, StressLoop), *smc_arrays, loop.pid.gains,
+        loop.pid.state, noise, refs, dt, table, cov, extra)[:4]
     out = {c: table[:, i].copy() for i, c in enumerate(COLUMNS)}
     if consistency:
         truth = np.column_stack([out['theta'], out['omega'], out['sigma'], out['T'],

@@ -167,6 +167,16 @@ class SmaEkf:
         kernels.process_noise(self.model.c, self._q, self.params.q_fraction, xi, out)
         return out
 
+    def loop_arrays(self) -> tuple:
+        """
+        Return the arrays :func:`.loop_kernels.closed_loop` runs this filter on, in its order.
+
+        (model constants, the constants without the onset, memory, x, P, Q density,
+        parameters, status, scratch, substeps); the loop updates them in place.
+        """
+        return (self.model.c, self._c_no_onset, self.mem.array, self.x, self.P, self._q,
+                self.params_array, self.status, self._work, self.substeps)
+
     def predict(self, voltage: float, dt: float) -> bool:
         """Propagate over dt (s) with the applied voltage (V); False if refused."""
         return LK.ekf_predict_step(self.model.c, self._c_no_onset, self.mem.array, self.x,

@@ -110,6 +110,15 @@ class SmaArmPlant:
             self._xi = (self.x, xi)
         return xi
 
+    def loop_arrays(self) -> tuple:
+        """
+        Return the arrays :func:`.loop_kernels.closed_loop` runs this plant on, in its order.
+
+        (model constants, memory, sensor parameters, status, delay ring); updated in place
+        (the state ``x`` is the loop's to return).
+        """
+        return self.model.c, self.mem.array, self.sensor_array, self.status, self.ring
+
     def clamp_voltage(self, voltage: float) -> float:
         """Amplifier: [0, max_voltage]; a non-finite command gives 0 V."""
         return LK.clamp_voltage(float(voltage), float(self.sensor_array[LK.SP_MAX_VOLTAGE]))

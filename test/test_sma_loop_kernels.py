@@ -238,3 +238,16 @@ def test_the_sliding_mode_kernel_is_eq_14_by_hand():
     assert smc.holding(th, th_d) == (e > -p.hold_error)
     assert smc.stress_setpoint(th_d + 2.0 * p.over_travel, 0.0, th_d, 0.0, 0.0) == 0.0
     assert smc.saturated
+
+
+def test_the_noise_drawn_at_once_is_the_stream_measure_draws_one_by_one():
+    cfg = load_sma_config(None, ['sma_arm_sim.sensor.seed=5'])
+    bulk = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
+    single = SmaArmPlant(cfg.sim.model, cfg.sim.sensor)
+    # odd counts leave CPython's gauss a kept value for the next call
+    drawn = np.concatenate([bulk.noise(3), bulk.noise(1), bulk.noise(1001), bulk.noise(4)])
+    measured = [single.measure() for _ in range(1009)]    # at rest on the stop: theta 0
+    np.testing.assert_array_equal(drawn, measured)
+    assert bulk._rng.getstate() == single._rng.getstate()
+    assert bulk.measure() == single.measure()
+    assert np.std(drawn) == pytest.approx(cfg.sim.sensor.angle_noise_std, rel=0.1)

@@ -304,6 +304,31 @@ def sensor_reading(theta, noise, counts):
 
 
 @njit(**_JIT)
+def gauss_draws(u, pending, std, out):
+    """
+    Fill ``out`` with Python's ``random.Random.gauss(0.0, std)`` draws, bit for bit.
+
+    CPython's algorithm (Box-Muller on pairs of ``random()``, the pair's second value
+    kept for the next call): ``u`` are the generator's next uniforms (two per pair),
+    ``pending`` the kept value (NaN: none). Returns the value kept after the last draw
+    (NaN: none). :meth:`.plant.SmaArmPlant.noise` feeds it the generator's own stream.
+    """
+    j = 0
+    spare = pending
+    for k in range(out.shape[0]):
+        if not math.isnan(spare):
+            out[k] = 0.0 + spare * std
+            spare = math.nan
+        else:
+            x2pi = u[j] * _TWO_PI
+            g2rad = math.sqrt(-2.0 * math.log(1.0 - u[j + 1]))
+            j += 2
+            out[k] = 0.0 + (math.cos(x2pi) * g2rad) * std
+            spare = math.sin(x2pi) * g2rad
+    return spare
+
+
+@njit(**_JIT)
 def amplifier(sp, ps, ring, voltage, temp):
     """
     Return the voltage (V) the amplifier applies over the next step for the command.
@@ -475,6 +500,7 @@ def warm_up() -> None:
     smc_stress_setpoint(sa, ss, 0.1, 0.0, 0.2, 0.0, 0.0)
     clamp_voltage(1.0, 20.0)
     sensor_reading(0.1, 0.0, 4096.0)
+    gauss_draws(np.full(2, 0.5), math.nan, 1.0, np.zeros(2))
     amplifier(sp, ps, ring, 1.0, 30.0)
     plant_step(c, m, sp, ps, ring, 0.1, 0.0, 1e8, 30.0, 1.0, 1e-3)
     pid_update(gains, state, 1.0, 0.0, 1e-3, 0.0, math.nan)

@@ -5,7 +5,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import repeat
+import math
 import random
 
 import numpy as np
@@ -139,13 +139,33 @@ class SmaArmPlant:
         self.time += dt
 
     def noise(self, n: int) -> np.ndarray:
-        """Draw the next ``n`` noise values (rad) of :meth:`measure`, in order."""
+        """
+        Draw the next ``n`` noise values (rad) of :meth:`measure` at once, in order.
+
+        The same values as ``n`` calls of the generator's ``gauss``, and the generator
+        is left where those calls would leave it: its Mersenne Twister state goes to
+        numpy's (the same ``random()`` stream) and :func:`.loop_kernels.gauss_draws`
+        repeats CPython's ``gauss`` on it, 30 times faster.
+        """
         std = self.sensor.angle_noise_std
         if not std > 0.0:
             return np.zeros(n)
-        return np.fromiter(map(self._rng.gauss, repeat(0.0, n), repeat(std, n)), np.float64, n)
+        version, internal, pending = self._rng.getstate()
+        mt = np.random.RandomState()
+        mt.set_state(('MT19937', np.array(internal[:-1], dtype=np.uint32), internal[-1], 0, 0.0))
+        pairs = (n - (pending is not None) + 1) // 2
+        out = np.empty(n)
+        spare = LK.gauss_draws(mt.random_sample(2 * pairs),
+                               math.nan if pending is None else float(pending), float(std),
+                               out)
+        state = mt.get_state(legacy=False)['state']
+        self._rng.setstate((version, (*state['key'].tolist(), int(state['pos'])),
+                            None if math.isnan(spare) else spare))
+        return out
 
     def measure(self) -> float:
         """Angle measurement (rad): Gaussian noise, then the encoder's quantisation."""
-        return LK.sensor_reading(float(self.x[0]), float(self.noise(1)[0]),
+        std = self.sensor.angle_noise_std
+        noise = self._rng.gauss(0.0, std) if std > 0.0 else 0.0
+        return LK.sensor_reading(float(self.x[0]), noise,
                                  float(self.sensor_array[LK.SP_COUNTS]))

@@ -202,15 +202,17 @@ def test_warm_up_covers_every_call_of_the_compiled_loop_and_the_classes():
     modules = (loop_kernels, pid_module)
     before = {(m.__name__, n): len(f.signatures) for m in modules
               for n, f in _dispatchers(m).items() if n[0] != '_'}     # private: compiled in
-    assert before and all(v == 1 for v in before.values()), before
+    loop = ('sma_levitation_ros.sma.loop_kernels', 'closed_loop')   # simulate's, no node's
+    assert before[loop] <= 1 and all(v == 1 for k, v in before.items() if k != loop), before
     cfg = load_sma_config(None, OVERRIDES)
     for controller in ('smc', 'pid'):
-        simulate(cfg, parse_reference('steps:0,45@0.05'), controller, 0.1,
-                 consistency=True)
+        for consistency in (True, False):
+            simulate(cfg, parse_reference('steps:0,45@0.05'), controller, 0.1,
+                     consistency=consistency)
     _class_by_class(cfg, parse_reference('step:30'), 'smc', 0.05)
     after = {(m.__name__, n): len(f.signatures) for m in modules
              for n, f in _dispatchers(m).items() if n[0] != '_'}
-    assert after == before
+    assert after == {**before, loop: 1}     # one signature for every run
 
 
 def test_the_loop_kernels_disk_cache_is_keyed_on_the_files_compiled_into_them():

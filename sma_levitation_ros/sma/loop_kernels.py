@@ -463,9 +463,11 @@ _warm = False
 
 def warm_up() -> None:
     """
-    Load (or compile) every kernel of this module and of :mod:`.kernels` (idempotent).
+    Load (or compile) the kernels the classes call, and :mod:`.kernels` (idempotent).
 
-    With the types every caller passes, so that no call compiles mid-run.
+    With the types every caller passes, so that no call compiles mid-run (in a node's
+    callback). :func:`closed_loop` is left to its first call (by
+    :func:`~.closed_loop.simulate`, not a node).
     """
     global _warm
     if _warm:
@@ -504,9 +506,4 @@ def warm_up() -> None:
     amplifier(sp, ps, ring, 1.0, 30.0)
     plant_step(c, m, sp, ps, ring, 0.1, 0.0, 1e8, 30.0, 1.0, 1e-3)
     pid_update(gains, state, 1.0, 0.0, 1e-3, 0.0, math.nan)
-    for smc, rows in ((True, 1), (False, 0)):
-        closed_loop(c, m, sp, ps, ring, 0.1, 0.0, 1e8, 30.0, c, c, m, x, p, q, ep, es,
-                    work, 1, gp, 20.0, smc, sa, ss, gains, state, np.zeros(1),
-                    np.zeros((1, 3)), 1e-3, np.zeros((1, 15)), np.zeros((rows, 5, 5)),
-                    np.zeros((rows, 2)))
     _warm = True

@@ -37,6 +37,7 @@ import math
 import os
 from pathlib import Path
 import random
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -318,18 +319,27 @@ def plate_loop(duration: float, rate: float, lockstep: bool) -> dict[str, Any]:
 
 
 # -------------------------------------------------------------------------------- core
-def core_sma(duration: float) -> dict[str, Any]:
-    """Core engine: SMA arm, EKF, sliding mode and stress PID at 1 kHz."""
+def core_sma(duration: float, repeats: int = 5) -> dict[str, Any]:
+    """
+    Core engine: SMA arm, EKF, sliding mode and stress PID at 1 kHz.
+
+    The median of ``repeats`` runs of ``duration`` s (one run is a few ms since the loop
+    is compiled: one preemption on a shared machine would decide a single one).
+    """
     from sma_levitation_ros.control.setpoints import parse_reference
     from sma_levitation_ros.sma.closed_loop import simulate
     from sma_levitation_ros.sma.config import load_sma_config
 
     cfg = load_sma_config()
     simulate(cfg, parse_reference('step:40'), 'smc', 0.01)      # kernels loaded
-    t0 = time.perf_counter()
-    out = simulate(cfg, parse_reference('step:40'), 'smc', duration)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = simulate(cfg, parse_reference('step:40'), 'smc', duration)
+        walls.append(time.perf_counter() - t0)
+    wall = statistics.median(walls)
     return {'sim_s_per_wall_s': duration / wall, 'us_per_sample': wall / len(out['t']) * 1e6,
+            'runs_sim_s_per_wall_s': [duration / w for w in walls],
             'final_deg': math.degrees(out['theta'][-1])}
 
 

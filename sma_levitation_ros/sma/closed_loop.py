@@ -32,7 +32,8 @@ __all__ = ['CONTROLLERS', 'COLUMNS', 'simulate', 'StressLoop', 'PositionLoop']
 CONTROLLERS = ('smc', 'pid')
 #: recorded columns (SI: s, rad, rad/s, Pa, degC, V); true values unsuffixed. V is the
 #: voltage the amplifier applied over the interval after the sample (0 V while cut off),
-#: V_cmd the controller's command for it, clamped to [0, max_voltage]
+#: V_cmd the controller's command for it, clamped to [0, max_voltage]; the order
+#: :func:`.loop_kernels.closed_loop` writes them in
 COLUMNS = ('t', 'theta', 'theta_measured', 'theta_ref', 'omega', 'sigma', 'sigma_hat',
            'sigma_ref', 'T', 'T_hat', 'xi', 'V', 'theta_hat', 'omega_hat', 'V_cmd')
 

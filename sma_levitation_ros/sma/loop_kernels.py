@@ -9,7 +9,8 @@ heating governor (:class:`~.governor.HeatingGovernor`), the sliding-mode law
 (:class:`~.plant.SmaArmPlant`) are numba functions on the float arrays those classes
 hold; the classes call them one at a time (the ROS nodes), :func:`closed_loop` calls
 them all for every sample (:func:`~.closed_loop.simulate`). Array layouts are the
-``*_`` index constants below; the model equations and the EKF algebra are in
+index constants below (``EP_``, ``ES_``, ``GP_``, ``SM_``, ``SS_``, ``SP_``, ``PS_``);
+the model equations and the EKF algebra are in
 :mod:`.kernels`, the PID law in :func:`..control.pid.pid_update`.
 """
 

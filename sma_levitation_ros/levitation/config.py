@@ -138,7 +138,7 @@ HEADER = """\
 
 
 def _short(value: float) -> str:
-    """Format a weight as '7e7'."""
+    """A weight as '7e7'."""
     return f'{value:.0e}'.replace('e+0', 'e').replace('e+', 'e')
 
 

@@ -532,7 +532,7 @@ def _cutoffs(cfg: PlateConfig, cutoffs: tuple[float, ...], tilts: tuple[float, .
 
 def _design_case(cfg: PlateConfig, changes: dict[str, float], tilts: tuple[float, ...],
                  one_dof_std: dict[float, float | None]) -> dict[str, Any]:
-    """Evaluate one modal LQR design (``changes`` to ``cfg.modal_lqr``) on linear loops."""
+    """One modal LQR design (``changes`` to ``cfg.modal_lqr``) on the shell plant's linear loops."""
     ctrl_cfg = replace_flat(cfg.modal_lqr, changes)
     std: dict[str, float | None] = {}
     unstable = []
@@ -550,20 +550,19 @@ def _design_case(cfg: PlateConfig, changes: dict[str, float], tilts: tuple[float
                          'frequency_Hz': float(abs(p.imag) / (2 * math.pi))})
     row: dict[str, Any] = {'changes': changes, 'std_um': std, 'unstable': unstable,
                            'stable_at_every_tilt': not unstable}
-    if not unstable:            # every tilt has its std
-        got = {d: float(std[f'{d:g}'] or 0.0) for d in tilts}
+    if not unstable:
         row['below_one_dof_at_every_tilt'] = all(
-            (ref := one_dof_std[d]) is not None and got[d] < ref for d in tilts)
+            one_dof_std[d] is not None and std[f'{d:g}'] < one_dof_std[d] for d in tilts)
         fig9 = [d for d in tilts if d in STD_TILTS_DEG]
-        row['min_std_tilt_deg'] = min(fig9, key=lambda d: got[d])
+        row['min_std_tilt_deg'] = min(fig9, key=lambda d: std[f'{d:g}'])
         if 0.0 in tilts and 7.0 in tilts:
-            row['std7_over_std0'] = got[7.0] / got[0.0]
+            row['std7_over_std0'] = std['7'] / std['0']
     return row
 
 
 def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
     """
-    Sweep the modal LQR's design levers on the shell plant (linear loops).
+    The modal LQR's design on the shell plant: a sweep of its levers (linear loops).
 
     The shipped 1-DOF loop for reference; the grid of q, q_s and the observer's design
     force noise; single changes from the 1-DOF's weights and noise levels; the shipped

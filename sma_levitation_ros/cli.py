@@ -22,6 +22,7 @@ from typing import Any, Callable, Sequence
 from .control.metrics import json_safe
 from .control.setpoints import parse_reference, SpecError
 from .params import ParamError, replace_flat
+from .plotting import preload
 from .sma.excitation import DEFAULT_PROGRAMME
 from .sma.identify import DEFAULT_FIT
 
@@ -217,6 +218,7 @@ def _run_sma(cfg: Any, spec: str, controller: str, duration: float, out: Path,
         from .engine.sma_ros import run_sma_ros
         if (out / 'bag').exists():
             raise UsageError(f'{out / "bag"} exists: choose another --out')
+        preload()                   # not after the last sample (plotting.preload)
         data, stats = run_sma_ros(cfg, reference.spec, controller, duration, out,
                                   realtime=realtime, compose=compose)
         meta = dict(meta, ros=stats.as_dict(), mode='realtime' if realtime else 'lockstep',
@@ -274,6 +276,7 @@ def _cmd_open_loop(args: argparse.Namespace, cfg: Any, programme: str | None) ->
     meta: dict[str, Any] = {}
     if args.engine == 'ros':
         from .engine.sma_ros import OPEN_LOOP, run_sma_ros
+        preload()
         data, stats = run_sma_ros(cfg, spec, OPEN_LOOP, duration, out, realtime=args.realtime)
         diag = stats.diagnostics.get('sma_excitation', {})
         stops: list[dict[str, Any]] = []
@@ -373,6 +376,7 @@ def _cmd_run_plate(args: argparse.Namespace) -> int:
                 raise UsageError(f'{args.out / "bag"} exists: choose another --out')
             PlateModel(cfg.sim.plate, cfg.sim.units, cfg.sim.magnet).operating_point(
                 cfg.sim.magnet.tilt if tilt is None else tilt)    # refuse before starting
+            preload()
             result, stats = run_plate_ros(cfg, args.controller, tilt, args.duration, args.out,
                                           realtime=args.realtime)
             meta.update(ros=stats.as_dict(), mode='realtime' if args.realtime else 'lockstep')

@@ -10,9 +10,20 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ['DPI', 'figure', 'save']
+__all__ = ['DPI', 'figure', 'preload', 'save']
 
 DPI = 110
+
+
+def preload() -> None:
+    """
+    Import matplotlib's Agg backend now (about 0.4 s), not at the first figure.
+
+    A ros-engine run calls it before its nodes start, while it waits for them anyway, so
+    that the time from its last sample to its exit does not include the import.
+    """
+    from matplotlib.backends import backend_agg  # noqa: F401
+    from matplotlib import figure as _figure  # noqa: F401
 
 
 def figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.4,

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+import threading
 from typing import Any, Literal
 
 import numpy as np
@@ -17,13 +18,16 @@ DPI = 110
 
 def preload() -> None:
     """
-    Import matplotlib's Agg backend now (about 0.4 s), not at the first figure.
+    Import matplotlib's Agg backend in a background thread (about 0.4 s).
 
-    A ros-engine run calls it before its nodes start, while it waits for them anyway, so
-    that the time from its last sample to its exit does not include the import.
+    A ros-engine run calls it as it starts its nodes: the import runs while the runner
+    waits for them, and the time from the last sample to the exit does not include it.
+    A figure made before it is done waits for it (Python's import lock).
     """
-    from matplotlib.backends import backend_agg  # noqa: F401
-    from matplotlib import figure as _figure  # noqa: F401
+    def load() -> None:
+        from matplotlib.backends import backend_agg  # noqa: F401
+        from matplotlib import figure as _figure  # noqa: F401
+    threading.Thread(target=load, name='matplotlib-preload', daemon=True).start()
 
 
 def figure(nrows: int, ncols: int = 1, *, width: float = 8.0, height: float = 2.4,

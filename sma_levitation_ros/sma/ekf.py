@@ -10,7 +10,8 @@ convective loss is scaled by 1 + beta and the ambient temperature offset by delt
 model, or a room warmer or colder, is learned from the motion instead of biasing T and
 sigma. The wire starts at the ambient temperature: the initial uncertainty of T and
 delta is one (fully correlated), so the first transformation also corrects the ambient.
-Until that first transformation is seen the filter predicts none (:meth:`SmaEkf._onset`).
+Until that first transformation is seen the filter predicts none
+(:func:`.loop_kernels.ekf_onset`).
 The martensite fraction xi *is* a filter state (with process
 noise): in the flat parts of the hysteresis (a minor loop retracing) the kinetics do
 not tie xi to (sigma, T), and a filter holding xi = f(sigma, T) then has no way to
@@ -155,18 +156,6 @@ class SmaEkf:
         """Return its normalised square (NIS)."""
         return float(self.status[LK.ES_NIS])
 
-    def _process_noise(self, xi: float) -> np.ndarray:
-        """
-        Q density: independent terms plus an unmodelled transformation rate w.
-
-        w drives xi' += w and, at fixed strain, sigma' += Omega w (eq. 3), so a
-        transformation the kinetics did not predict shows in the stress, which the arm
-        motion observes.
-        """
-        out = np.zeros((N_STATES, N_STATES))
-        kernels.process_noise(self.model.c, self._q, self.params.q_fraction, xi, out)
-        return out
-
     def loop_arrays(self) -> tuple:
         """
         Return the arrays :func:`.loop_kernels.closed_loop` runs this filter on, in its order.
@@ -190,7 +179,8 @@ class SmaEkf:
         A non-finite angle, or one beyond a full turn (not an angle of this arm), is
         refused. After gate_max_consecutive gated ones in a row the filter, not the
         sensor, is off: it re-acquires (widens the angle and velocity uncertainty by the
-        innovation, then fuses). Then the onset correction (:meth:`_onset`).
+        innovation, then fuses). Then the onset correction
+        (:func:`.loop_kernels.ekf_onset`).
         """
         return LK.ekf_update_step(self.model.c, self.mem.array, self.x, self.P,
                                   self.params_array, self.status, float(theta_measured),
@@ -211,22 +201,6 @@ class SmaEkf:
         """
         return LK.heating_curve_temperature(self.model.c, self.mem.array, float(self.x[2]),
                                             float(self.x[4]) if xi is None else float(xi))
-
-    def _onset(self) -> bool:
-        """
-        Place T on the heating curve at the first transformation from fully martensitic.
-
-        Until then the filter predicts no transformation, so on the virgin heating curve
-        (fully martensitic, no transformation since) the first motion is explained by xi
-        alone, wherever T-hat is: below the band (the wire is hotter, or transforms
-        earlier, than the model thought) or already inside it (a colder wire). T is
-        measured as the curve's temperature for that xi, with variance onset_std^2; its
-        correlation with the ambient offset (the wire started at ambient) corrects that
-        too. Afterwards the model's kinetics predict, and a T-hat on or past the curve's
-        start is no onset. :meth:`update` calls it; True if it corrected.
-        """
-        return LK.ekf_onset(self.model.c, self.mem.array, self.x, self.P, self.params_array,
-                            self.status)
 
     def step(self, voltage: float, dt: float, theta_measured: float) -> np.ndarray:
         """Predict with the voltage applied over the last dt, then fuse the measurement."""

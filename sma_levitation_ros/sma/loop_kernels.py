@@ -101,7 +101,16 @@ def heating_curve_temperature(c, m, sigma, xi):
 @njit(**_JIT)
 def ekf_onset(c, m, x, p, ep, es):
     """
-    Place T on the heating curve at the first transformation (:meth:`.ekf.SmaEkf._onset`).
+    Place T on the heating curve at the first transformation from fully martensitic.
+
+    Until then the filter predicts no transformation, so on the virgin heating curve
+    (fully martensitic, no transformation since) the first motion is explained by xi
+    alone, wherever T-hat is: below the band (the wire is hotter, or transforms
+    earlier, than the model thought) or already inside it (a colder wire). T is
+    measured as the curve's temperature for that xi, with variance onset_std^2; its
+    correlation with the ambient offset (the wire started at ambient) corrects that
+    too. Afterwards the model's kinetics predict, and a T-hat on or past the curve's
+    start is no onset. :func:`ekf_update_step` calls it after each fusion.
 
     Returns True when it corrected ``x`` and ``p`` (in place).
     """

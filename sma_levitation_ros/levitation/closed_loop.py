@@ -30,8 +30,8 @@ from ..params import replace_flat
 
 __all__ = ['CONTROLLERS', 'COLUMNS', 'LinearLoop', 'with_tilt', 'build', 'simulate', 'score',
            'amplitude_spectrum', 'linear_closed_loop', 'linear_amplitude_spectrum',
-           'linear_gap_std', 'closed_loop_modes', 'elastic_mode_index', 'try_simulate',
-           'resonance_peak', 'spectrum_at', 'SEED_BENDING']
+           'linear_gap_std', 'linear_held_gap_std', 'closed_loop_modes', 'elastic_mode_index',
+           'try_simulate', 'resonance_peak', 'spectrum_at', 'SEED_BENDING']
 
 CONTROLLERS = ('modal-lqr', 'one-dof')
 #: recorded columns (SI: s, m, A, V, m): true gap displacements, dynamic currents,
@@ -68,7 +68,8 @@ def build(cfg: PlateConfig, controller: str) -> tuple[PlateSim, DiscreteLqg]:
 
 
 def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | None = None,
-             duration: float = 20.0) -> dict[str, Any]:
+             duration: float = 20.0, hold_probability: float = 0.0,
+             hold_seed: int = 0) -> dict[str, Any]:
     """
     Run the closed loop for ``duration`` seconds (shorter at a touchdown).
 
@@ -76,18 +77,28 @@ def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | 
     :param controller: one of :data:`CONTROLLERS`.
     :param tilt_rad: outer-unit tilt (rad) for plant and models; None keeps ``cfg``'s.
     :param duration: simulated time (s).
+    :param hold_probability: chance in [0, 1) that a sample's command comes too late:
+        the amplifiers then hold the previous command for that sample (what a real-time
+        loop does when it misses a deadline), independently per sample.
+    :param hold_seed: seed of the held samples' draw.
 
     :return: ``{column: array (N,)}`` for :data:`COLUMNS` plus ``touchdown`` (None or
-        ``{'time', 'unit', 'kind', 'gap'}``), ``saturated_samples`` (int), ``tilt``
-        (rad), ``controller`` and ``sample_period`` (s).
+        ``{'time', 'unit', 'kind', 'gap'}``), ``saturated_samples`` (int), ``held_samples``
+        (int), ``tilt`` (rad), ``controller`` and ``sample_period`` (s).
 
     :raises ModelError: the tilt has no equilibrium (past the natural deflection angle).
+    :raises ValueError: ``hold_probability`` outside [0, 1).
     """
+    if not 0.0 <= hold_probability < 1.0:
+        raise ValueError(f'hold_probability={hold_probability!r} must be in [0, 1)')
     if tilt_rad is not None:
         cfg = with_tilt(cfg, tilt_rad)
     sim, ctrl = build(cfg, controller)
     ts = sim.sample_period
     n = int(round(duration / ts)) + 1
+    held = (np.random.default_rng(hold_seed).random(n) < hold_probability
+            if hold_probability > 0.0 else np.zeros(0, dtype=np.bool_))
+    applied = np.zeros(N_UNITS)
     data = np.empty((n, len(COLUMNS)))
     saturated = 0
     count = k = 0
@@ -98,7 +109,7 @@ def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | 
         k, substep, time, noise_pos, dist_pos, sat, last, force = kernels.closed_loop(
             sim.c, sim.x, sim.voltage, sim.work, sim.substep_period, sim.sensor.substeps,
             ctrl.lc, ctrl.x_pred, ctrl.x_est, ctrl.v, meas, noise, noise_pos, dist, dist_pos,
-            sim.time, ts, data, k, n)
+            sim.time, ts, data, k, n, held, applied)
         sim.consume(noise_pos, dist_pos)
         saturated += sat
         ctrl.saturated = bool(last)
@@ -110,6 +121,7 @@ def simulate(cfg: PlateConfig, controller: str = 'modal-lqr', tilt_rad: float | 
     td = sim.touchdown
     out['touchdown'] = None if td is None else dataclasses.asdict(td)
     out['saturated_samples'] = saturated
+    out['held_samples'] = int(np.count_nonzero(held[:count]))
     out['tilt'] = sim.model.op.tilt
     out['controller'] = controller
     out['sample_period'] = ts
@@ -255,7 +267,9 @@ class LinearLoop:
     ``w = [disturbance point force (N), gap noise (5, m), current noise (5, A)]``, each a
     new value per sample; ``noise_std`` (11,) are their standard deviations in the plant
     configuration. ``c_gaps`` (5, 2 M + 5 + nc) gives the true gap displacements (m);
-    ``model`` is the plant's.
+    ``model`` is the plant's. The commanded dynamic voltages are
+    ``v = v_state x + v_input w`` ((5, 2 M + 5 + nc), (5, 11)); they enter the plant's
+    rows of ``a`` through ``gamma`` (2 M + 5, 5).
     """
 
     model: ModalPlant
@@ -265,6 +279,9 @@ class LinearLoop:
     noise_std: np.ndarray
     sample_period: float
     plant_states: int
+    v_state: np.ndarray
+    v_input: np.ndarray
+    gamma: np.ndarray
 
 
 def linear_closed_loop(cfg: PlateConfig, controller: str) -> LinearLoop:
@@ -292,7 +309,10 @@ def linear_closed_loop(cfg: PlateConfig, controller: str) -> LinearLoop:
     s = cfg.sim
     noise = np.r_[s.disturbance.force_std, np.full(N_UNITS, s.sensor.gap_noise_std),
                   np.full(N_UNITS, s.sensor.current_noise_std)]
-    return LinearLoop(sim.model, a, b, c_gaps, noise, ts, n)
+    v_input = np.zeros((N_UNITS, 1 + 2 * N_UNITS))
+    v_input[:, 1:] = dc
+    return LinearLoop(sim.model, a, b, c_gaps, noise, ts, n, np.hstack([dc @ cm, cc]),
+                      v_input, gamma)
 
 
 def linear_amplitude_spectrum(cfg: PlateConfig, controller: str, freqs: np.ndarray,
@@ -353,6 +373,76 @@ def linear_gap_std(cfg: PlateConfig, controller: str,
     bw = loop.b * loop.noise_std
     cov = solve_discrete_lyapunov(loop.a, bw @ bw.T)
     return np.sqrt(np.maximum(np.diag(loop.c_gaps @ cov @ loop.c_gaps.T), 0.0))
+
+
+def linear_held_gap_std(cfg: PlateConfig, controller: str, hold_probability: float,
+                        loop: LinearLoop | None = None) -> np.ndarray:
+    """
+    Return the stationary std (m) of the five true gaps when commands are held at random.
+
+    The linear loop of :func:`linear_closed_loop`, in which each sample's command is,
+    with probability ``hold_probability`` and independently of the others, replaced by
+    the previous applied one (the amplifiers hold a late command; the controller does
+    not know). The loop state gains the last applied voltages; its covariance obeys
+    ``P+ = (1 - p) (A0 P A0' + B0 W B0') + p (A1 P A1' + B1 W B1')`` (no hold / hold),
+    solved for its fixed point. With ``hold_probability`` 0 this is
+    :func:`linear_gap_std`.
+
+    :raises ValueError: ``hold_probability`` outside [0, 1), or a loop that is not
+        mean-square stable (no stationary std).
+    """
+    if not 0.0 <= hold_probability < 1.0:
+        raise ValueError(f'hold_probability={hold_probability!r} must be in [0, 1)')
+    loop = linear_closed_loop(cfg, controller) if loop is None else loop
+    if np.max(np.abs(np.linalg.eigvals(loop.a))) >= 1.0:
+        raise ValueError(f'{controller} closed loop is unstable: no stationary std')
+    ns, m = loop.a.shape[0], N_UNITS
+    g = np.zeros((ns, m))
+    g[:loop.plant_states] = loop.gamma
+    bw = loop.b * loop.noise_std
+    vw = loop.v_input * loop.noise_std
+    a0 = np.block([[loop.a, np.zeros((ns, m))], [loop.v_state, np.zeros((m, m))]])
+    b0 = np.vstack([bw, vw])
+    a1 = np.block([[loop.a - g @ loop.v_state, g], [np.zeros((m, ns)), np.eye(m)]])
+    b1 = np.vstack([bw - g @ vw, np.zeros((m, bw.shape[1]))])
+    p = float(hold_probability)
+    q = (1.0 - p) * (b0 @ b0.T) + p * (b1 @ b1.T)
+    cov = _switched_covariance(((1.0 - p, a0), (p, a1)), q)
+    c = np.hstack([loop.c_gaps, np.zeros((m, m))])
+    var = np.diag(c @ cov @ c.T)
+    if not (np.all(np.isfinite(var)) and np.all(var >= 0.0)
+            and np.all(np.linalg.eigvalsh(0.5 * (cov + cov.T)) > -1e-9 * np.abs(cov).max())):
+        raise ValueError(f'{controller} closed loop with {p:g} of its commands held is not '
+                         'mean-square stable: no stationary std')
+    return np.sqrt(var)
+
+
+def _switched_covariance(modes: tuple[tuple[float, np.ndarray], ...],
+                         q: np.ndarray) -> np.ndarray:
+    """
+    Solve ``P = sum_k w_k A_k P A_k' + Q`` for a symmetric P (upper triangle unknowns).
+
+    ``modes``: pairs (w_k, A_k (N, N)). The linear system in the N (N + 1) / 2 entries
+    ``P_ij``, i <= j, is solved directly. Not positive semidefinite (or singular) when
+    the switched system is not mean-square stable.
+    """
+    n = q.shape[0]
+    iu, ju = np.triu_indices(n)
+    off = iu != ju
+    big = np.zeros((iu.size, iu.size))
+    for w, a in modes:
+        # (A P A')_ij = sum_kl A_ik A_jl P_kl; P_kl = P_lk folds the lower triangle in
+        t = a[iu][:, :, None] * a[ju][:, None, :]               # (rows, k, l)
+        big -= w * np.where(off[None, :], t[:, iu, ju] + t[:, ju, iu], t[:, iu, ju])
+    big[np.diag_indices_from(big)] += 1.0
+    try:
+        u = np.linalg.solve(big, q[iu, ju])
+    except np.linalg.LinAlgError:
+        return np.full((n, n), np.nan)
+    cov = np.empty((n, n))
+    cov[iu, ju] = u
+    cov[ju, iu] = u
+    return cov
 
 
 def closed_loop_modes(cfg: PlateConfig, controller: str,

@@ -378,15 +378,17 @@ def lqg_update(lc, x_pred, x_est, y, v):
 
 @njit(**_JIT)
 def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise,
-                noise_pos, dist, dist_pos, time, ts, data, k, k_end):
+                noise_pos, dist, dist_pos, time, ts, data, k, k_end, held, applied):
     """
     Run the core engine's samples ``k .. k_end - 1`` (:func:`~.closed_loop.simulate`).
 
     Per sample: record t and the truth in ``data[k]``, measure (noise row
     ``noise[noise_pos]``, if ``noise`` has rows), controller, step with the disturbance
     ``dist[dist_pos]`` (if ``dist`` has entries, else 0 N), record the applied dynamic
-    voltages. Stops early when a used draw buffer runs out (the caller refills it) or
-    at a touchdown.
+    voltages. The step applies the controller's voltages, copied into ``applied``, unless
+    ``held`` has entries and ``held[k]`` is set: then ``applied`` (the previous sample's
+    command) holds, as an amplifier holds a late command. Stops early when a used draw
+    buffer runs out (the caller refills it) or at a touchdown.
 
     :return: (next k, substep of the touchdown or -1, time, noise_pos, dist_pos,
         saturated samples, last sample saturated, last force).
@@ -396,6 +398,7 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
     o_bias = layout(int(c[C_M]))[7]
     use_noise = noise.shape[0] > 0
     use_dist = dist.shape[0] > 0
+    use_held = held.shape[0] > 0
     count = 0
     sat = False
     force = 0.0
@@ -422,7 +425,10 @@ def closed_loop(c, x, volt, work, h, substeps, lc, x_pred, x_est, v, meas, noise
         if use_dist:
             force = dist[dist_pos]
             dist_pos += 1
-        s = step(c, x, volt, work, v, force, h, substeps)
+        if not (use_held and held[k]):
+            for i in range(N_UNITS):
+                applied[i] = v[i]
+        s = step(c, x, volt, work, applied, force, h, substeps)
         for i in range(N_UNITS):
             row[1 + 2 * N_UNITS + i] = volt[i] - c[o_bias + i]
         if s >= 0:
@@ -484,5 +490,5 @@ def warm_up() -> None:
     data = np.zeros((2, 1 + 4 * N_UNITS))
     for noise, dist in ((np.zeros((1, NY)), np.zeros(1)), (np.zeros((0, NY)), np.zeros(0))):
         closed_loop(c, x, volt, work, 1e-4, 1, lc, x_pred, x_est, v, meas, noise, 0, dist,
-                    0, 0.0, 1e-4, data, 0, 2)
+                    0, 0.0, 1e-4, data, 0, 2, np.zeros(2, dtype=np.bool_), np.zeros(N_UNITS))
     _warm = True

@@ -27,15 +27,27 @@
 #   bent 7 deg.
 #
 # Choices for the assumed values:
-# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
-#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = 9.3 ms gets
+# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the closed-loop modes
+#   (< 75 Hz, besides the modal LQR observer's near 500 Hz) get > 13 samples per period,
+#   L_eff/R = 9.3 ms gets
 #   9; lqrd accounts for the hold exactly. The core engine is compiled
 #   (levitation/kernels.py); the rate is not chosen for speed (./dev bench --only core).
 # - model.max_frequency 30 Hz: the loops' band. The bent plate's modes above it are
-#   not simulated; with them, at 0.005 modal damping, both controllers (designed on
-#   five modes) destabilise a mode between 45 and 130 Hz (README "Plate (measured)").
-# - lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside the bandwidth),
-#   the same for both controllers. `sma-levitation figures plate` sweeps q = 1e5..1e7,
+#   not simulated; with them, at 0.005 modal damping, the controllers (designed on
+#   five modes) destabilise a mode between 56 and 174 Hz: the 1-DOF loop with modes up to
+#   40 Hz at 7 deg, the modal LQR with modes up to 60 Hz at 5 deg (README "Plate
+#   (measured)").
+# - plate_one_dof: lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside
+#   the bandwidth; with q_s = 1e4 the 1-DOF loop is unstable at 8.5 deg on the shell plant).
+# - plate_modal_lqr: lqr.q = 7e7, q_s = 2e5, observer.force_std = 5 N.
+#   The design model knows five of the shell plate's modes; the large force noise stands
+#   for the others' forces, so the observer trusts the gaps more than its model, and the
+#   heavy velocity weight damps what it cannot model. With the 1-DOF's weights and
+#   0.2 N the modal LQR's linear loop on the shell plant is unstable near 0.25 and 4.7..5
+#   deg and its std at sensor 1 is 1.2..3.1 x the 1-DOF's; with these it is stable at every
+#   tilt 0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
+#   (`modal_lqr_design` in figures.json sweeps q, q_s and the force noise).
+# - both: `sma-levitation figures plate` sweeps q = 1e5..1e7,
 #   q_s = 1e2..1e4 on the five-mode model (elastic_mode in figures.json): no weight of the
 #   grid gives the 1-DOF loop a resonance on the flat plate. Flat, each unit's static
 #   share of the weight (0.162 / 0.371 kg, corner / centre) is close to the
@@ -73,7 +85,7 @@
       modes_x: 16
       # beam functions along y (1, 2 rigid, then free-free bending), shell and kirchhoff; range [3, 24]
       modes_y: 16
-      # bent free-plate modes up to this frequency are simulated (shell and kirchhoff; with the shipped weights modes above about 40 Hz destabilise both controllers) [Hz]; range [1, 500]
+      # bent free-plate modes up to this frequency are simulated (shell and kirchhoff; with the shipped weights modes up to 40 Hz destabilise the 1-DOF loop, up to 60 Hz the modal LQR) [Hz]; range [1, 500]
       max_frequency: 30.0
     units:
       # unit 1 x (155 mm) [m]; range [0, 10]
@@ -133,7 +145,7 @@
       y: 0.3
       # disturbance random seed; range [0, 2.14748e+09]
       seed: 3
-    # sample (and control) rate: 1 kHz resolves the fastest closed-loop mode (< 30 Hz) with > 30 samples and the coil time constant with 9 [Hz]; range [1000, 10000]
+    # sample (and control) rate: 1 kHz resolves the closed-loop modes (< 75 Hz) with > 13 samples and the coil time constant with 9 [Hz]; range [1000, 10000]
     sample_rate: 1000.0
     # real time: the amplifiers' behaviour while the command is stale: 'one-dof' holds the plate with a local 1-DOF loop per unit on its own gap and current (the baseline design, default weights) until commands return; 'bias' applies the bias currents only (the plate is unstable and touches down within about 0.1 s); range one of one-dof, bias
     fallback: "one-dof"
@@ -205,17 +217,17 @@
       # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
       tilt: 0.0
     lqr:
-      # weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside the control bandwidth) [1/m^2]; range [0, 1e+12]
-      q: 5000000.0
+      # weight on displacements (assumed; the two controllers ship different weights, the header of config/plate.yaml says why) [1/m^2]; range [0, 1e+12]
+      q: 70000000.0
       # weight on velocities (assumed) [s^2/m^2]; range [0, 1e+09]
-      q_s: 1000.0
+      q_s: 200000.0
       # weight on dynamic coil currents (assumed) [1/A^2]; range [0, 1e+09]
       q_i: 1.0
       # weight on dynamic coil voltages (assumed) [1/V^2]; range (0, 1e+09]
       r: 1.0
     observer:
       # assumed force noise per unit and sample [N]; range [0, 100]
-      force_std: 0.2
+      force_std: 5.0
       # assumed coil voltage noise per sample [V]; range [0, 100]
       voltage_std: 0.01
       # assumed gap measurement noise [m]; range [1e-09, 0.01]
@@ -284,7 +296,7 @@
       # tilt theta of the outer units 1-4 towards the plate centre in the y-z plane (seed Fig. 4: 0, 5, 7, 10 deg); the plate is bent to match it [rad]; range [0, 0.174533]
       tilt: 0.0
     lqr:
-      # weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside the control bandwidth) [1/m^2]; range [0, 1e+12]
+      # weight on displacements (assumed; the two controllers ship different weights, the header of config/plate.yaml says why) [1/m^2]; range [0, 1e+12]
       q: 5000000.0
       # weight on velocities (assumed) [s^2/m^2]; range [0, 1e+09]
       q_s: 1000.0

@@ -10,7 +10,9 @@ noise seeds: no touchdown; with the plate bent to 7 deg the 1-DOF loop shows a s
 peak near the first elastic mode that the modal LQR lowers by >= 6 dB, and the modal
 LQR gives the smaller gap std at sensor 1. On the shipped shell plant (modes the
 controllers do not know): both levitate 20 s, the runs follow the linear theory, and
-the 1-DOF loop, not the modal LQR, gives the smaller std at sensor 1.
+the modal LQR with its shipped design (heavier weights and design force noise than the
+1-DOF's) gives the smaller std at sensor 1, flat and bent; with the 1-DOF's weights and
+noise levels its linear loop is unstable near 5 deg.
 """
 
 from __future__ import annotations
@@ -90,7 +92,7 @@ def test_observer_recovers_the_state_of_the_linear_plant():
     rng = np.random.default_rng(4)
     x = rng.standard_normal(15) * np.r_[np.full(5, 1e-4), np.full(5, 1e-3), np.full(5, 1e-3)]
     err0 = None
-    for k in range(300):
+    for k in range(900):            # the slowest closed-loop pole is about -19 /s
         v = ctrl.update(lin.c_measured @ x).copy()
         err = np.abs(ctrl.x_est - x).max()
         err0 = err if err0 is None else err0
@@ -105,7 +107,8 @@ def test_linear_closed_loops_are_stable(tilt, controller):
     modes = cl.closed_loop_modes(cl.with_tilt(CFG, tilt), controller)
     assert modes['stable'] and modes['max_abs_z'] < 1.0
     assert 0.0 < modes['elastic_damping'] < 1.0
-    assert 1.0 < modes['elastic_frequency'] < 30.0
+    # the modal LQR's heavy weights move the bending mode to about 42 Hz flat
+    assert 1.0 < modes['elastic_frequency'] < 60.0
 
 
 def test_modal_lqr_damps_the_elastic_mode_better_when_bent():
@@ -285,13 +288,53 @@ def test_both_loops_levitate_the_shell_plate(shell_runs):
         # the nonlinear run follows the linear loop of the shell plant (18 s of data)
         assert sc['std'] == pytest.approx(
             cl.linear_gap_std(cl.with_tilt(SHELL, tilt), ctrl), rel=0.15), (tilt, ctrl)
-    # modes the design models do not have: the 1-DOF loop is the better one here, and
-    # the modal LQR is at its worst on the nearly flat plate
+    # modes the design models do not have: the shipped modal LQR is still the better
+    # loop, by more than the runs' scatter (15 %), and bent it does better than flat
     for tilt in (0.0, TILT7):
         base, modal = shell_runs[tilt, 'one-dof'][1], shell_runs[tilt, 'modal-lqr'][1]
-        assert base['std'][0] < modal['std'][0], tilt
+        assert modal['std'][0] < 0.8 * base['std'][0], tilt
     assert shell_runs[TILT7, 'modal-lqr'][1]['std'][0] < 0.8 * shell_runs[
         0.0, 'modal-lqr'][1]['std'][0]
+
+
+def _shell_linear_std(cfg, ctrl, deg):
+    """Stationary std at sensor 1 of the shell plant's linear loop (m), None if unstable."""
+    c = cl.with_tilt(cfg, math.radians(deg))
+    loop = cl.linear_closed_loop(c, ctrl)
+    if not cl.closed_loop_modes(c, ctrl, loop)['stable']:
+        return None
+    return float(cl.linear_gap_std(c, ctrl, loop)[0])
+
+
+def test_shipped_modal_lqr_beats_the_1dof_on_the_shell_plant_at_every_tilt():
+    # linear loops of the shell plant (16 modes the design does not all know): the
+    # shipped modal LQR is stable at the seed's tilts and where the 1-DOF-weighted design
+    # is not (near flat, where the held plate buckles, and 4.7..5 deg), below the
+    # 1-DOF loop's std at each
+    for deg in (0.0, 0.25, 2.0, 4.0, 4.85, 5.0, 6.0, 7.0, 8.0, 8.5):
+        base = _shell_linear_std(SHELL, 'one-dof', deg)
+        modal = _shell_linear_std(SHELL, 'modal-lqr', deg)
+        assert base is not None and modal is not None, deg
+        assert modal < base, deg
+
+
+def test_the_modal_lqr_design_parameters_act():
+    # the same 15-state design with the 1-DOF loop's weights and observer noise levels:
+    # a closed-loop mode near 44 Hz grows at 4.85 deg (spillover of the bent plate's
+    # modes above the five-mode model); the shipped observer noise alone stabilises it
+    like_one_dof = {'lqr.q': SHELL.one_dof.lqr.q, 'lqr.q_s': SHELL.one_dof.lqr.q_s,
+                    'observer.force_std': SHELL.one_dof.observer.force_std}
+    assert SHELL.modal_lqr.observer.force_std > 10 * SHELL.one_dof.observer.force_std
+    old = PlateConfig(sim=SHELL.sim, modal_lqr=replace_flat(SHELL.modal_lqr, like_one_dof),
+                      one_dof=SHELL.one_dof)
+    c = cl.with_tilt(old, math.radians(4.85))
+    modes = cl.closed_loop_modes(c, 'modal-lqr')
+    assert not modes['stable']
+    p = modes['poles'][int(np.argmax(modes['poles'].real))]
+    assert 40.0 < abs(p.imag) / (2 * math.pi) < 50.0
+    noise = PlateConfig(sim=SHELL.sim, modal_lqr=replace_flat(old.modal_lqr, {
+        'observer.force_std': SHELL.modal_lqr.observer.force_std}), one_dof=SHELL.one_dof)
+    assert _shell_linear_std(noise, 'modal-lqr', 4.85) is not None
 
 
 def test_one_dof_units_carry_their_static_share():

@@ -26,6 +26,7 @@ from sma_levitation_ros.levitation.config import PlateConfig
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 DURATION = 4.0
 GRID = (0.0, 0.5, 4.0, 7.0)
+DESIGN_TILTS = (0.0, 4.85, 7.0)
 
 
 @pytest.fixture(scope='module')
@@ -38,6 +39,12 @@ def figures(tmp_path_factory):
     mp.setattr(pf, 'GRID_TILTS_DEG', GRID)
     mp.setattr(pf, 'CUTOFFS_HZ', (20.0, 100.0))
     mp.setattr(pf, 'CUTOFF_TILTS_DEG', (7.0,))
+    mp.setattr(pf, 'DESIGN_Q', (5e6, 7e7))
+    mp.setattr(pf, 'DESIGN_Q_S', (1e3,))
+    mp.setattr(pf, 'DESIGN_FORCE_STD', (0.2,))
+    mp.setattr(pf, 'DESIGN_TILTS_DEG', DESIGN_TILTS)
+    mp.setattr(pf, 'DESIGN_CUTOFFS_HZ', (30.0, 40.0))
+    mp.setattr(pf, 'DESIGN_LEVERS', ({'observer.force_std': 5.0},))
     # each run's run.png is test_plate_cli's; here it would only cost time
     mp.setattr(report, 'plot_run', lambda *args, **kw: None)
     try:
@@ -91,9 +98,10 @@ def test_std_against_tilt(figures):
     for deg in (0.0, 5.0, 7.0):
         assert std['five-mode', 'modal-lqr', deg] < std['five-mode', 'one-dof', deg]
     assert std['five-mode', 'one-dof', 7.0] > std['five-mode', 'one-dof', 0.0]
-    # the shell plate: the modal LQR worst flat, lower bent; the 1-DOF loop the better
+    # the shell plate: the modal LQR worst flat, lower bent, and the better loop
     assert std['shell', 'modal-lqr', 7.0] < 0.8 * std['shell', 'modal-lqr', 0.0]
-    assert std['shell', 'one-dof', 0.0] < std['shell', 'modal-lqr', 0.0]
+    for deg in (0.0, 5.0, 7.0):
+        assert std['shell', 'modal-lqr', deg] < std['shell', 'one-dof', deg]
 
 
 def test_spectra_and_summary(figures):
@@ -221,3 +229,26 @@ def test_more_plate_modes_destabilise_both_controllers(figures):
         assert few[ctrl]['std_um'] > 0.0
         assert many[ctrl]['unstable_growth_per_s'] > 0.0
         assert many[ctrl]['unstable_frequency_Hz'] > 40.0
+
+
+def test_modal_lqr_design_sweep(figures):
+    d = figures[1]['modal_lqr_design']
+    assert d['tilts_deg'] == list(DESIGN_TILTS)
+    keys = [f'{t:g}' for t in DESIGN_TILTS]
+    one = d['one_dof_std_um']
+    assert all(one[k] > 0.0 for k in keys)
+    # the shipped design holds the shell plant with modes up to 30 and 40 Hz, below the
+    # 1-DOF loop's std at every tilt of the sweep
+    cfg = PlateConfig().modal_lqr
+    assert d['shipped']['lqr.q'] == cfg.lqr.q and d['shipped']['lqr.q_s'] == cfg.lqr.q_s
+    for row in d['shipped']['by_max_frequency']:
+        assert row['stable_at_every_tilt'] and row['below_one_dof_at_every_tilt'], row
+    # the 1-DOF's weights and noise levels: unstable at 4.85 deg (a mode near 44 Hz);
+    # that design with the shipped observer noise is stable there
+    like_one_dof, = [r for r in d['grid'] if r['changes']['lqr.q'] == 5e6]
+    assert [u['tilt_deg'] for u in like_one_dof['unstable']] == [4.85]
+    assert 40.0 < like_one_dof['unstable'][0]['frequency_Hz'] < 50.0
+    assert like_one_dof['std_um']['4.85'] is None
+    lever, = d['levers']
+    assert lever['changes'] == {**d['one_dof_design'], 'observer.force_std': 5.0}
+    assert lever['std_um']['4.85'] is not None and not lever['unstable']

@@ -103,15 +103,27 @@ HEADER = """\
 #   bent 7 deg.
 #
 # Choices for the assumed values:
-# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the fastest closed-loop
-#   modes (< 30 Hz) get > 30 samples per period, L_eff/R = {tau:.1f} ms gets
+# - sample_rate 1 kHz (Ts = 1 ms, inside the seed's 0.1..1 ms): the closed-loop modes
+#   (< 75 Hz, besides the modal LQR observer's near 500 Hz) get > 13 samples per period,
+#   L_eff/R = {tau:.1f} ms gets
 #   {tau_samples:.0f}; lqrd accounts for the hold exactly. The core engine is compiled
 #   (levitation/kernels.py); the rate is not chosen for speed (./dev bench --only core).
 # - model.max_frequency {fmax:g} Hz: the loops' band. The bent plate's modes above it are
-#   not simulated; with them, at {damping:g} modal damping, both controllers (designed on
-#   five modes) destabilise a mode between 45 and 130 Hz (README "Plate (measured)").
-# - lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside the bandwidth),
-#   the same for both controllers. `sma-levitation figures plate` sweeps q = 1e5..1e7,
+#   not simulated; with them, at {damping:g} modal damping, the controllers (designed on
+#   five modes) destabilise a mode between 56 and 174 Hz: the 1-DOF loop with modes up to
+#   40 Hz at 7 deg, the modal LQR with modes up to 60 Hz at 5 deg (README "Plate
+#   (measured)").
+# - plate_one_dof: lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside
+#   the bandwidth; with q_s = 1e4 the 1-DOF loop is unstable at 8.5 deg on the shell plant).
+# - plate_modal_lqr: lqr.q = {q_modal}, q_s = {q_s_modal}, observer.force_std = {fs_modal:g} N.
+#   The design model knows five of the shell plate's modes; the large force noise stands
+#   for the others' forces, so the observer trusts the gaps more than its model, and the
+#   heavy velocity weight damps what it cannot model. With the 1-DOF's weights and
+#   0.2 N the modal LQR's linear loop on the shell plant is unstable near 0.25 and 4.7..5
+#   deg and its std at sensor 1 is 1.2..3.1 x the 1-DOF's; with these it is stable at every
+#   tilt 0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
+#   (`modal_lqr_design` in figures.json sweeps q, q_s and the force noise).
+# - both: `sma-levitation figures plate` sweeps q = 1e5..1e7,
 #   q_s = 1e2..1e4 on the five-mode model (elastic_mode in figures.json): no weight of the
 #   grid gives the 1-DOF loop a resonance on the flat plate. Flat, each unit's static
 #   share of the weight ({m_corner:.3f} / {m_centre:.3f} kg, corner / centre) is close to the
@@ -123,6 +135,11 @@ HEADER = """\
 #   flat-plate resonance: the pole is the loop's, and for one force input the 1-DOF /
 #   modal LQR ratio at each frequency is the same.
 """
+
+
+def _short(value: float) -> str:
+    """A weight as '7e7'."""
+    return f'{value:.0e}'.replace('e+0', 'e').replace('e+', 'e')
 
 
 def header(cfg: PlateConfig | None = None) -> str:
@@ -176,7 +193,9 @@ def header(cfg: PlateConfig | None = None) -> str:
         damping=s.plate.modal_damping, m_corner=design0[0], m_centre=design0[4],
         d_corner=dynamic0[0], d_centre=dynamic0[4], m_centre7=design7[4],
         d_centre7=dynamic7[4], force=s.disturbance.force_std,
-        share=100.0 * s.disturbance.force_std / (flat.modes.plate_mass * s.plate.gravity))
+        share=100.0 * s.disturbance.force_std / (flat.modes.plate_mass * s.plate.gravity),
+        q_modal=_short(cfg.modal_lqr.lqr.q), q_s_modal=_short(cfg.modal_lqr.lqr.q_s),
+        fs_modal=cfg.modal_lqr.observer.force_std)
 
 
 def config_yaml(cfg: PlateConfig | None = None) -> str:

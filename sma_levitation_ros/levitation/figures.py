@@ -69,6 +69,17 @@ FREQUENCIES_DRAWN = 12
 #: simulated-mode limits (Hz) and tilts of the shell plant's sensitivity table
 CUTOFFS_HZ = (20.0, 25.0, 30.0, 40.0, 60.0, 100.0)
 CUTOFF_TILTS_DEG = (0.0, 5.0, 7.0)
+#: the modal LQR's design sweep on the shell plant (linear loops): weights, the observer's
+#: design force noise, the tilts and the simulated-mode limits it is checked at
+DESIGN_Q = (5e6, 2e7, 5e7, 7e7, 1e8)
+DESIGN_Q_S = (1e3, 1e4, 3e4, 1e5, 2e5)
+DESIGN_FORCE_STD = (0.2, 5.0)
+DESIGN_TILTS_DEG = (0.0, 0.25, 0.5, 2.0, 4.0, 4.75, 5.0, 6.0, 7.0, 8.0, 8.5)
+DESIGN_CUTOFFS_HZ = (30.0, 40.0)
+#: single changes of the observer and LQR from the 1-DOF's weights and noise levels
+DESIGN_LEVERS = ({'observer.gap_std': 1e-7}, {'observer.gap_std': 1e-5},
+                 {'observer.current_std': 1e-4}, {'observer.voltage_std': 1.0},
+                 {'lqr.r': 0.1}, {'lqr.q_i': 100.0})
 SPECTRUM_MAX_HZ = 20.0
 LINEAR_STEP_HZ = 0.05
 FIGURES = ('fig05_time_tilt0', 'fig06_spectrum_tilt0', 'fig07_time_tilt7',
@@ -519,6 +530,73 @@ def _cutoffs(cfg: PlateConfig, cutoffs: tuple[float, ...], tilts: tuple[float, .
     return rows
 
 
+def _design_case(cfg: PlateConfig, changes: dict[str, float], tilts: tuple[float, ...],
+                 one_dof_std: dict[float, float | None]) -> dict[str, Any]:
+    """One modal LQR design (``changes`` to ``cfg.modal_lqr``) on the shell plant's linear loops."""
+    ctrl_cfg = replace_flat(cfg.modal_lqr, changes)
+    std: dict[str, float | None] = {}
+    unstable = []
+    for deg in tilts:
+        c = cl.with_tilt(PlateConfig(sim=cfg.sim, modal_lqr=ctrl_cfg, one_dof=cfg.one_dof),
+                         math.radians(deg))
+        loop = cl.linear_closed_loop(c, 'modal-lqr')
+        modes = cl.closed_loop_modes(c, 'modal-lqr', loop)
+        if modes['stable']:
+            std[f'{deg:g}'] = float(cl.linear_gap_std(c, 'modal-lqr', loop)[0] * 1e6)
+            continue
+        std[f'{deg:g}'] = None
+        p = modes['poles'][int(np.argmax(modes['poles'].real))]
+        unstable.append({'tilt_deg': deg, 'growth_per_s': float(p.real),
+                         'frequency_Hz': float(abs(p.imag) / (2 * math.pi))})
+    row: dict[str, Any] = {'changes': changes, 'std_um': std, 'unstable': unstable,
+                           'stable_at_every_tilt': not unstable}
+    if not unstable:
+        row['below_one_dof_at_every_tilt'] = all(
+            one_dof_std[d] is not None and std[f'{d:g}'] < one_dof_std[d] for d in tilts)
+        fig9 = [d for d in tilts if d in STD_TILTS_DEG]
+        row['min_std_tilt_deg'] = min(fig9, key=lambda d: std[f'{d:g}'])
+        if 0.0 in tilts and 7.0 in tilts:
+            row['std7_over_std0'] = std['7'] / std['0']
+    return row
+
+
+def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
+    """
+    The modal LQR's design on the shell plant: a sweep of its levers (linear loops).
+
+    The shipped 1-DOF loop for reference; the grid of q, q_s and the observer's design
+    force noise; single changes from the 1-DOF's weights and noise levels; the shipped
+    design at each of :data:`DESIGN_CUTOFFS_HZ`.
+    """
+    shell = with_plant(cfg, 'shell')
+    tilts = DESIGN_TILTS_DEG
+    one: dict[float, float | None] = {}
+    for deg in tilts:
+        try:
+            one[deg] = float(cl.linear_gap_std(cl.with_tilt(shell, math.radians(deg)),
+                                               'one-dof')[0] * 1e6)
+        except ValueError:          # unstable linear loop
+            one[deg] = None
+    one_dof_design = {'lqr.q': shell.one_dof.lqr.q, 'lqr.q_s': shell.one_dof.lqr.q_s,
+                      'observer.force_std': shell.one_dof.observer.force_std}
+    grid = [_design_case(shell, {'lqr.q': q, 'lqr.q_s': q_s, 'observer.force_std': f},
+                         tilts, one)
+            for q, q_s, f in itertools.product(DESIGN_Q, DESIGN_Q_S, DESIGN_FORCE_STD)]
+    levers = [_design_case(shell, {**one_dof_design, **lever}, tilts, one)
+              for lever in DESIGN_LEVERS]
+    shipped = []
+    for fmax in DESIGN_CUTOFFS_HZ:
+        c = PlateConfig(sim=replace_flat(shell.sim, {'model.max_frequency': fmax}),
+                        modal_lqr=shell.modal_lqr, one_dof=shell.one_dof)
+        shipped.append({'max_frequency_Hz': fmax, **_design_case(c, {}, tilts, one)})
+    return {'tilts_deg': list(tilts), 'one_dof_std_um': {f'{d:g}': v for d, v in one.items()},
+            'one_dof_design': one_dof_design,
+            'shipped': {'lqr.q': shell.modal_lqr.lqr.q, 'lqr.q_s': shell.modal_lqr.lqr.q_s,
+                        'observer.force_std': shell.modal_lqr.observer.force_std,
+                        'by_max_frequency': shipped},
+            'grid': grid, 'levers': levers}
+
+
 def _with_weights(cfg: PlateConfig, q: float, q_s: float) -> PlateConfig:
     change = {'lqr.q': q, 'lqr.q_s': q_s}
     return PlateConfig(sim=cfg.sim, modal_lqr=replace_flat(cfg.modal_lqr, change),
@@ -739,6 +817,7 @@ def make_plate_figures(cfg: PlateConfig, out_dir: Path, *, duration: float = 20.
     result[name] = {'path': str(out_dir / f'{name}.png'),
                     **_elastic_figure(runs, tilts, out_dir / f'{name}.png', tuple(sweep_q),
                                       tuple(sweep_q_s))}
+    result['modal_lqr_design'] = _modal_lqr_design(cfg)
     s = cfg.sim
     result = {'settings': {
         'engine': 'core', 'plant': plant, 'plants': list(plants),
@@ -749,8 +828,13 @@ def make_plate_figures(cfg: PlateConfig, out_dir: Path, *, duration: float = 20.
         'disturbance_force_std_N': s.disturbance.force_std,
         'disturbance_point_m': [s.disturbance.x, s.disturbance.y],
         'disturbance_seed': s.disturbance.seed, 'sensor_seed': s.sensor.seed,
-        'lqr': {'q': cfg.modal_lqr.lqr.q, 'q_s': cfg.modal_lqr.lqr.q_s,
-                'q_i': cfg.modal_lqr.lqr.q_i, 'r': cfg.modal_lqr.lqr.r}},
+        'lqr': {ctrl: {'q': c.lqr.q, 'q_s': c.lqr.q_s, 'q_i': c.lqr.q_i, 'r': c.lqr.r}
+                for ctrl, c in (('modal-lqr', cfg.modal_lqr), ('one-dof', cfg.one_dof))},
+        'observer': {ctrl: {'force_std_N': c.observer.force_std,
+                            'voltage_std_V': c.observer.voltage_std,
+                            'gap_std_m': c.observer.gap_std,
+                            'current_std_A': c.observer.current_std}
+                     for ctrl, c in (('modal-lqr', cfg.modal_lqr), ('one-dof', cfg.one_dof))}},
               'summary': _summary(runs, plants), **result}
     result = json_safe(result)
     (out_dir / 'figures.json').write_text(json.dumps(result, indent=2, allow_nan=False)

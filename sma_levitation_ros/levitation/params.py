@@ -84,7 +84,8 @@ class PlantModelParams(Params):
         'beam functions along y (1, 2 rigid, then free-free bending), shell and kirchhoff'))
     max_frequency: float = param(30.0, unit='Hz', lo=1.0, hi=500.0, description=(
         'bent free-plate modes up to this frequency are simulated (shell and kirchhoff; '
-        'with the shipped weights modes above about 40 Hz destabilise both controllers)'))
+        'with the shipped weights modes up to 40 Hz destabilise the 1-DOF loop, up to '
+        '60 Hz the modal LQR)'))
 
 
 @dataclass(frozen=True)
@@ -189,8 +190,8 @@ class LqrWeights(Params):
     """
 
     q: float = param(5e6, unit='1/m^2', lo=0.0, hi=1e12, description=(
-        'weight on displacements (assumed; 1e5..1e7 keeps the first elastic mode inside '
-        'the control bandwidth)'))
+        'weight on displacements (assumed; the two controllers ship different weights, '
+        'the header of config/plate.yaml says why)'))
     q_s: float = param(1e3, unit='s^2/m^2', lo=0.0, hi=1e9,
                        description='weight on velocities (assumed)')
     q_i: float = param(1.0, unit='1/A^2', lo=0.0, hi=1e9,
@@ -247,8 +248,8 @@ class ScoreParams(Params):
         'spectrum peak, as a fraction of its free frequency'))
 
 
-_SAMPLE_RATE_TEXT = ('sample (and control) rate: 1 kHz resolves the fastest closed-loop '
-                     'mode (< 30 Hz) with > 30 samples and the coil time constant with 9')
+_SAMPLE_RATE_TEXT = ('sample (and control) rate: 1 kHz resolves the closed-loop modes '
+                     '(< 75 Hz) with > 13 samples and the coil time constant with 9')
 
 
 @dataclass(frozen=True)
@@ -318,9 +319,19 @@ class PlateOneDofConfig(Params):
 
 @dataclass(frozen=True)
 class PlateModalLqrConfig(PlateOneDofConfig):
-    """plate_modal_lqr: 15-state modal discrete LQR with a Kalman observer."""
+    """
+    plate_modal_lqr: 15-state modal discrete LQR with a Kalman observer.
+
+    Its own defaults (README "Plate (measured)", ``modal_lqr_design`` in figures.json):
+    heavier weights than the 1-DOF's (q 7e7, q_s 2e5) and a design force noise of 5 N
+    per unit, which stands for the forces of the plate modes the five-mode model leaves
+    out, so that the observer trusts the gaps more than its model.
+    """
 
     plate: PlateParams = group(PlateParams, 'steel plate (controller model)')
+    lqr: LqrWeights = group(LqrWeights, 'LQR weights', q=7e7, q_s=2e5)
+    observer: ObserverParams = group(ObserverParams, 'velocity observer',
+                                     force_std=5.0)
 
 
 def _check_points(plate: PlateGeometryParams, units: UnitsParams) -> None:

@@ -39,13 +39,18 @@
 #   (measured)").
 # - plate_one_dof: lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside
 #   the bandwidth; with q_s = 1e4 the 1-DOF loop is unstable at 8.5 deg on the shell plant).
-# - plate_modal_lqr: lqr.q = 7e7, q_s = 2e5, observer.force_std = 5 N.
+# - plate_modal_lqr: lqr.q = 7e7, q_s = 2e5; observer.force_std = 5 N,
+#   gap_std = 3e-06 m, voltage_std = 1 V.
 #   The design model knows five of the shell plate's modes; the large force noise stands
 #   for the others' forces, so the observer trusts the gaps more than its model, and the
-#   heavy velocity weight damps what it cannot model. With the 1-DOF's weights and
-#   0.2 N the modal LQR's linear loop on the shell plant is unstable near 0.25 and 4.7..5
-#   deg and its std at sensor 1 is 1.2..3.1 x the 1-DOF's; with these it is stable at every
-#   tilt 0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
+#   heavy velocity weight damps what it cannot model. The gap and voltage noise, above the
+#   sensors' and the amplifiers', slow the observer so that it follows a command the
+#   amplifiers held because it came late (real time): with 5 % of the commands held, the
+#   flat shell plate's std at sensor 1 is 8.4 um against 3.0 um
+#   (closed_loop.linear_held_gap_std; 49 um with the sensors' noise levels).
+#   With the 1-DOF's weights and noise levels the modal LQR's linear loop on the shell
+#   plant is unstable near 0.25 and 4.7..5 deg; with these it is stable at every tilt
+#   0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
 #   (`modal_lqr_design` in figures.json sweeps q, q_s and the force noise).
 # - both: `sma-levitation figures plate` sweeps q = 1e5..1e7,
 #   q_s = 1e2..1e4 on the five-mode model (elastic_mode in figures.json): no weight of the
@@ -229,9 +234,9 @@
       # assumed force noise per unit and sample [N]; range [0, 100]
       force_std: 5.0
       # assumed coil voltage noise per sample [V]; range [0, 100]
-      voltage_std: 0.01
+      voltage_std: 1.0
       # assumed gap measurement noise [m]; range [1e-09, 0.01]
-      gap_std: 1.0e-06
+      gap_std: 3.0e-06
       # assumed current measurement noise [A]; range [1e-09, 10]
       current_std: 0.001
     # design sample rate 1/Ts (equal to the plant's) [Hz]; range [1000, 10000]

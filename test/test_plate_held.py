@@ -9,8 +9,9 @@ A real-time loop that misses a deadline leaves the amplifiers on the previous co
 command held with probability p (the covariance of a switched linear system). The two are
 independent (a compiled nonlinear RK4 run against a linear fixed point) and must agree;
 with p = 0 the theory is the discrete Lyapunov solution. The design that meets the
-bending targets in the core engine (q 7e7, q_s 2e5, 5 N design force noise) is shown to
-lose its small std as soon as a few commands are held, as it did in real time.
+bending targets in the core engine with the sensors' noise levels in its observer (the
+design of 0ded862) loses its small std as soon as a few commands are held, as it did in
+real time; the shipped design, whose observer assumes more gap and voltage noise, keeps it.
 """
 
 from __future__ import annotations
@@ -28,8 +29,10 @@ from sma_levitation_ros.params import replace_flat
 SHELL = PlateConfig()
 FIVE = PlateConfig(sim=replace_flat(SHELL.sim, {'model.kind': 'five-mode'}),
                    modal_lqr=SHELL.modal_lqr, one_dof=SHELL.one_dof)
-#: the modal LQR design that meets the bending targets in the core engine only
-FAST = {'lqr.q': 7e7, 'lqr.q_s': 2e5, 'observer.force_std': 5.0}
+#: the shipped modal LQR weights with the sensors' noise levels in the observer: it meets
+#: the bending targets in the core engine only
+FAST = {'lqr.q': 7e7, 'lqr.q_s': 2e5, 'observer.force_std': 5.0, 'observer.gap_std': 1e-6,
+        'observer.voltage_std': 0.01}
 
 
 def _with_modal(cfg: PlateConfig, changes: dict) -> PlateConfig:
@@ -71,12 +74,13 @@ def test_core_engine_with_held_commands_follows_the_held_theory(cfg, ctrl, chang
     assert np.all(std[:4] > 1.2 * cl.linear_gap_std(cfg, ctrl)[:4])
 
 
-def test_the_core_engine_only_design_does_not_tolerate_held_commands():
-    # shipped design: 5 % of the commands held raise the std by < 10 %; the design that
-    # meets the bending targets in the core engine: by more than 10x, and at 50 % it has
-    # no stationary std at all (not mean-square stable)
+def test_the_shipped_observer_tolerates_held_commands_the_sensor_noise_one_does_not():
+    # 5 % of the commands held: the shipped design's std at sensor 1 (flat shell plate)
+    # rises less than 3x and stays below 10 um; with the sensors' noise levels in its
+    # observer the same weights rise more than 10x, and at 50 % that loop has no
+    # stationary std at all (not mean-square stable)
     shipped = cl.linear_held_gap_std(SHELL, 'modal-lqr', 0.05)[0]
-    assert shipped < 1.1 * cl.linear_gap_std(SHELL, 'modal-lqr')[0]
+    assert shipped < min(3.0 * cl.linear_gap_std(SHELL, 'modal-lqr')[0], 10e-6)
     fast = _with_modal(SHELL, FAST)
     assert cl.linear_held_gap_std(fast, 'modal-lqr', 0.05)[0] > 10.0 * cl.linear_gap_std(
         fast, 'modal-lqr')[0]

@@ -115,13 +115,18 @@ HEADER = """\
 #   (measured)").
 # - plate_one_dof: lqr.q = 5e6, q_s = 1e3 (1e5..1e7 keeps the first elastic mode inside
 #   the bandwidth; with q_s = 1e4 the 1-DOF loop is unstable at 8.5 deg on the shell plant).
-# - plate_modal_lqr: lqr.q = {q_modal}, q_s = {q_s_modal}, observer.force_std = {fs_modal:g} N.
+# - plate_modal_lqr: lqr.q = {q_modal}, q_s = {q_s_modal}; observer.force_std = {fs_modal:g} N,
+#   gap_std = {gs_modal:g} m, voltage_std = {vs_modal:g} V.
 #   The design model knows five of the shell plate's modes; the large force noise stands
 #   for the others' forces, so the observer trusts the gaps more than its model, and the
-#   heavy velocity weight damps what it cannot model. With the 1-DOF's weights and
-#   0.2 N the modal LQR's linear loop on the shell plant is unstable near 0.25 and 4.7..5
-#   deg and its std at sensor 1 is 1.2..3.1 x the 1-DOF's; with these it is stable at every
-#   tilt 0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
+#   heavy velocity weight damps what it cannot model. The gap and voltage noise, above the
+#   sensors' and the amplifiers', slow the observer so that it follows a command the
+#   amplifiers held because it came late (real time): with 5 % of the commands held, the
+#   flat shell plate's std at sensor 1 is {held_modal:.1f} um against {unheld_modal:.1f} um
+#   (closed_loop.linear_held_gap_std; {held_fast:.0f} um with the sensors' noise levels).
+#   With the 1-DOF's weights and noise levels the modal LQR's linear loop on the shell
+#   plant is unstable near 0.25 and 4.7..5 deg; with these it is stable at every tilt
+#   0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
 #   (`modal_lqr_design` in figures.json sweeps q, q_s and the force noise).
 # - both: `sma-levitation figures plate` sweeps q = 1e5..1e7,
 #   q_s = 1e2..1e4 on the five-mode model (elastic_mode in figures.json): no weight of the
@@ -138,8 +143,23 @@ HEADER = """\
 
 
 def _short(value: float) -> str:
-    """A weight as '7e7'."""
+    """Format a weight as '7e7'."""
     return f'{value:.0e}'.replace('e+0', 'e').replace('e+', 'e')
+
+
+def _held(cfg: PlateConfig) -> dict[str, float]:
+    """Return the modal LQR's std at sensor 1 (um), flat, with 5 % of commands held or none."""
+    from . import closed_loop as cl
+    from ..params import replace_flat
+
+    flat = cl.with_tilt(cfg, 0.0)
+    sensors = {'observer.gap_std': flat.sim.sensor.gap_noise_std,
+               'observer.voltage_std': flat.one_dof.observer.voltage_std}
+    fast = PlateConfig(sim=flat.sim, modal_lqr=replace_flat(flat.modal_lqr, sensors),
+                       one_dof=flat.one_dof)
+    return {'held_modal': cl.linear_held_gap_std(flat, 'modal-lqr', 0.05)[0] * 1e6,
+            'unheld_modal': cl.linear_gap_std(flat, 'modal-lqr')[0] * 1e6,
+            'held_fast': cl.linear_held_gap_std(fast, 'modal-lqr', 0.05)[0] * 1e6}
 
 
 def header(cfg: PlateConfig | None = None) -> str:
@@ -195,7 +215,8 @@ def header(cfg: PlateConfig | None = None) -> str:
         d_centre7=dynamic7[4], force=s.disturbance.force_std,
         share=100.0 * s.disturbance.force_std / (flat.modes.plate_mass * s.plate.gravity),
         q_modal=_short(cfg.modal_lqr.lqr.q), q_s_modal=_short(cfg.modal_lqr.lqr.q_s),
-        fs_modal=cfg.modal_lqr.observer.force_std)
+        fs_modal=cfg.modal_lqr.observer.force_std, gs_modal=cfg.modal_lqr.observer.gap_std,
+        vs_modal=cfg.modal_lqr.observer.voltage_std, **_held(cfg))
 
 
 def config_yaml(cfg: PlateConfig | None = None) -> str:

@@ -76,6 +76,9 @@ DESIGN_Q_S = (1e3, 1e4, 3e4, 1e5, 2e5)
 DESIGN_FORCE_STD = (0.2, 5.0)
 DESIGN_TILTS_DEG = (0.0, 0.25, 0.5, 2.0, 4.0, 4.75, 5.0, 6.0, 7.0, 8.0, 8.5)
 DESIGN_CUTOFFS_HZ = (30.0, 40.0)
+#: the share of commands held (late in real time) and the tilts of the held-command check
+HELD_PROBABILITY = 0.05
+HELD_TILTS_DEG = (0.0, 5.0, 7.0, 8.5)
 #: single changes of the observer and LQR from the 1-DOF's weights and noise levels
 DESIGN_LEVERS = ({'observer.gap_std': 1e-7}, {'observer.gap_std': 1e-5},
                  {'observer.current_std': 1e-4}, {'observer.voltage_std': 1.0},
@@ -532,7 +535,7 @@ def _cutoffs(cfg: PlateConfig, cutoffs: tuple[float, ...], tilts: tuple[float, .
 
 def _design_case(cfg: PlateConfig, changes: dict[str, float], tilts: tuple[float, ...],
                  one_dof_std: dict[float, float | None]) -> dict[str, Any]:
-    """One modal LQR design (``changes`` to ``cfg.modal_lqr``) on the shell plant's linear loops."""
+    """Evaluate one modal LQR design (``changes`` to ``cfg.modal_lqr``) on linear loops."""
     ctrl_cfg = replace_flat(cfg.modal_lqr, changes)
     std: dict[str, float | None] = {}
     unstable = []
@@ -551,22 +554,39 @@ def _design_case(cfg: PlateConfig, changes: dict[str, float], tilts: tuple[float
     row: dict[str, Any] = {'changes': changes, 'std_um': std, 'unstable': unstable,
                            'stable_at_every_tilt': not unstable}
     if not unstable:
+        val = {k: float(v) for k, v in std.items() if v is not None}
         row['below_one_dof_at_every_tilt'] = all(
-            one_dof_std[d] is not None and std[f'{d:g}'] < one_dof_std[d] for d in tilts)
+            (base := one_dof_std[d]) is not None and val[f'{d:g}'] < base for d in tilts)
         fig9 = [d for d in tilts if d in STD_TILTS_DEG]
-        row['min_std_tilt_deg'] = min(fig9, key=lambda d: std[f'{d:g}'])
+        row['min_std_tilt_deg'] = min(fig9, key=lambda d: val[f'{d:g}'])
         if 0.0 in tilts and 7.0 in tilts:
-            row['std7_over_std0'] = std['7'] / std['0']
+            row['std7_over_std0'] = val['7'] / val['0']
     return row
+
+
+def _held_std(cfg: PlateConfig, changes: dict[str, float]) -> dict[str, float | None]:
+    """Return the std at sensor 1 (um) with HELD_PROBABILITY of the commands held, by tilt."""
+    c = PlateConfig(sim=cfg.sim, modal_lqr=replace_flat(cfg.modal_lqr, changes),
+                    one_dof=cfg.one_dof)
+    out: dict[str, float | None] = {}
+    for deg in HELD_TILTS_DEG:
+        try:
+            out[f'{deg:g}'] = float(cl.linear_held_gap_std(
+                cl.with_tilt(c, math.radians(deg)), 'modal-lqr', HELD_PROBABILITY)[0] * 1e6)
+        except ValueError:          # not mean-square stable
+            out[f'{deg:g}'] = None
+    return out
 
 
 def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
     """
-    The modal LQR's design on the shell plant: a sweep of its levers (linear loops).
+    Sweep the modal LQR's design levers on the shell plant's linear loops.
 
     The shipped 1-DOF loop for reference; the grid of q, q_s and the observer's design
-    force noise; single changes from the 1-DOF's weights and noise levels; the shipped
-    design at each of :data:`DESIGN_CUTOFFS_HZ`.
+    force noise (the shipped gap and voltage noise); single changes from the 1-DOF's
+    weights and noise levels; the shipped design at each of :data:`DESIGN_CUTOFFS_HZ`;
+    its std with HELD_PROBABILITY of the commands held, and the same with the sensors'
+    noise levels in its observer.
     """
     shell = with_plant(cfg, 'shell')
     tilts = DESIGN_TILTS_DEG
@@ -577,8 +597,13 @@ def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
                                                'one-dof')[0] * 1e6)
         except ValueError:          # unstable linear loop
             one[deg] = None
+    obs = shell.one_dof.observer
     one_dof_design = {'lqr.q': shell.one_dof.lqr.q, 'lqr.q_s': shell.one_dof.lqr.q_s,
-                      'observer.force_std': shell.one_dof.observer.force_std}
+                      'observer.force_std': obs.force_std, 'observer.gap_std': obs.gap_std,
+                      'observer.voltage_std': obs.voltage_std,
+                      'observer.current_std': obs.current_std}
+    sensor_noise = {'observer.gap_std': shell.sim.sensor.gap_noise_std,
+                    'observer.voltage_std': obs.voltage_std}
     grid = [_design_case(shell, {'lqr.q': q, 'lqr.q_s': q_s, 'observer.force_std': f},
                          tilts, one)
             for q, q_s, f in itertools.product(DESIGN_Q, DESIGN_Q_S, DESIGN_FORCE_STD)]
@@ -593,7 +618,14 @@ def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
             'one_dof_design': one_dof_design,
             'shipped': {'lqr.q': shell.modal_lqr.lqr.q, 'lqr.q_s': shell.modal_lqr.lqr.q_s,
                         'observer.force_std': shell.modal_lqr.observer.force_std,
-                        'by_max_frequency': shipped},
+                        'observer.gap_std': shell.modal_lqr.observer.gap_std,
+                        'observer.voltage_std': shell.modal_lqr.observer.voltage_std,
+                        'by_max_frequency': shipped,
+                        'held_probability': HELD_PROBABILITY,
+                        'held_std_um': _held_std(shell, {}),
+                        'sensor_noise_observer': {
+                            'changes': sensor_noise,
+                            'held_std_um': _held_std(shell, sensor_noise)}},
             'grid': grid, 'levers': levers}
 
 

@@ -323,15 +323,17 @@ class PlateModalLqrConfig(PlateOneDofConfig):
     plate_modal_lqr: 15-state modal discrete LQR with a Kalman observer.
 
     Its own defaults (README "Plate (measured)", ``modal_lqr_design`` in figures.json):
-    heavier weights than the 1-DOF's (q 7e7, q_s 2e5) and a design force noise of 5 N
-    per unit, which stands for the forces of the plate modes the five-mode model leaves
-    out, so that the observer trusts the gaps more than its model.
+    heavier weights than the 1-DOF's (q 7e7, q_s 2e5); a design force noise of 5 N per
+    unit, which stands for the forces of the plate modes the five-mode model leaves out,
+    so that the observer trusts the gaps more than its model; and design gap and voltage
+    noise (3 um, 1 V) above the sensors' and the amplifiers', which slow the observer and
+    let it follow a late command that the amplifiers held (real time).
     """
 
     plate: PlateParams = group(PlateParams, 'steel plate (controller model)')
     lqr: LqrWeights = group(LqrWeights, 'LQR weights', q=7e7, q_s=2e5)
     observer: ObserverParams = group(ObserverParams, 'velocity observer',
-                                     force_std=5.0)
+                                     force_std=5.0, gap_std=3e-6, voltage_std=1.0)
 
 
 def _check_points(plate: PlateGeometryParams, units: UnitsParams) -> None:

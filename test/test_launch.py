@@ -363,6 +363,10 @@ def test_launched_plate_levitates(lockstep, tmp_path):
     try:
         gaps = run.samples('/plate/gap_sensors')
         run.spin_until(lambda: len(gaps) > 1 and gaps[-1][0] - gaps[0][0] > 2.0, 120)
+        # lockstep can run 2 s faster than plate_sim's 1 Hz diagnostics: wait for a
+        # status from after the start
+        run.spin_until(lambda: int(run.status.get('plate_sim', {}).get('samples', '0')) > 0,
+                       30)
     finally:
         code, log = run.stop()
     worst = max(abs(z) for _, m in gaps for z in m.position)

@@ -182,6 +182,23 @@ def test_input_clock_bridges_a_step_of_the_senders_clock(step):
     assert np.allclose(dts, PERIOD, rtol=0, atol=1e-6)
 
 
+def test_input_clock_sees_no_step_when_its_first_message_had_waited():
+    # the receiver was busy for 6 ms at the start: it takes sample 0 late and then, from
+    # its keep-last queue, sample 6; stamps jump 6 ms while arrivals do not, as a step of
+    # the sender's clock would, but within the stream's first 0.1 s that is the first
+    # message's wait, not a step
+    ic = InputClock(late_after=0.05)
+    ic.accept(10.0, 100.0 + 0.006 + LATENCY)
+    ic.accept(10.006, 100.0 + 0.006 + LATENCY + 1e-5)
+    for k in range(7, 300):
+        ic.accept(10.0 + 1e-3 * k, 100.0 + 1e-3 * k + LATENCY)
+        assert not ic.late, k
+    assert ic.steps == 0 and ic.lag == pytest.approx(0.0, abs=1e-4)
+    # the same 6 ms forward later on is a step
+    ic.accept(10.3 + 0.006, 100.3 + LATENCY)
+    assert ic.steps == 1 and ic.last_step == pytest.approx(0.006, abs=1e-6)
+
+
 def test_input_clock_refuses_repeats_and_small_reorders_and_finds_late_messages():
     ic = InputClock(late_after=0.05)
     ic.accept(10.000, 100.0)

@@ -33,7 +33,7 @@ import math
 
 from .messages import check_lead, ClockOffsetError, InputError
 
-__all__ = ['InputClock', 'LeadCheck', 'CLOCK_STEP_S', 'DRIFT_ALLOWANCE']
+__all__ = ['InputClock', 'LeadCheck', 'CLOCK_STEP_S', 'DRIFT_ALLOWANCE', 'STREAM_SETTLE_S']
 
 #: a stamp this far (s) behind its stream's last one, or this much earlier than the
 #: stream's offset floor allows, is a step of the sender's clock (less: out of order)
@@ -42,6 +42,9 @@ CLOCK_STEP_S = 0.005
 #: sender's clock running slow against the receiver's by up to this does not make its
 #: inputs late
 DRIFT_ALLOWANCE = 2e-3
+#: seconds after a stream's first message in which a message ahead of the fastest path
+#: so far lowers that floor instead of counting as a step of the sender's clock
+STREAM_SETTLE_S = 0.1
 
 
 class InputClock:
@@ -72,6 +75,7 @@ class InputClock:
         self.last_step = 0.0
         self.stepped = 0.0
         self._floor = 0.0
+        self._first = 0.0
         self._correction = 0.0
 
     def accept(self, stamp: float, arrival: float) -> float:
@@ -90,6 +94,7 @@ class InputClock:
         self.stepped = 0.0
         if self.stamp is None:
             self._floor = arrival - t
+            self._first = arrival
         else:
             dt_stamp = stamp - self.stamp
             if -self.step < dt_stamp <= 0.0:
@@ -97,7 +102,12 @@ class InputClock:
                                  f'{self.stamp:.6f} s)')
             dt_arrival = max(arrival - self.arrival, 0.0)
             floor = self._floor + DRIFT_ALLOWANCE * dt_arrival
-            if dt_stamp <= -self.step or arrival - t - floor < -self.step:
+            # ahead of the fastest path so far by a step: the sender's clock stepped
+            # forward, unless the stream has barely begun (its first messages may have
+            # waited, e.g. for a receiver still busy starting: their lag is no floor)
+            ahead = (arrival - t - floor < -self.step
+                     and arrival - self._first > STREAM_SETTLE_S)
+            if dt_stamp <= -self.step or ahead:
                 bridged = self.t + max(dt_arrival, 1e-9)
                 self._correction += bridged - t
                 t = bridged

@@ -45,9 +45,10 @@
 #   for the others' forces, so the observer trusts the gaps more than its model, and the
 #   heavy velocity weight damps what it cannot model. The gap and voltage noise, above the
 #   sensors' and the amplifiers', slow the observer so that it follows a command the
-#   amplifiers held because it came late (real time): with 5 % of the commands held, the
-#   flat shell plate's std at sensor 1 is 8.4 um against 3.0 um
-#   (closed_loop.linear_held_gap_std; 49 um with the sensors' noise levels).
+#   amplifiers held because it came late (real time): with 5 % of the
+#   commands held, the flat shell plate's std at sensor 1 is 8.4 um against
+#   3.0 um (closed_loop.linear_held_gap_std; 49 um with the
+#   sensors' noise levels).
 #   With the 1-DOF's weights and noise levels the modal LQR's linear loop on the shell
 #   plant is unstable near 0.25 and 4.7..5 deg; with these it is stable at every tilt
 #   0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt

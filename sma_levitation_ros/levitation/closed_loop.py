@@ -30,10 +30,13 @@ from ..params import replace_flat
 
 __all__ = ['CONTROLLERS', 'COLUMNS', 'LinearLoop', 'with_tilt', 'build', 'simulate', 'score',
            'amplitude_spectrum', 'linear_closed_loop', 'linear_amplitude_spectrum',
-           'linear_gap_std', 'linear_held_gap_std', 'closed_loop_modes', 'elastic_mode_index',
-           'try_simulate', 'resonance_peak', 'spectrum_at', 'SEED_BENDING']
+           'linear_gap_std', 'linear_held_gap_std', 'sensor_noise_observer', 'HELD_PROBABILITY',
+           'closed_loop_modes', 'elastic_mode_index', 'try_simulate', 'resonance_peak',
+           'spectrum_at', 'SEED_BENDING']
 
 CONTROLLERS = ('modal-lqr', 'one-dof')
+#: the share of late (held) commands the figures and the config header report
+HELD_PROBABILITY = 0.05
 #: recorded columns (SI: s, m, A, V, m): true gap displacements, dynamic currents,
 #: applied dynamic voltages, the deflection's components along the seed's five shapes
 #: about the equilibrium (heave, pitch, roll, twist, first bending)
@@ -357,6 +360,25 @@ def linear_amplitude_spectrum(cfg: PlateConfig, controller: str, freqs: np.ndarr
     return 2.0 * np.sqrt(np.sum(win ** 2) * psd) / win.sum()
 
 
+def _stable_loop(cfg: PlateConfig, controller: str, loop: LinearLoop | None) -> LinearLoop:
+    """Return ``loop`` (built if None); ValueError if it has no stationary std."""
+    loop = linear_closed_loop(cfg, controller) if loop is None else loop
+    if np.max(np.abs(np.linalg.eigvals(loop.a))) >= 1.0:
+        raise ValueError(f'{controller} closed loop is unstable: no stationary std')
+    return loop
+
+
+def sensor_noise_observer(cfg: PlateConfig) -> dict[str, float]:
+    """
+    Return the modal LQR observer changes that assume the sensors' own noise levels.
+
+    The plant's gap noise and the 1-DOF loop's voltage noise in place of the shipped
+    observer's larger design values (the variant that does not tolerate late commands).
+    """
+    return {'observer.gap_std': cfg.sim.sensor.gap_noise_std,
+            'observer.voltage_std': cfg.one_dof.observer.voltage_std}
+
+
 def linear_gap_std(cfg: PlateConfig, controller: str,
                    loop: LinearLoop | None = None) -> np.ndarray:
     """
@@ -367,9 +389,7 @@ def linear_gap_std(cfg: PlateConfig, controller: str,
 
     :raises ValueError: an unstable loop (no stationary std).
     """
-    loop = linear_closed_loop(cfg, controller) if loop is None else loop
-    if np.max(np.abs(np.linalg.eigvals(loop.a))) >= 1.0:
-        raise ValueError(f'{controller} closed loop is unstable: no stationary std')
+    loop = _stable_loop(cfg, controller, loop)
     bw = loop.b * loop.noise_std
     cov = solve_discrete_lyapunov(loop.a, bw @ bw.T)
     return np.sqrt(np.maximum(np.diag(loop.c_gaps @ cov @ loop.c_gaps.T), 0.0))
@@ -393,9 +413,7 @@ def linear_held_gap_std(cfg: PlateConfig, controller: str, hold_probability: flo
     """
     if not 0.0 <= hold_probability < 1.0:
         raise ValueError(f'hold_probability={hold_probability!r} must be in [0, 1)')
-    loop = linear_closed_loop(cfg, controller) if loop is None else loop
-    if np.max(np.abs(np.linalg.eigvals(loop.a))) >= 1.0:
-        raise ValueError(f'{controller} closed loop is unstable: no stationary std')
+    loop = _stable_loop(cfg, controller, loop)
     ns, m = loop.a.shape[0], N_UNITS
     g = np.zeros((ns, m))
     g[:loop.plant_states] = loop.gamma

@@ -121,9 +121,10 @@ HEADER = """\
 #   for the others' forces, so the observer trusts the gaps more than its model, and the
 #   heavy velocity weight damps what it cannot model. The gap and voltage noise, above the
 #   sensors' and the amplifiers', slow the observer so that it follows a command the
-#   amplifiers held because it came late (real time): with 5 % of the commands held, the
-#   flat shell plate's std at sensor 1 is {held_modal:.1f} um against {unheld_modal:.1f} um
-#   (closed_loop.linear_held_gap_std; {held_fast:.0f} um with the sensors' noise levels).
+#   amplifiers held because it came late (real time): with {held_percent:g} % of the
+#   commands held, the flat shell plate's std at sensor 1 is {held_modal:.1f} um against
+#   {unheld_modal:.1f} um (closed_loop.linear_held_gap_std; {held_fast:.0f} um with the
+#   sensors' noise levels).
 #   With the 1-DOF's weights and noise levels the modal LQR's linear loop on the shell
 #   plant is unstable near 0.25 and 4.7..5 deg; with these it is stable at every tilt
 #   0..8.5 deg (modes up to 30 and 40 Hz) and below the 1-DOF's at every tilt
@@ -148,18 +149,19 @@ def _short(value: float) -> str:
 
 
 def _held(cfg: PlateConfig) -> dict[str, float]:
-    """Return the modal LQR's std at sensor 1 (um), flat, with 5 % of commands held or none."""
+    """Return the modal LQR's std at sensor 1 (um), flat, with late commands held or none."""
     from . import closed_loop as cl
     from ..params import replace_flat
 
     flat = cl.with_tilt(cfg, 0.0)
-    sensors = {'observer.gap_std': flat.sim.sensor.gap_noise_std,
-               'observer.voltage_std': flat.one_dof.observer.voltage_std}
-    fast = PlateConfig(sim=flat.sim, modal_lqr=replace_flat(flat.modal_lqr, sensors),
+    fast = PlateConfig(sim=flat.sim,
+                       modal_lqr=replace_flat(flat.modal_lqr, cl.sensor_noise_observer(flat)),
                        one_dof=flat.one_dof)
-    return {'held_modal': cl.linear_held_gap_std(flat, 'modal-lqr', 0.05)[0] * 1e6,
+    p = cl.HELD_PROBABILITY
+    return {'held_modal': cl.linear_held_gap_std(flat, 'modal-lqr', p)[0] * 1e6,
             'unheld_modal': cl.linear_gap_std(flat, 'modal-lqr')[0] * 1e6,
-            'held_fast': cl.linear_held_gap_std(fast, 'modal-lqr', 0.05)[0] * 1e6}
+            'held_fast': cl.linear_held_gap_std(fast, 'modal-lqr', p)[0] * 1e6,
+            'held_percent': 100.0 * p}
 
 
 def header(cfg: PlateConfig | None = None) -> str:

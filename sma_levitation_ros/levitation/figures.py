@@ -76,8 +76,7 @@ DESIGN_Q_S = (1e3, 1e4, 3e4, 1e5, 2e5)
 DESIGN_FORCE_STD = (0.2, 5.0)
 DESIGN_TILTS_DEG = (0.0, 0.25, 0.5, 2.0, 4.0, 4.75, 5.0, 6.0, 7.0, 8.0, 8.5)
 DESIGN_CUTOFFS_HZ = (30.0, 40.0)
-#: the share of commands held (late in real time) and the tilts of the held-command check
-HELD_PROBABILITY = 0.05
+#: the tilts of the held-command check (share of held commands: cl.HELD_PROBABILITY)
 HELD_TILTS_DEG = (0.0, 5.0, 7.0, 8.5)
 #: single changes of the observer and LQR from the 1-DOF's weights and noise levels
 DESIGN_LEVERS = ({'observer.gap_std': 1e-7}, {'observer.gap_std': 1e-5},
@@ -565,14 +564,14 @@ def _design_case(cfg: PlateConfig, changes: dict[str, float], tilts: tuple[float
 
 
 def _held_std(cfg: PlateConfig, changes: dict[str, float]) -> dict[str, float | None]:
-    """Return the std at sensor 1 (um) with HELD_PROBABILITY of the commands held, by tilt."""
+    """Return the std at sensor 1 (um) with cl.HELD_PROBABILITY of commands held, by tilt."""
     c = PlateConfig(sim=cfg.sim, modal_lqr=replace_flat(cfg.modal_lqr, changes),
                     one_dof=cfg.one_dof)
     out: dict[str, float | None] = {}
     for deg in HELD_TILTS_DEG:
         try:
             out[f'{deg:g}'] = float(cl.linear_held_gap_std(
-                cl.with_tilt(c, math.radians(deg)), 'modal-lqr', HELD_PROBABILITY)[0] * 1e6)
+                cl.with_tilt(c, math.radians(deg)), 'modal-lqr', cl.HELD_PROBABILITY)[0] * 1e6)
         except ValueError:          # not mean-square stable
             out[f'{deg:g}'] = None
     return out
@@ -585,8 +584,8 @@ def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
     The shipped 1-DOF loop for reference; the grid of q, q_s and the observer's design
     force noise (the shipped gap and voltage noise); single changes from the 1-DOF's
     weights and noise levels; the shipped design at each of :data:`DESIGN_CUTOFFS_HZ`;
-    its std with HELD_PROBABILITY of the commands held, and the same with the sensors'
-    noise levels in its observer.
+    its std with cl.HELD_PROBABILITY of the commands held, and the same with the sensors'
+    noise levels in its observer (:func:`.closed_loop.sensor_noise_observer`).
     """
     shell = with_plant(cfg, 'shell')
     tilts = DESIGN_TILTS_DEG
@@ -602,8 +601,7 @@ def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
                       'observer.force_std': obs.force_std, 'observer.gap_std': obs.gap_std,
                       'observer.voltage_std': obs.voltage_std,
                       'observer.current_std': obs.current_std}
-    sensor_noise = {'observer.gap_std': shell.sim.sensor.gap_noise_std,
-                    'observer.voltage_std': obs.voltage_std}
+    sensor_noise = cl.sensor_noise_observer(shell)
     grid = [_design_case(shell, {'lqr.q': q, 'lqr.q_s': q_s, 'observer.force_std': f},
                          tilts, one)
             for q, q_s, f in itertools.product(DESIGN_Q, DESIGN_Q_S, DESIGN_FORCE_STD)]
@@ -621,7 +619,7 @@ def _modal_lqr_design(cfg: PlateConfig) -> dict[str, Any]:
                         'observer.gap_std': shell.modal_lqr.observer.gap_std,
                         'observer.voltage_std': shell.modal_lqr.observer.voltage_std,
                         'by_max_frequency': shipped,
-                        'held_probability': HELD_PROBABILITY,
+                        'held_probability': cl.HELD_PROBABILITY,
                         'held_std_um': _held_std(shell, {}),
                         'sensor_noise_observer': {
                             'changes': sensor_noise,
